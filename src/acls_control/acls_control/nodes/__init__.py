@@ -1,0 +1,1 @@
+"""ROS 2 nodes of acls_control: thin wrappers over the controller cores."""

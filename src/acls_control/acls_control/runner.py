@@ -1,0 +1,110 @@
+"""Closed-loop runner: flies a scenario to touchdown with the same cores the ROS nodes wrap, without ROS.
+
+One step k, in the order the node graph runs it: the plant's state at k gives
+the glide-slope guidance; the LQTI (always) and, in the final phase, the MPC
+compute their commands; the supervisor picks one; the plant advances to k+1
+with it; touchdown is looked for inside the step.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from acls_sim.scenario import Scenario
+from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle, step_uav
+
+from .configuration import lqti_config, mpc_config, supervisor_config
+from .guidance import glide_slope_guidance
+from .lqti import LqtiController
+from .mpc import MpcController, MpcInput, MpcResult
+from .supervisor import Mode, Supervisor, Touchdown, detect_touchdown, in_final_phase
+
+SERIES = (
+    "time", "delta_speed", "delta_alpha", "delta_theta", "pitch_rate", "speed", "flight_path_angle",
+    "x", "altitude", "deck_x", "deck_heave", "deck_heave_rate", "deviation", "range", "time_to_go",
+    "throttle", "elevator", "mode", "mpc_status", "mpc_iterations", "mpc_solve_time", "mpc_step_time",
+)
+
+
+@dataclass
+class Flight:
+    """The time series of one run (one row per control step) and how it ended."""
+
+    scenario: Scenario
+    series: dict[str, np.ndarray]
+    touchdown: Touchdown | None
+    mode_switch_step: int | None
+    outcome: str
+    mpc_results: list[MpcResult] = field(default_factory=list)
+
+    @property
+    def mode_switch_time(self) -> float:
+        if self.mode_switch_step is None:
+            return math.nan
+        return self.mode_switch_step * self.scenario.simulation.time_step
+
+
+def mpc_input(uav: UavState, deck, carrier, last_command: np.ndarray) -> MpcInput:
+    return MpcInput(
+        perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=deck.x,
+        heave_state=deck.heave_state, ship_speed=carrier.ship_speed, heave_input=carrier.heave_input,
+        last_command=last_command,
+    )
+
+
+def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | None = None,
+        keep_mpc_results: bool = False) -> Flight:
+    """Fly the scenario with its controller ("lqti" or "lqti+mpc") until touchdown or max_time."""
+    model = model or UavModel()
+    dt = scenario.simulation.time_step
+    carrier = scenario.carrier_model()
+    gamma_r = scenario.controller.glide_slope
+    lqti = LqtiController(model, lqti_config(scenario), dt)
+    supervisor_cfg = supervisor_config(scenario)
+    supervisor = Supervisor(supervisor_cfg)
+    if supervisor_cfg.uses_mpc and mpc is None:
+        mpc = MpcController(model, carrier.heave, mpc_config(scenario))
+
+    uav, deck = scenario.initial_uav(), scenario.initial_deck()
+    applied = model.trim.inputs.copy()
+    rows: dict[str, list[float]] = {name: [] for name in SERIES}
+    results: list[MpcResult] = []
+    touchdown, switch_step, outcome = None, None, "aborted"
+    steps = int(round(scenario.simulation.max_time / dt))
+    for k in range(steps):
+        speed = absolute_speed(model, uav.perturbation)
+        guidance = glide_slope_guidance(uav.x, uav.altitude, speed, deck.x, deck.heave,
+                                        carrier.ship_speed, gamma_r)
+        lqti_command = lqti.command(uav.perturbation, guidance.deviation)
+        result = None
+        if supervisor_cfg.uses_mpc and in_final_phase(guidance.time_to_go, supervisor_cfg):
+            result = mpc.solve(mpc_input(uav, deck, carrier, applied))
+            if keep_mpc_results:
+                results.append(result)
+        decision = supervisor.decide(k, guidance.time_to_go, lqti_command,
+                                     None if result is None else result.command)
+        if decision.mode is Mode.FINAL and switch_step is None:
+            switch_step = decision.transition_step
+        applied = decision.command
+
+        values = (k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
+                  uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), guidance.deviation, guidance.range,
+                  guidance.time_to_go, applied[0], applied[1], int(decision.mode),
+                  result.status if result else 0, result.iterations if result else 0,
+                  result.solve_time if result else math.nan, result.step_time if result else math.nan)
+        for name, value in zip(SERIES, values):
+            rows[name].append(value)
+
+        uav_next = step_uav(model, uav, applied, dt)
+        deck_next = carrier.step(deck, dt)
+        touchdown = detect_touchdown(k, dt, (uav.x, uav.altitude), (deck.x, deck.heave),
+                                     (uav_next.x, uav_next.altitude), (deck_next.x, deck_next.heave))
+        uav, deck = uav_next, deck_next
+        if touchdown is not None:
+            supervisor.touchdown(k)
+            outcome = "touchdown"
+            break
+    series = {name: np.asarray(values) for name, values in rows.items()}
+    return Flight(scenario, series, touchdown, switch_step, outcome, results)

@@ -1,0 +1,212 @@
+"""Scenarios: initial conditions, ship and heave, simulation and controller options, from YAML.
+
+Files state angles in degrees (the edge); the `Scenario` keeps the file form and
+hands out radians through properties. Every
+field is declared in one table below with its range, so a bad or missing field
+is reported by name with what is allowed, before anything starts.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from .deck import Carrier, DeckState, HeaveModel
+from .spec import Setting, SpecError, check_section
+from .uav import UavState
+
+CONTROLLERS = ("lqti", "lqti+mpc")
+
+UAV_SETTINGS = (
+    Setting("x", float, minimum=100.0, maximum=20000.0, unit="m", doc="initial horizontal position"),
+    Setting("altitude", float, minimum=1.0, maximum=3000.0, unit="m", doc="initial height"),
+    Setting("delta_speed", float, 0.0, -20.0, 20.0, unit="m/s", doc="initial speed perturbation"),
+    Setting("delta_alpha_deg", float, 0.0, -10.0, 10.0, unit="deg"),
+    Setting("delta_theta_deg", float, 0.0, -20.0, 20.0, unit="deg"),
+    Setting("pitch_rate_deg_s", float, 0.0, -20.0, 20.0, unit="deg/s"),
+)
+CARRIER_SETTINGS = (
+    Setting("x", float, 0.0, -10000.0, 10000.0, unit="m", doc="initial touchdown point position"),
+    Setting("heave", float, minimum=-20.0, maximum=20.0, unit="m", doc="initial heave z_C"),
+    Setting("heave_rate", float, minimum=-20.0, maximum=20.0, unit="m/s", doc="initial heave rate"),
+    Setting("ship_speed", float, minimum=0.0, maximum=40.0, unit="m/s", doc="speed toward -x"),
+    Setting("heave_input", float, 0.0, -10.0, 10.0, doc="constant heave input u_s"),
+    Setting("heave_gain", float, 0.6, 0.0, 10.0, unit="m/s", doc="g of G_s"),
+    Setting("heave_damping", float, 0.06, 0.0, 10.0, unit="1/s", doc="a of G_s"),
+    Setting("heave_stiffness", float, 0.36, 1e-4, 10.0, unit="1/s^2", doc="d of G_s"),
+)
+SIMULATION_SETTINGS = (
+    Setting("time_step", float, 0.02, 1e-3, 0.1, unit="s"),
+    Setting("max_time", float, 120.0, 1.0, 1000.0, unit="s", doc="run ends without touchdown after this"),
+    Setting("seed", int, 0, 0, 2**31 - 1),
+)
+CONTROLLER_SETTINGS = (
+    Setting("kind", str, "lqti+mpc", choices=CONTROLLERS),
+    Setting("glide_slope_deg", float, 3.0, 0.5, 10.0, unit="deg", doc="gamma_R"),
+    Setting("final_phase_time_to_go", float, 6.0, 0.1, 30.0, unit="s", doc="MPC takes over at t_go <= this"),
+    Setting("mpc_horizon", float, 2.0, 0.2, 10.0, unit="s", doc="Te"),
+    Setting("mpc_prediction_step", float, 0.2, 0.02, 2.0, unit="s", doc="Ts_p"),
+    Setting("mpc_terminal_weight", float, 10.0, 0.0, 1e6, doc="p_d"),
+    Setting("mpc_shrinking_horizon", bool, True, doc="end the horizon at the predicted touchdown"),
+    Setting("mpc_throttle_min", float, 0.7, 0.0, 1.0, doc="throttle floor in the final phase"),
+)
+SECTIONS = {
+    "uav": UAV_SETTINGS,
+    "carrier": CARRIER_SETTINGS,
+    "simulation": SIMULATION_SETTINGS,
+    "controller": CONTROLLER_SETTINGS,
+}
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be flown; the message names the file, the field and what is allowed."""
+
+
+@dataclass(frozen=True)
+class UavInitial:
+    """Initial UAV state as the file states it (angles in degrees: the file form is kept exactly, so a
+    scenario carried in a recording gives back bit-identical radians)."""
+
+    x: float
+    altitude: float
+    delta_speed: float = 0.0
+    delta_alpha_deg: float = 0.0
+    delta_theta_deg: float = 0.0
+    pitch_rate_deg_s: float = 0.0
+
+    @property
+    def perturbation(self) -> np.ndarray:
+        """[delta V m/s, delta alpha rad, delta theta rad, q rad/s]."""
+        return np.array([self.delta_speed, math.radians(self.delta_alpha_deg),
+                         math.radians(self.delta_theta_deg), math.radians(self.pitch_rate_deg_s)])
+
+
+@dataclass(frozen=True)
+class CarrierSpec:
+    heave: float
+    heave_rate: float
+    ship_speed: float
+    x: float = 0.0
+    heave_input: float = 0.0
+    heave_gain: float = 0.6
+    heave_damping: float = 0.06
+    heave_stiffness: float = 0.36
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    time_step: float = 0.02
+    max_time: float = 120.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class ControllerOptions:
+    kind: str = "lqti+mpc"
+    glide_slope_deg: float = 3.0
+    final_phase_time_to_go: float = 6.0
+    mpc_horizon: float = 2.0
+    mpc_prediction_step: float = 0.2
+    mpc_terminal_weight: float = 10.0
+    mpc_shrinking_horizon: bool = True
+    mpc_throttle_min: float = 0.7
+
+    @property
+    def glide_slope(self) -> float:
+        """gamma_R, rad."""
+        return math.radians(self.glide_slope_deg)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    uav: UavInitial
+    carrier: CarrierSpec
+    simulation: SimulationSpec = SimulationSpec()
+    controller: ControllerOptions = ControllerOptions()
+
+    def initial_uav(self) -> UavState:
+        return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
+
+    def carrier_model(self) -> Carrier:
+        c = self.carrier
+        return Carrier(
+            heave=HeaveModel(gain=c.heave_gain, damping=c.heave_damping, stiffness=c.heave_stiffness),
+            ship_speed=c.ship_speed,
+            heave_input=c.heave_input,
+        )
+
+    def initial_deck(self) -> DeckState:
+        return DeckState(x=self.carrier.x, heave_state=self.carrier_model().initial_heave_state(
+            self.carrier.heave, self.carrier.heave_rate))
+
+    def with_controller(self, kind: str) -> "Scenario":
+        if kind not in CONTROLLERS:
+            raise ScenarioError(f"controller.kind: got {kind!r}; allowed: one of {', '.join(CONTROLLERS)}")
+        return replace(self, controller=replace(self.controller, kind=kind))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario in its file form, so that `scenario_from_dict` gives it back exactly."""
+        return {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
+                "simulation": asdict(self.simulation), "controller": asdict(self.controller)}
+
+
+def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
+    """A validated Scenario; ScenarioError names the source, the field and the allowed range."""
+    try:
+        if not isinstance(data, Mapping):
+            raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
+        allowed_top = {"name", *SECTIONS}
+        for key in data:
+            if key not in allowed_top:
+                raise SpecError(str(key), "unknown section; allowed: " + ", ".join(sorted(allowed_top)))
+        name = data.get("name", Path(source).stem)
+        if not isinstance(name, str) or not name:
+            raise SpecError("name", f"got {name!r}; allowed: a non-empty string")
+        sections = {key: check_section(settings, data.get(key), prefix=f"{key}.")
+                    for key, settings in SECTIONS.items()}
+    except SpecError as error:
+        raise ScenarioError(f"{source}: {error}") from None
+    return Scenario(
+        name=name,
+        uav=UavInitial(**sections["uav"]),
+        carrier=CarrierSpec(**sections["carrier"]),
+        simulation=SimulationSpec(**sections["simulation"]),
+        controller=ControllerOptions(**sections["controller"]),
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read scenario file ({error.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"{path}: not valid YAML ({error})") from None
+    return scenario_from_dict(data, source=str(path))
+
+
+def scenarios_dir() -> Path:
+    """Folder of the scenarios shipped with acls_sim (next to the package in the source tree, or its share dir)."""
+    here = Path(__file__).resolve().parent.parent / "scenarios"
+    if here.is_dir():
+        return here
+    from ament_index_python.packages import get_package_share_directory  # only where installed without sources
+    return Path(get_package_share_directory("acls_sim")) / "scenarios"
+
+
+def shipped_scenario(name: str) -> Scenario:
+    """One of the shipped scenarios by name (e.g. 'paper')."""
+    path = scenarios_dir() / f"{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in scenarios_dir().glob("*.yaml"))
+        raise ScenarioError(f"no shipped scenario {name!r}; shipped: {', '.join(known)}")
+    return load_scenario(path)

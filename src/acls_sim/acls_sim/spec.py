@@ -1,0 +1,90 @@
+"""Declared, range-checked settings: the one place that says what a valid value is.
+
+A `Setting` names a field, its type, its allowed range or choices, its unit and
+its default. Scenario files and ROS parameters are both checked against such
+declarations, so a bad value is always reported the same way: the field, the
+value, and what is allowed.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping
+
+REQUIRED = object()
+
+
+class SpecError(ValueError):
+    """A value that breaks its declaration; the message names the field and what is allowed."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"{field}: {message}")
+        self.field = field
+
+
+@dataclass(frozen=True)
+class Setting:
+    name: str
+    kind: type                      # float, int, bool or str
+    default: Any = REQUIRED
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] | None = None
+    unit: str = ""
+    doc: str = ""
+
+    def allowed(self) -> str:
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind is bool:
+            return "true or false"
+        lo = "-inf" if self.minimum is None else f"{self.minimum:g}"
+        hi = "inf" if self.maximum is None else f"{self.maximum:g}"
+        unit = f" {self.unit}" if self.unit else ""
+        return f"a {self.kind.__name__} in [{lo}, {hi}]{unit}"
+
+    def check(self, value: Any, prefix: str = "") -> Any:
+        """The value converted to the declared kind, or SpecError naming the field and the allowed range."""
+        field = prefix + self.name
+        bad = SpecError(field, f"got {value!r}; allowed: {self.allowed()}")
+        if self.kind is bool:
+            if not isinstance(value, bool):
+                raise bad
+            return value
+        if self.kind is str:
+            if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
+                raise bad
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad
+        if self.kind is int and not float(value).is_integer():
+            raise bad
+        number = self.kind(value)
+        if not math.isfinite(number):
+            raise bad
+        if (self.minimum is not None and number < self.minimum) or (
+            self.maximum is not None and number > self.maximum
+        ):
+            raise bad
+        return number
+
+
+def check_section(settings: Iterable[Setting], values: Mapping[str, Any] | None, prefix: str = "") -> dict[str, Any]:
+    """Every declared setting checked (defaults filled in); unknown or missing keys are errors."""
+    settings = tuple(settings)
+    values = {} if values is None else values
+    if not isinstance(values, Mapping):
+        raise SpecError(prefix.rstrip(".") or "<root>", f"expected a mapping, got {type(values).__name__}")
+    known = {s.name for s in settings}
+    for key in values:
+        if key not in known:
+            raise SpecError(prefix + str(key), "unknown key; allowed keys: " + ", ".join(sorted(known)))
+    checked = {}
+    for setting in settings:
+        if setting.name in values:
+            checked[setting.name] = setting.check(values[setting.name], prefix)
+        elif setting.default is REQUIRED:
+            raise SpecError(prefix + setting.name, f"missing; allowed: {setting.allowed()}")
+        else:
+            checked[setting.name] = setting.default
+    return checked

@@ -1,0 +1,124 @@
+"""The UAV: linearised longitudinal dynamics about the approach trim (paper eqs. 1-9).
+
+Owns the perturbation model x_U = [delta V, delta alpha, delta theta, q] with
+inputs u_U = [delta throttle, delta elevator], the trim it is linearised about,
+the absolute input limits, and the point-mass kinematics that move the UAV over
+the sea. SI units and radians throughout.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# Paper eq. 8: state matrix of the perturbation model, state [V, alpha, theta, q].
+A_U = np.array([
+    [0.04, 0.77, -8.992, -13.12],
+    [-0.007, -1.046, 0.016, 0.956],
+    [0.0, 0.0, 0.0, 1.0],
+    [0.008, -8.838, -0.005, -2.542],
+])
+# Paper eq. 9: input matrix, inputs [throttle fraction, elevator rad].
+B_U = np.array([
+    [1.1079, 5.366],
+    [0.0396, 0.0671],
+    [0.0, 0.0],
+    [-0.13, 3.096],
+])
+
+STATE_NAMES = ("delta_speed", "delta_alpha", "delta_theta", "pitch_rate")
+INPUT_NAMES = ("throttle", "elevator")
+
+
+@dataclass(frozen=True)
+class Trim:
+    """Approach trim at 100 kt (paper section 2.1)."""
+
+    speed: float = 51.44                      # m/s
+    alpha: float = math.radians(6.8754)       # rad
+    theta: float = math.radians(3.7999)       # rad
+    throttle: float = 0.4                     # fraction (the paper prints "0.4deg")
+    elevator: float = math.radians(9.4)       # rad
+
+    @property
+    def flight_path_angle(self) -> float:
+        """gamma_trim = theta - alpha: about -3.08 deg, a 3 deg descent."""
+        return self.theta - self.alpha
+
+    @property
+    def inputs(self) -> np.ndarray:
+        return np.array([self.throttle, self.elevator])
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Absolute input limits (paper eqs. 6-7)."""
+
+    throttle_min: float = 0.0
+    throttle_max: float = 1.0
+    elevator_min: float = math.radians(-20.0)
+    elevator_max: float = math.radians(20.0)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.array([self.throttle_min, self.elevator_min])
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.array([self.throttle_max, self.elevator_max])
+
+    def clip(self, inputs: np.ndarray) -> np.ndarray:
+        """Absolute inputs held inside the limits."""
+        return np.minimum(np.maximum(inputs, self.lower), self.upper)
+
+
+@dataclass(frozen=True)
+class UavModel:
+    """Linear perturbation model with its trim and limits."""
+
+    A: np.ndarray = field(default_factory=lambda: A_U.copy())
+    B: np.ndarray = field(default_factory=lambda: B_U.copy())
+    trim: Trim = field(default_factory=Trim)
+    limits: InputLimits = field(default_factory=InputLimits)
+
+    def derivative(self, perturbation: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """dx_U/dt for absolute inputs (the model sees their perturbation from trim)."""
+        return self.A @ perturbation + self.B @ (inputs - self.trim.inputs)
+
+
+@dataclass(frozen=True)
+class UavState:
+    """Where the UAV is and how it flies: perturbation state and point-mass position."""
+
+    perturbation: np.ndarray    # [delta V m/s, delta alpha rad, delta theta rad, q rad/s]
+    x: float                    # m, horizontal position (the UAV flies toward -x)
+    altitude: float             # m, height, positive up
+
+
+def absolute_speed(model: UavModel, perturbation: np.ndarray) -> float:
+    """True airspeed V = V_trim + delta V, m/s."""
+    return model.trim.speed + float(perturbation[0])
+
+
+def flight_path_angle(model: UavModel, perturbation: np.ndarray) -> float:
+    """gamma = theta - alpha, rad, climbing positive."""
+    return model.trim.flight_path_angle + float(perturbation[2]) - float(perturbation[1])
+
+
+def velocity(model: UavModel, perturbation: np.ndarray) -> tuple[float, float]:
+    """Point-mass kinematics (paper eqs. 4-5): (dx/dt, dh/dt) in m/s.
+
+    The UAV flies toward -x, so dx/dt = -V cos(gamma); altitude is up-positive,
+    so dh/dt = V sin(gamma) (the paper's sign is for a down-positive z).
+    """
+    speed = absolute_speed(model, perturbation)
+    gamma = flight_path_angle(model, perturbation)
+    return -speed * math.cos(gamma), speed * math.sin(gamma)
+
+
+def step_uav(model: UavModel, state: UavState, inputs: np.ndarray, dt: float) -> UavState:
+    """One forward-Euler step (paper's discretisation) with inputs already inside the limits."""
+    x_dot, h_dot = velocity(model, state.perturbation)
+    perturbation = state.perturbation + model.derivative(state.perturbation, inputs) * dt
+    return UavState(perturbation=perturbation, x=state.x + x_dot * dt, altitude=state.altitude + h_dot * dt)

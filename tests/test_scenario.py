@@ -1,0 +1,76 @@
+"""Scenario files: the shipped ones load; a bad, unknown or missing field is named with its allowed range."""
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+
+from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, scenarios_dir
+
+
+def paper_dict():
+    return yaml.safe_load((scenarios_dir() / "paper.yaml").read_text())
+
+
+def test_every_shipped_scenario_loads():
+    names = [load_scenario(p).name for p in sorted(scenarios_dir().glob("*.yaml"))]
+    assert "paper" in names
+
+
+def test_paper_scenario_values(paper):
+    assert paper.uav.x == 1000.0 and paper.uav.altitude == 80.0
+    assert paper.carrier.heave == 5.0 and paper.carrier.heave_rate == 2.0
+    assert paper.carrier.ship_speed == 15.43
+    assert paper.controller.glide_slope == pytest.approx(math.radians(3.0))
+    assert paper.controller.kind == "lqti+mpc"
+
+
+def test_round_trip_through_the_file_form(paper):
+    assert scenario_from_dict(paper.to_dict()) == paper
+
+
+@pytest.mark.parametrize("section, key, value, expected", [
+    ("carrier", "ship_speed", -3.0, r"carrier\.ship_speed: got -3\.0; allowed: a float in \[0, 40\] m/s"),
+    ("uav", "altitude", "high", r"uav\.altitude: got 'high'; allowed: a float in \[1, 3000\] m"),
+    ("simulation", "time_step", 0.5, r"simulation\.time_step: got 0\.5; allowed: a float in \[0\.001, 0\.1\] s"),
+    ("controller", "kind", "pid", r"controller\.kind: got 'pid'; allowed: one of 'lqti', 'lqti\+mpc'"),
+    ("controller", "mpc_shrinking_horizon", "yes", r"controller\.mpc_shrinking_horizon: got 'yes'; allowed: true or false"),
+    ("simulation", "seed", 1.5, r"simulation\.seed: got 1\.5; allowed: a int in"),
+    ("carrier", "heave", float("nan"), r"carrier\.heave: got nan"),
+])
+def test_bad_values_name_the_field_and_the_allowed_range(section, key, value, expected):
+    data = paper_dict()
+    data[section][key] = value
+    with pytest.raises(ScenarioError, match=expected):
+        scenario_from_dict(data, source="bad.yaml")
+
+
+def test_a_missing_required_field_is_named():
+    data = paper_dict()
+    del data["carrier"]["heave_rate"]
+    with pytest.raises(ScenarioError, match=r"bad\.yaml: carrier\.heave_rate: missing; allowed: a float in \[-20, 20\] m/s"):
+        scenario_from_dict(data, source="bad.yaml")
+
+
+def test_unknown_keys_and_sections_are_rejected():
+    data = paper_dict()
+    data["carrier"]["heave_amplitude"] = 3.0
+    with pytest.raises(ScenarioError, match=r"carrier\.heave_amplitude: unknown key; allowed keys: heave, "):
+        scenario_from_dict(data)
+    data = paper_dict()
+    data["wind"] = {}
+    with pytest.raises(ScenarioError, match=r"wind: unknown section"):
+        scenario_from_dict(data)
+
+
+def test_unreadable_and_malformed_files(tmp_path):
+    with pytest.raises(ScenarioError, match="cannot read scenario file"):
+        load_scenario(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("uav: [1, 2\n")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(bad)
+    bad.write_text("- 1\n- 2\n")
+    with pytest.raises(ScenarioError, match="expected a mapping"):
+        load_scenario(bad)

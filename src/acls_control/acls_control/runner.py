@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from acls_sim.plant import Plant
 from acls_sim.scenario import Scenario
-from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle, step_uav
+from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 from .configuration import lqti_config, mpc_config, supervisor_config
 from .guidance import glide_slope_guidance
@@ -67,43 +68,40 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
     if supervisor_cfg.uses_mpc and mpc is None:
         mpc = MpcController(model, carrier.heave, mpc_config(scenario))
 
-    uav, deck = scenario.initial_uav(), scenario.initial_deck()
-    applied = model.trim.inputs.copy()
+    plant = Plant(scenario, model)
     rows: dict[str, list[float]] = {name: [] for name in SERIES}
     results: list[MpcResult] = []
     touchdown, switch_step, outcome = None, None, "aborted"
     steps = int(round(scenario.simulation.max_time / dt))
     for k in range(steps):
+        uav, deck = plant.uav, plant.deck
         speed = absolute_speed(model, uav.perturbation)
         guidance = glide_slope_guidance(uav.x, uav.altitude, speed, deck.x, deck.heave,
                                         carrier.ship_speed, gamma_r)
         lqti_command = lqti.command(uav.perturbation, guidance.deviation)
         result = None
         if supervisor_cfg.uses_mpc and in_final_phase(guidance.time_to_go, supervisor_cfg):
-            result = mpc.solve(mpc_input(uav, deck, carrier, applied))
+            result = mpc.solve(mpc_input(uav, deck, carrier, plant.applied))
             if keep_mpc_results:
                 results.append(result)
         decision = supervisor.decide(k, guidance.time_to_go, lqti_command,
                                      None if result is None else result.command)
         if decision.mode is Mode.FINAL and switch_step is None:
             switch_step = decision.transition_step
-        applied = decision.command
+        plant.advance(decision.command)
 
         values = (k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
                   uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), guidance.deviation, guidance.range,
-                  guidance.time_to_go, applied[0], applied[1], int(decision.mode),
+                  guidance.time_to_go, plant.applied[0], plant.applied[1], int(decision.mode),
                   result.status if result else 0, result.iterations if result else 0,
                   result.solve_time if result else math.nan, result.step_time if result else math.nan)
         for name, value in zip(SERIES, values):
             rows[name].append(value)
 
-        uav_next = step_uav(model, uav, applied, dt)
-        deck_next = carrier.step(deck, dt)
         touchdown = detect_touchdown(k, dt, (uav.x, uav.altitude), (deck.x, deck.heave),
-                                     (uav_next.x, uav_next.altitude), (deck_next.x, deck_next.heave))
-        uav, deck = uav_next, deck_next
+                                     (plant.uav.x, plant.uav.altitude), (plant.deck.x, plant.deck.heave))
         if touchdown is not None:
-            supervisor.touchdown(k)
+            supervisor.touchdown(k + 1)
             outcome = "touchdown"
             break
     series = {name: np.asarray(values) for name, values in rows.items()}

@@ -1,0 +1,65 @@
+"""lqti_node: the LQ tracker with integral flying the glide slope; one command per step, always."""
+from __future__ import annotations
+
+from acls_msgs.msg import ControlCommand, GlideSlopeGuidance, UavState
+from rclpy.node import Node
+
+from acls_control.lqti import LqtiConfig, LqtiController
+from acls_sim.nodes.convert import uav_from_msg
+from acls_sim.nodes.graph import GUIDANCE, LQTI_COMMAND, UAV_STATE
+from acls_sim.nodes.parameters import announce_parameters, declare_settings
+from acls_sim.nodes.runtime import StepJoin, run_node, subscribe_scenario
+from acls_sim.spec import Setting
+from acls_sim.uav import UavModel
+
+from .convert import command_msg
+
+_Q, _R = LqtiConfig().q, LqtiConfig().r
+Q_NAMES = ("q_speed", "q_alpha", "q_theta", "q_pitch_rate", "q_deviation", "q_speed_integral",
+           "q_deviation_integral")
+SETTINGS = (
+    *(Setting(name, float, default, 0.0, 1e6, doc="LQR state weight") for name, default in zip(Q_NAMES, _Q)),
+    Setting("r_throttle", float, _R[0], 1e-6, 1e6, doc="LQR input weight, per throttle fraction^2"),
+    Setting("r_elevator", float, _R[1], 1e-6, 1e6, doc="LQR input weight, per rad^2"),
+    Setting("anti_windup_time", float, LqtiConfig().anti_windup_time, 0.01, 100.0, unit="s",
+            doc="back-calculation time constant"),
+)
+
+
+def lqti_config_from(params: dict) -> LqtiConfig:
+    return LqtiConfig(q=tuple(params[n] for n in Q_NAMES), r=(params["r_throttle"], params["r_elevator"]),
+                      anti_windup_time=params["anti_windup_time"])
+
+
+class LqtiNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("lqti_node", **kwargs)
+        params = declare_settings(self, SETTINGS)
+        self.config = lqti_config_from(params)
+        self._parameters_pub = announce_parameters(self, params)
+        self.lqti = None
+        self.join = StepJoin(("uav", "guidance"), self._on_step)
+        self.join.ready = False
+        self.pub = self.create_publisher(ControlCommand, LQTI_COMMAND.name, LQTI_COMMAND.qos)
+        self.create_subscription(UavState, UAV_STATE.name, lambda m: self.join.add("uav", m.step, m), UAV_STATE.qos)
+        self.create_subscription(GlideSlopeGuidance, GUIDANCE.name,
+                                 lambda m: self.join.add("guidance", m.step, m), GUIDANCE.qos)
+        subscribe_scenario(self, self._configure)
+
+    def _configure(self, scenario) -> None:
+        self.lqti = LqtiController(UavModel(), self.config, scenario.simulation.time_step)
+        self.join.ready = True
+        self.join.flush()
+
+    def _on_step(self, step: int, msgs: dict) -> None:
+        uav, guidance = msgs["uav"], msgs["guidance"]
+        command = self.lqti.command(uav_from_msg(uav).perturbation, guidance.deviation)
+        self.pub.publish(command_msg(uav.header, step, command, "lqti"))
+
+
+def main(args=None) -> int:
+    return run_node(LqtiNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

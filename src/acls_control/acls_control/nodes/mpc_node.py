@@ -1,0 +1,71 @@
+"""mpc_node: the landing MPC in the final phase; diagnostics every step it runs, a command only when solved."""
+from __future__ import annotations
+
+from acls_msgs.msg import ControlCommand, DeckState, GlideSlopeGuidance, MpcDiagnostics, UavState
+from rclpy.node import Node
+
+from acls_control.configuration import mpc_config, supervisor_config
+from acls_control.mpc import MpcConfig, MpcController
+from acls_control.runner import mpc_input
+from acls_control.supervisor import in_final_phase
+from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, uav_from_msg
+from acls_sim.nodes.graph import DECK_STATE, GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, UAV_STATE
+from acls_sim.nodes.parameters import announce_parameters, declare_settings
+from acls_sim.nodes.runtime import StepJoin, run_node, subscribe_scenario
+from acls_sim.spec import Setting
+from acls_sim.uav import UavModel
+
+from .convert import command_msg, diagnostics_msg
+
+_D = MpcConfig()
+SETTINGS = (
+    Setting("deviation_weight", float, _D.deviation_weight, 0.0, 1e6, doc="q_d on stage deviations, 1/m^2"),
+    Setting("throttle_increment_weight", float, _D.throttle_increment_weight, 0.0, 1e6),
+    Setting("elevator_increment_weight", float, _D.elevator_increment_weight, 0.0, 1e6, doc="per rad^2"),
+    Setting("eps_abs", float, _D.eps_abs, 1e-10, 1e-1, doc="OSQP absolute tolerance"),
+    Setting("eps_rel", float, _D.eps_rel, 1e-10, 1e-1, doc="OSQP relative tolerance"),
+    Setting("max_iter", int, _D.max_iter, 1, 1_000_000, doc="OSQP iteration limit"),
+)
+
+
+class MpcNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("mpc_node", **kwargs)
+        self.params = declare_settings(self, SETTINGS)
+        self._parameters_pub = announce_parameters(self, self.params)
+        self.mpc = None
+        self.join = StepJoin(("uav", "deck", "guidance"), self._on_step)
+        self.join.ready = False
+        self.command_pub = self.create_publisher(ControlCommand, MPC_COMMAND.name, MPC_COMMAND.qos)
+        self.diagnostics_pub = self.create_publisher(MpcDiagnostics, MPC_DIAGNOSTICS.name, MPC_DIAGNOSTICS.qos)
+        self.create_subscription(UavState, UAV_STATE.name, lambda m: self.join.add("uav", m.step, m), UAV_STATE.qos)
+        self.create_subscription(DeckState, DECK_STATE.name, lambda m: self.join.add("deck", m.step, m),
+                                 DECK_STATE.qos)
+        self.create_subscription(GlideSlopeGuidance, GUIDANCE.name,
+                                 lambda m: self.join.add("guidance", m.step, m), GUIDANCE.qos)
+        subscribe_scenario(self, self._configure)
+
+    def _configure(self, scenario) -> None:
+        self.supervisor_config = supervisor_config(scenario)
+        self.carrier = scenario.carrier_model()
+        self.mpc = MpcController(UavModel(), self.carrier.heave, mpc_config(scenario, **self.params))
+        self.join.ready = True
+        self.join.flush()
+
+    def _on_step(self, step: int, msgs: dict) -> None:
+        uav, deck, guidance = msgs["uav"], msgs["deck"], msgs["guidance"]
+        if not (self.supervisor_config.uses_mpc and in_final_phase(guidance.time_to_go, self.supervisor_config)):
+            return
+        result = self.mpc.solve(mpc_input(uav_from_msg(uav), deck_from_msg(deck), self.carrier,
+                                          applied_from_msg(uav)))
+        if result.command is not None:
+            self.command_pub.publish(command_msg(uav.header, step, result.command, "mpc"))
+        self.diagnostics_pub.publish(diagnostics_msg(uav.header, step, result))
+
+
+def main(args=None) -> int:
+    return run_node(MpcNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

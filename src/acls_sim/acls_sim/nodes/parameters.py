@@ -1,0 +1,78 @@
+"""ROS parameters from `Setting` declarations: declared with defaults and ranges, checked, and announced.
+
+Every node declares its parameters through `declare_settings`, so a value from
+a `config/*.yaml` params file or the command line is checked against the same
+declaration as a scenario field, and a bad one stops the node with the
+parameter's name and its allowed range. Parameters are read once at start
+(they shape the run), so later sets are refused with that reason. The values
+are published as YAML on /acls/parameters so that the recorder stores them in
+the run's file.
+"""
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+import yaml
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from acls_sim.spec import REQUIRED, Setting, SpecError
+
+from .graph import PARAMETERS
+
+
+class ParameterError(ValueError):
+    """A node parameter outside its declaration; the message names the node, the parameter and the range."""
+
+
+def _descriptor(setting: Setting) -> ParameterDescriptor:
+    descriptor = ParameterDescriptor(description=f"{setting.doc} ({setting.allowed()})".strip(),
+                                     additional_constraints=setting.allowed())
+    if setting.kind is float and setting.minimum is not None and setting.maximum is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(setting.minimum),
+                                                              to_value=float(setting.maximum), step=0.0)]
+    elif setting.kind is int and setting.minimum is not None and setting.maximum is not None:
+        descriptor.integer_range = [IntegerRange(from_value=int(setting.minimum), to_value=int(setting.maximum),
+                                                 step=1)]
+    return descriptor
+
+
+def declare_settings(node: Node, settings: Iterable[Setting]) -> dict[str, Any]:
+    """Declare, read and check the node's parameters; ParameterError names the bad one."""
+    values = {}
+    for setting in settings:
+        default = setting.default if setting.default is not REQUIRED else None
+        if setting.kind is int and default is not None:
+            default = int(default)
+        try:
+            param = node.declare_parameter(setting.name, default, _descriptor(setting))
+        except Exception as error:   # rclpy's range and type exceptions carry no common base
+            raise ParameterError(f"{node.get_name()}: parameter {setting.name}: {error}; "
+                                 f"allowed: {setting.allowed()}") from None
+        value = param.value
+        if setting.kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        try:
+            values[setting.name] = setting.check(value)
+        except SpecError as error:
+            raise ParameterError(f"{node.get_name()}: parameter {error}") from None
+    names = {s.name for s in settings}
+
+    def refuse(params) -> SetParametersResult:
+        for p in params:
+            if p.name in names:
+                return SetParametersResult(successful=False,
+                                           reason=f"{p.name} is read at start; restart the node to change it")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(refuse)
+    return values
+
+
+def announce_parameters(node: Node, values: dict[str, Any]):
+    """Publish the node's checked parameters (latched) for the run's recording; returns the publisher."""
+    publisher = node.create_publisher(String, PARAMETERS.name, PARAMETERS.qos)
+    text = yaml.safe_dump({"node": node.get_fully_qualified_name(), "parameters": values}, sort_keys=True)
+    publisher.publish(String(data=text))
+    return publisher

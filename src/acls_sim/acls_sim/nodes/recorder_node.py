@@ -1,0 +1,224 @@
+"""The run recorder: every run topic into one MCAP file, deterministic in sim time.
+
+Subscribes raw (CDR bytes, no deserialisation) to every topic of
+`graph.RUN_TOPICS` with the topic's own QoS and hands the bytes to
+`acls_sim.recording.RunWriter`. The scenario and each node's parameters are
+also stored as metadata records (`scenario`, `parameters:<node>`), next to a
+`run` record. When the supervisor's /acls/touchdown result has arrived, the
+controllers' answers to states after the result's step are dropped at
+finish, so that repeated runs record the same messages however long the
+graph kept running after the end.
+
+The file is finished (summary, footer) on `destroy_node()`, and by `main` on
+Ctrl-C (SIGINT) and SIGTERM, so it is readable after either.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import rclpy
+import yaml
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+from acls_sim.recording import RunWriter, end_of_run_filter
+from acls_sim.spec import Setting
+
+from . import graph
+from .parameters import ParameterError, declare_settings
+
+RECORDER_SETTINGS = (
+    Setting("output", str, "run.mcap", doc="path of the .mcap file written (parent directory created)"),
+)
+DEFAULT_TIME_STEP = 0.02
+# the controllers' answers to the states: dropped after the run's last step
+CONTROLLER_TOPICS = (graph.GUIDANCE.name, graph.LQTI_COMMAND.name, graph.MPC_COMMAND.name,
+                     graph.MPC_DIAGNOSTICS.name, graph.COMMAND.name)
+# lock-step topics whose message for the end step must be in before the run counts as completely recorded
+END_TOPICS = (graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name, graph.COMMAND.name,
+              graph.SUPERVISOR_STATUS.name)
+_INFINITE_NS = 2**63 - 1        # RMW_DURATION_INFINITE: {sec: 9223372036, nsec: 854775807}
+
+
+def _policy_name(policy, enum) -> str:
+    return enum(policy).name.lower()
+
+
+def _duration(nanoseconds: int, indent: str) -> str:
+    if nanoseconds <= 0:          # unspecified: DDS offers "infinite" and the graph reports it so
+        nanoseconds = _INFINITE_NS
+    sec, nsec = divmod(int(nanoseconds), 1_000_000_000)
+    return f"\n{indent}  sec: {sec}\n{indent}  nsec: {nsec}"
+
+
+def offered_qos_profiles(*profiles: QoSProfile) -> str:
+    """The rosbag2 `offered_qos_profiles` YAML (storage format 9: policy names) of publisher profiles.
+
+    As the graph reports an offer (`get_publishers_info_by_topic`): unspecified
+    durations become infinite and system-default liveliness becomes automatic;
+    history and depth are the declared ones (the graph reports them unknown/0).
+    """
+    items = []
+    for qos in profiles:
+        liveliness = qos.liveliness
+        if LivelinessPolicy(liveliness) == LivelinessPolicy.SYSTEM_DEFAULT:
+            liveliness = LivelinessPolicy.AUTOMATIC
+        items.append(
+            f"- history: {_policy_name(qos.history, HistoryPolicy)}\n"
+            f"  depth: {int(qos.depth)}\n"
+            f"  reliability: {_policy_name(qos.reliability, ReliabilityPolicy)}\n"
+            f"  durability: {_policy_name(qos.durability, DurabilityPolicy)}\n"
+            f"  deadline:{_duration(qos.deadline.nanoseconds, '  ')}\n"
+            f"  lifespan:{_duration(qos.lifespan.nanoseconds, '  ')}\n"
+            f"  liveliness: {_policy_name(liveliness, LivelinessPolicy)}\n"
+            f"  liveliness_lease_duration:{_duration(qos.liveliness_lease_duration.nanoseconds, '  ')}\n"
+            f"  avoid_ros_namespace_conventions: {'true' if qos.avoid_ros_namespace_conventions else 'false'}")
+    return "\n".join(items)
+
+
+def run_topic_specs(topics=graph.RUN_TOPICS) -> list[tuple[str, str, str]]:
+    """(name, type_name, offered_qos_profiles YAML) of graph topics, as RunWriter takes them."""
+    return [(t.name, t.type_name, offered_qos_profiles(t.qos)) for t in topics]
+
+
+def _time_step(scenario_yaml: str | None) -> float:
+    if not scenario_yaml:
+        return DEFAULT_TIME_STEP
+    try:
+        data = yaml.safe_load(scenario_yaml)
+        value = float((data.get("simulation") or {}).get("time_step", DEFAULT_TIME_STEP))
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+        return DEFAULT_TIME_STEP
+    return value if value > 0 else DEFAULT_TIME_STEP
+
+
+class RecorderNode(Node):
+    """Records graph.RUN_TOPICS to the MCAP file named by parameter `output`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        self.settings = declare_settings(self, RECORDER_SETTINGS)
+        self.output = Path(self.settings["output"]).expanduser().resolve()
+        self._topics = {t.name: t for t in graph.RUN_TOPICS}
+        self.writer = RunWriter(self.output, run_topic_specs(graph.RUN_TOPICS))
+        self.scenario_yaml: str | None = None
+        self.result = None             # acls_msgs/TouchdownResult once it has arrived
+        # done (True) once the result and, on each END_TOPICS topic that carried messages, the message for
+        # the result's step have arrived; done (False) at finish if that never happened
+        self.completed = Future()
+        self._latest_ns: dict[str, int] = {}
+        try:
+            self._subscriptions = [
+                self.create_subscription(topic.msg_type, topic.name,
+                                         lambda data, name=topic.name: self._on_message(name, data),
+                                         topic.qos, raw=True)
+                for topic in graph.RUN_TOPICS]
+            self.get_logger().info(f"recording {len(self._subscriptions)} topics to {self.output}")
+        except BaseException:          # e.g. Ctrl-C while starting: main never gets the node to finish
+            self.writer.finish()
+            raise
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages per topic: received so far during the run; written to the file once finished."""
+        return dict(self.writer.counts if self.writer.finished else self.writer.added)
+
+    @property
+    def finished(self) -> bool:
+        return self.writer.finished
+
+    def _string(self, data: bytes) -> str:
+        return deserialize_message(data, graph.SCENARIO.msg_type).data
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self.writer.finished:
+            return
+        log_time = self.writer.add(topic, data)
+        if topic in END_TOPICS:
+            self._latest_ns[topic] = max(log_time, self._latest_ns.get(topic, log_time))
+        if topic == graph.SCENARIO.name:
+            self.scenario_yaml = self._string(data)
+            self.writer.add_metadata("scenario", {"yaml": self.scenario_yaml})
+            if self.result is not None:          # the end step's time depends on the scenario's time step
+                self.writer.end_step_filter = self._end_filter()
+        elif topic == graph.PARAMETERS.name:
+            text = self._string(data)
+            try:
+                node = str(yaml.safe_load(text).get("node", "unknown"))
+            except (yaml.YAMLError, AttributeError):
+                node = "unknown"
+                self.get_logger().warning(f"parameters message is not a YAML mapping: {text[:80]!r}")
+            self.writer.add_metadata(f"parameters:{node}", {"yaml": text})
+        elif topic == graph.TOUCHDOWN.name:
+            self.result = deserialize_message(data, graph.TOUCHDOWN.msg_type)
+            self.writer.end_step_filter = self._end_filter()
+            self.get_logger().info(f"run ended: {self.result.outcome_name} at step {self.result.step}")
+        if self.result is not None and not self.completed.done() and self._end_recorded():
+            self.completed.set_result(True)
+
+    def _end_recorded(self) -> bool:
+        time_step = _time_step(self.scenario_yaml)
+        end_ns = round(int(self.result.step) * time_step * 1e9) - round(time_step * 1e9) // 2
+        return all(latest >= end_ns for latest in self._latest_ns.values())
+
+    def _end_filter(self):
+        return end_of_run_filter(int(self.result.step), _time_step(self.scenario_yaml), CONTROLLER_TOPICS)
+
+    def finish(self) -> None:
+        """Write the rest, the metadata and the summary; close the file. Idempotent."""
+        if self.writer.finished:
+            return
+        run = {"recorder": "acls", "profile": "ros2", "format": "1",
+               "topics": ",".join(sorted(self._topics)),
+               "time_step": repr(_time_step(self.scenario_yaml)),
+               "scenario_received": str(self.scenario_yaml is not None).lower(),
+               "result_received": str(self.result is not None).lower()}
+        keep = None
+        if self.result is not None:
+            keep = self._end_filter()
+            run.update(outcome=self.result.outcome_name, end_step=str(int(self.result.step)),
+                       end_stamp_ns=str(keep.end_ns))
+        self.writer.add_metadata("run", run)
+        self.writer.finish(end_step_filter=keep)
+        if not self.completed.done():
+            self.completed.set_result(False)
+        total = sum(self.writer.counts.values())
+        dropped = sum(self.writer.dropped.values())
+        self.get_logger().info(f"wrote {total} messages to {self.output}"
+                               + (f" ({dropped} controller messages after the end step dropped)" if dropped else ""))
+
+    def destroy_node(self):
+        try:
+            self.finish()
+        finally:
+            super().destroy_node()
+
+
+def main(args=None):
+    # rclpy's own handlers: SIGINT raises KeyboardInterrupt, SIGTERM shuts the context down (spin then
+    # raises ExternalShutdownException); both wake the executor. A Python-level signal.signal(SIGTERM)
+    # handler would replace rclpy's and only run once something else woke the wait.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as error:
+        print(f"recorder: {error}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

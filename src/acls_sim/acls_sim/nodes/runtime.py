@@ -1,0 +1,134 @@
+"""What every node's process shares: sim-time stamps, joining messages of one step, the executor, and main().
+
+Nodes never ask the clock what step it is: each message carries its step and
+its sim-time stamp (t = step * Ts) and answers copy them forward, so the graph
+is deterministic whatever the scheduling.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from .parameters import ParameterError
+
+
+def step_duration_ns(time_step: float) -> int:
+    return int(round(time_step * 1e9))
+
+
+def stamp(step: int, step_ns: int) -> Time:
+    """Sim-time stamp of a step, exact in integer nanoseconds."""
+    ns = step * step_ns
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_ns(time: Time) -> int:
+    return time.sec * 1_000_000_000 + time.nanosec
+
+
+class StepJoin:
+    """Collects the messages of one step from several topics; calls back once a step is complete, in step order.
+
+    Steps older than the one completed are dropped (in real-time mode a step
+    may be overtaken; in lock-step mode none is).
+    """
+
+    def __init__(self, names: tuple[str, ...], on_complete: Callable[[int, dict], None]):
+        self.names = names
+        self.on_complete = on_complete
+        self.pending: dict[int, dict] = {}
+        self.ready = True
+        self.last_completed = -1
+
+    def add(self, name: str, step: int, msg) -> None:
+        if step <= self.last_completed:
+            return
+        self.pending.setdefault(step, {})[name] = msg
+        self.flush()
+
+    def flush(self) -> None:
+        if not self.ready:
+            return
+        for step in sorted(self.pending):
+            if len(self.pending[step]) < len(self.names):
+                continue
+            for older in [s for s in self.pending if s <= step]:
+                msgs = self.pending.pop(older)
+                if older == step:
+                    self.last_completed = step
+                    self.on_complete(step, msgs)
+
+
+def make_executor(context=None):
+    """EventsExecutor where this rclpy has it (Kilted), else the single-threaded executor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    except ImportError:
+        return SingleThreadedExecutor(context=context)
+
+
+def spin_until(executor, future, timeout_sec: float | None = None, context=None) -> bool:
+    """Spin until the future is done (None: until shutdown) or the timeout; True if it is done.
+
+    Spins in slices: rclpy's EventsExecutor busy-waits in spin() and in an
+    unbounded spin_until_future_complete and then misses SIGINT, while bounded
+    slices sleep and stay interruptible.
+    """
+    import time
+
+    from rclpy.task import Future
+
+    future = future if future is not None else Future()
+    deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+    while rclpy.ok(context=context) and not future.done():
+        remaining = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
+        if remaining <= 0:
+            break
+        executor.spin_until_future_complete(future, timeout_sec=remaining)
+    return future.done()
+
+
+def run_node(node_class, args=None) -> int:
+    """main() of a node process: init, construct (a bad parameter is an error naming it), spin, clean up."""
+    rclpy.init(args=args)    # rclpy's own handlers turn SIGINT and SIGTERM into a clean shutdown
+    node = None
+    code = 0
+    try:
+        node = node_class()
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until(executor, None)
+    except ParameterError as error:
+        print(f"error: {error}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def subscribe_scenario(node, on_scenario: Callable) -> None:
+    """Call on_scenario(Scenario) once, when the sim's latched scenario arrives."""
+    import yaml
+    from std_msgs.msg import String
+
+    from acls_sim.scenario import scenario_from_dict
+
+    from .graph import SCENARIO
+
+    state = {"done": False}
+
+    def receive(msg: String) -> None:
+        if not state["done"]:
+            state["done"] = True
+            on_scenario(scenario_from_dict(yaml.safe_load(msg.data), source=SCENARIO.name))
+
+    node.create_subscription(String, SCENARIO.name, receive, SCENARIO.qos)

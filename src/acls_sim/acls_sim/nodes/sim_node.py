@@ -1,0 +1,125 @@
+"""sim_node: owns time. Steps the plant and publishes /clock, the UAV state and the deck state.
+
+Lock-step mode (default): step k+1 is flown only when the supervisor's command
+answering step k has arrived, so the graph is deterministic and runs as fast
+as its nodes allow. Real-time mode: a wall timer steps the plant every Ts
+(divided by real_time_factor) with the latest command. The run stops when the
+supervisor publishes the run's result.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+from acls_msgs.msg import ControlCommand, DeckState, TouchdownResult, UavState
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String
+
+from acls_sim.plant import Plant
+from acls_sim.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, shipped_scenario
+from acls_sim.spec import Setting
+
+from .convert import deck_state_msg, uav_state_msg
+from .graph import CLOCK_TOPIC, COMMAND, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
+from .parameters import ParameterError, announce_parameters, declare_settings
+from .runtime import run_node, stamp, step_duration_ns
+
+SETTINGS = (
+    Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
+    Setting("controller", str, "scenario", choices=("scenario", *CONTROLLERS),
+            doc="controller to fly; 'scenario' keeps the scenario's"),
+    Setting("lock_step", bool, True, doc="advance only when the command answering the last state arrived"),
+    Setting("real_time_factor", float, 1.0, 0.01, 100.0, doc="speed of the real-time mode"),
+    Setting("min_subscribers", int, 1, 0, 100, doc="lock-step start waits for this many UAV-state subscribers"),
+)
+
+
+def resolve_scenario(reference: str) -> Scenario:
+    """A shipped scenario by name, or a scenario file by path."""
+    if reference.endswith((".yaml", ".yml")) or "/" in reference:
+        return load_scenario(Path(reference))
+    return shipped_scenario(reference)
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("sim_node", **kwargs)
+        params = declare_settings(self, SETTINGS)
+        try:
+            scenario = resolve_scenario(params["scenario"])
+            if params["controller"] != "scenario":
+                scenario = scenario.with_controller(params["controller"])
+        except ScenarioError as error:
+            raise ParameterError(f"{self.get_name()}: parameter scenario: {error}") from None
+        self.scenario = scenario
+        self.lock_step = params["lock_step"]
+        self.min_subscribers = params["min_subscribers"]
+        self.plant = Plant(scenario)
+        self.step_ns = step_duration_ns(scenario.simulation.time_step)
+        self.finished = False
+        self.latest_command: np.ndarray | None = None
+        self._parameters_pub = announce_parameters(self, params)
+
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC.name, CLOCK_TOPIC.qos)
+        self.uav_pub = self.create_publisher(UavState, UAV_STATE.name, UAV_STATE.qos)
+        self.deck_pub = self.create_publisher(DeckState, DECK_STATE.name, DECK_STATE.qos)
+        self.scenario_pub = self.create_publisher(String, SCENARIO.name, SCENARIO.qos)
+        self.scenario_pub.publish(String(data=yaml.safe_dump(scenario.to_dict(), sort_keys=False)))
+        self.command_sub = self.create_subscription(ControlCommand, COMMAND.name, self._on_command, COMMAND.qos)
+        self.create_subscription(TouchdownResult, TOUCHDOWN.name, self._on_result, TOUCHDOWN.qos)
+
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.lock_step:
+            self._start_timer = self.create_timer(0.005, self._try_start, clock=wall)
+        else:
+            period = scenario.simulation.time_step / params["real_time_factor"]
+            self._publish_state()
+            self._tick_timer = self.create_timer(period, self._tick, clock=wall)
+        self.get_logger().info(
+            f"scenario {scenario.name!r}, controller {scenario.controller.kind}, "
+            f"{'lock-step' if self.lock_step else 'real-time'}")
+
+    def _try_start(self) -> None:
+        """First state once the supervisor and the state's subscribers are matched (discovery waited for)."""
+        if (self.command_sub.get_publisher_count() >= 1
+                and self.uav_pub.get_subscription_count() >= self.min_subscribers):
+            self._start_timer.cancel()
+            self._publish_state()
+
+    def _publish_state(self) -> None:
+        t = stamp(self.plant.step, self.step_ns)
+        self.clock_pub.publish(ClockMsg(clock=t))
+        self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied))
+        self.deck_pub.publish(deck_state_msg(self.plant.step, t, self.plant.carrier, self.plant.deck))
+
+    def _on_command(self, msg: ControlCommand) -> None:
+        command = np.array([msg.throttle, msg.elevator])
+        if not self.lock_step:
+            self.latest_command = command
+            return
+        if self.finished or msg.step != self.plant.step:
+            return
+        self.plant.advance(command)
+        self._publish_state()
+
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        self.plant.advance(self.latest_command if self.latest_command is not None else self.plant.applied)
+        self._publish_state()
+
+    def _on_result(self, msg: TouchdownResult) -> None:
+        if not self.finished:
+            self.finished = True
+            self.get_logger().info(f"run ended at step {self.plant.step}: {msg.outcome_name} ({msg.reason})")
+
+
+def main(args=None) -> int:
+    return run_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

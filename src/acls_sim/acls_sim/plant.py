@@ -1,0 +1,33 @@
+"""The plant as one stepping object: UAV and carrier deck advanced together under the applied inputs.
+
+Used by the ROS-free runner and by the sim node alike, so that both fly the
+same plant: the command is held inside the absolute input limits (the
+actuators saturate), then both vehicles take one forward-Euler step.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .deck import Carrier, DeckState
+from .scenario import Scenario
+from .uav import UavModel, UavState, step_uav
+
+
+class Plant:
+    def __init__(self, scenario: Scenario, model: UavModel | None = None):
+        self.model = model or UavModel()
+        self.carrier: Carrier = scenario.carrier_model()
+        self.time_step = scenario.simulation.time_step
+        self.step = 0
+        self.uav: UavState = scenario.initial_uav()
+        self.deck: DeckState = scenario.initial_deck()
+        self.applied = self.model.trim.inputs.copy()   # inputs that produced the current state (trim at start)
+        self.previous: tuple[UavState, DeckState] | None = None
+
+    def advance(self, command: np.ndarray) -> None:
+        """Fly one step with the command (held inside the limits)."""
+        self.applied = self.model.limits.clip(np.asarray(command, dtype=float))
+        self.previous = (self.uav, self.deck)
+        self.uav = step_uav(self.model, self.uav, self.applied, self.time_step)
+        self.deck = self.carrier.step(self.deck, self.time_step)
+        self.step += 1

@@ -1,0 +1,9 @@
+# sim_node parameters (ROS 2 params file). Units: SI.
+sim_node:
+  ros__parameters:
+    use_sim_time: true
+    scenario: paper          # shipped scenario name, or path of a scenario YAML file
+    controller: scenario     # scenario | lqti | lqti+mpc ('scenario' keeps the scenario's choice)
+    lock_step: true          # step only when the command answering the last state has arrived
+    real_time_factor: 1.0    # real-time mode only: sim seconds per wall second, [0.01, 100]
+    min_subscribers: 1       # lock-step start waits for this many UAV-state subscribers (the launcher sets it)

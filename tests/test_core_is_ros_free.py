@@ -7,8 +7,11 @@ import sys
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parent.parent / "src"
+# Command-line entry points that start ROS on purpose (the graph's launcher and the bag replay); everything
+# else at the packages' top level is core (the nodes live in the nodes/ subpackages).
+ROS_ENTRY_POINTS = ("launcher", "replay")
 CORE_MODULES = [p for pkg in ("acls_sim", "acls_control") for p in sorted((SRC / pkg / pkg).glob("*.py"))
-                if p.stem not in ("launcher",)]
+                if p.stem not in ROS_ENTRY_POINTS]
 ROS = ("rclpy", "rosgraph_msgs", "std_msgs", "builtin_interfaces", "acls_msgs", "rosidl", "mcap_ros2")
 
 

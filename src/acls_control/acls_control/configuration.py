@@ -1,6 +1,8 @@
 """From a scenario's controller options to the controller cores' configurations (one mapping for runner and nodes)."""
 from __future__ import annotations
 
+import math
+
 from acls_sim.scenario import Scenario
 
 from .lqti import LqtiConfig
@@ -18,8 +20,14 @@ def mpc_config(scenario: Scenario, **overrides) -> MpcConfig:
 
 
 def supervisor_config(scenario: Scenario) -> SupervisorConfig:
-    c = scenario.controller
-    return SupervisorConfig(controller=c.kind, final_phase_time_to_go=c.final_phase_time_to_go)
+    c, w = scenario.controller, scenario.wave_off
+    return SupervisorConfig(
+        controller=c.kind, final_phase_time_to_go=c.final_phase_time_to_go, window_enabled=w.window_enabled,
+        window_start_time_to_go=w.window_start_time_to_go, window_end_time_to_go=w.window_end_time_to_go,
+        vertical_window=w.vertical_window, stale_wave_off_time=w.stale_wave_off_time,
+        max_mpc_failures=w.max_mpc_failures, wave_off_duration=w.wave_off_duration,
+        wave_off_pitch=math.radians(w.wave_off_pitch_deg),
+    )
 
 
 def lqti_config(scenario: Scenario, **overrides) -> LqtiConfig:

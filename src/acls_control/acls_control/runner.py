@@ -20,7 +20,7 @@ from .configuration import lqti_config, mpc_config, supervisor_config
 from .guidance import glide_slope_guidance
 from .lqti import LqtiController
 from .mpc import MpcController, MpcInput, MpcResult
-from .supervisor import Mode, Supervisor, Touchdown, detect_touchdown, in_final_phase
+from .supervisor import Mode, StepInputs, Supervisor, Touchdown, detect_touchdown, in_final_phase
 
 SERIES = (
     "time", "delta_speed", "delta_alpha", "delta_theta", "pitch_rate", "speed", "flight_path_angle",
@@ -35,9 +35,10 @@ class Flight:
 
     scenario: Scenario
     series: dict[str, np.ndarray]
-    touchdown: Touchdown | None
+    touchdown: Touchdown | None     # with outcome "wave_off": the pass over the deck, if it happened
     mode_switch_step: int | None
-    outcome: str
+    outcome: str                    # "touchdown", "wave_off" or "aborted"
+    reason: str = ""
     mpc_results: list[MpcResult] = field(default_factory=list)
 
     @property
@@ -64,7 +65,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
     gamma_r = scenario.controller.glide_slope
     lqti = LqtiController(model, lqti_config(scenario), dt)
     supervisor_cfg = supervisor_config(scenario)
-    supervisor = Supervisor(supervisor_cfg)
+    supervisor = Supervisor(supervisor_cfg, dt, model)
     if supervisor_cfg.uses_mpc and mpc is None:
         mpc = MpcController(model, carrier.heave, mpc_config(scenario))
 
@@ -84,8 +85,8 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
             result = mpc.solve(mpc_input(uav, deck, carrier, plant.applied))
             if keep_mpc_results:
                 results.append(result)
-        decision = supervisor.decide(k, guidance.time_to_go, lqti_command,
-                                     None if result is None else result.command)
+        decision = supervisor.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
+                                                None if result is None else result.command, uav.perturbation))
         if decision.mode is Mode.FINAL and switch_step is None:
             switch_step = decision.transition_step
         plant.advance(decision.command)
@@ -100,9 +101,12 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
 
         touchdown = detect_touchdown(k, dt, (uav.x, uav.altitude), (deck.x, deck.heave),
                                      (plant.uav.x, plant.uav.altitude), (plant.deck.x, plant.deck.heave))
+        if supervisor.mode is Mode.WAVE_OFF and (touchdown is not None or supervisor.ended):
+            outcome = "wave_off"       # climbed out; a pass over the deck keeps its clearance in `touchdown`
+            break
         if touchdown is not None:
             supervisor.touchdown(k + 1)
             outcome = "touchdown"
             break
     series = {name: np.asarray(values) for name, values in rows.items()}
-    return Flight(scenario, series, touchdown, switch_step, outcome, results)
+    return Flight(scenario, series, touchdown, switch_step, outcome, mpc_results=results, reason=supervisor.reason)

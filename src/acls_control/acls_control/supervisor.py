@@ -1,14 +1,22 @@
-"""Supervisor logic: which controller flies, when the final phase starts, and when the UAV touches down.
+"""Supervisor logic: which controller flies, when the final phase starts, when to wave off, and touchdown.
 
 The LQTI flies the approach; once the time to go is at or below the switch
 value the final phase starts and the MPC flies to the deck (for the
 "lqti+mpc" controller; "lqti" keeps the LQTI to the end). An MPC step that is
-not solved is flown by the LQTI for that step. Touchdown is the instant the
+not solved is flown by the LQTI for that step; too many in a row command a
+wave-off. Guarding as carrier landing systems do: a missing or stale command
+is replaced by a safe hold (trim: the steady 3 deg descent), and after
+`stale_wave_off_time` of sim time without a valid command the supervisor
+waves off; outside the vertical window between `window_start_time_to_go` and
+`window_end_time_to_go` it waves off. A wave-off is full throttle and a
+pitch-up hold, flown for `wave_off_duration` (or until the UAV passes the
+deck), and ends the run with a wave-off result. Touchdown is the instant the
 UAV reaches the touchdown point's x, found inside the step by interpolation.
 """
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +37,14 @@ class Mode(enum.IntEnum):
 class SupervisorConfig:
     controller: str = "lqti+mpc"           # "lqti" or "lqti+mpc"
     final_phase_time_to_go: float = 6.0    # s
+    window_enabled: bool = False           # wave off outside the vertical window
+    window_start_time_to_go: float = 12.5  # s, the window is checked from here ...
+    window_end_time_to_go: float = 1.5     # s, ... down to here (inside it the landing is committed)
+    vertical_window: float = 5.0           # m, allowed |glide-slope deviation| inside the window
+    stale_wave_off_time: float = 2.0       # s of sim time without a valid command before waving off
+    max_mpc_failures: int = 10             # consecutive unsolved MPC steps before waving off
+    wave_off_duration: float = 5.0         # s flown after the wave-off before the run ends
+    wave_off_pitch: float = math.radians(10.0)   # rad, pitch attitude held in the climb-out
 
     @property
     def uses_mpc(self) -> bool:
@@ -50,32 +66,94 @@ def in_final_phase(time_to_go: float, config: SupervisorConfig) -> bool:
     return time_to_go <= config.final_phase_time_to_go
 
 
+def wave_off_command(perturbation: np.ndarray, trim_theta: float, pitch: float,
+                     elevator_limits: tuple[float, float], trim_elevator: float) -> np.ndarray:
+    """Full throttle and a pitch-attitude hold (elevator trailing edge up is positive here: nose up)."""
+    theta = trim_theta + float(perturbation[2])
+    elevator = trim_elevator + 5.0 * (pitch - theta) - 1.5 * float(perturbation[3])
+    return np.array([1.0, min(max(elevator, elevator_limits[0]), elevator_limits[1])])
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """What the supervisor has for one step; None where a command is missing or was rejected."""
+
+    step: int
+    time: float                          # s, sim time of the step
+    time_to_go: float | None             # s (None: no guidance this step)
+    deviation: float | None              # m
+    lqti_command: np.ndarray | None
+    mpc_command: np.ndarray | None       # None: not solved, missing or not run
+    perturbation: np.ndarray             # UAV state, for the wave-off hold
+
+
 class Supervisor:
     """Mode machine over the control steps; `decide` once per step."""
 
-    def __init__(self, config: SupervisorConfig = SupervisorConfig()):
+    def __init__(self, config: SupervisorConfig = SupervisorConfig(), time_step: float = 0.02, model=None):
+        from acls_sim.uav import UavModel
+
         self.config = config
+        self.time_step = time_step
+        self.model = model or UavModel()
         self.mode = Mode.APPROACH
         self.reason = "start of the approach"
         self.transition_step = 0
         self.fallback_count = 0
+        self.consecutive_mpc_failures = 0
+        self.last_valid_time = 0.0
+        self.wave_off_time: float | None = None
+        self.ended: str | None = None      # outcome once the run is over ("wave_off")
 
-    def decide(self, step: int, time_to_go: float, lqti_command: np.ndarray,
-               mpc_command: np.ndarray | None) -> Decision:
-        """The command for this step from the controllers' commands (mpc_command None: not solved or not run)."""
-        if self.mode is Mode.APPROACH and in_final_phase(time_to_go, self.config):
-            self._transition(Mode.FINAL, step, f"time to go {time_to_go:.3f} s <= "
-                                               f"{self.config.final_phase_time_to_go:g} s")
-        command, controller = lqti_command, "lqti"
-        if self.mode is Mode.FINAL and self.config.uses_mpc:
-            if mpc_command is not None:
-                command, controller = mpc_command, "mpc"
+    def decide(self, inputs: StepInputs) -> Decision:
+        """The command for this step from the controllers' commands."""
+        c = self.config
+        if self.mode is Mode.WAVE_OFF:
+            if inputs.time - self.wave_off_time >= c.wave_off_duration - 1e-9:
+                self.ended = "wave_off"
+            return self._wave_off_decision(inputs)
+        if inputs.lqti_command is None or inputs.time_to_go is None:
+            stale = inputs.time - self.last_valid_time
+            if stale >= c.stale_wave_off_time - 1e-9:
+                self._wave_off(inputs, f"no valid command for {stale:.2f} s (limit {c.stale_wave_off_time:g} s)")
+                return self._wave_off_decision(inputs)
+            return Decision(self.mode, self.model.trim.inputs.copy(), "hold",
+                            f"holding trim: command missing or invalid for {stale:.2f} s", self.transition_step,
+                            self.fallback_count)
+        self.last_valid_time = inputs.time
+        t_go, deviation = inputs.time_to_go, inputs.deviation
+        if (c.window_enabled and c.window_end_time_to_go <= t_go <= c.window_start_time_to_go
+                and abs(deviation) > c.vertical_window):
+            self._wave_off(inputs, f"outside the vertical window: |d| {abs(deviation):.2f} m > {c.vertical_window:g} m "
+                                   f"at time to go {t_go:.2f} s")
+            return self._wave_off_decision(inputs)
+        if self.mode is Mode.APPROACH and in_final_phase(t_go, c):
+            self._transition(Mode.FINAL, inputs.step, f"time to go {t_go:.3f} s <= {c.final_phase_time_to_go:g} s")
+        command, controller = inputs.lqti_command, "lqti"
+        if self.mode is Mode.FINAL and c.uses_mpc:
+            if inputs.mpc_command is not None:
+                command, controller = inputs.mpc_command, "mpc"
+                self.consecutive_mpc_failures = 0
             else:
                 self.fallback_count += 1
+                self.consecutive_mpc_failures += 1
+                if self.consecutive_mpc_failures >= c.max_mpc_failures:
+                    self._wave_off(inputs, f"MPC not solved for {self.consecutive_mpc_failures} steps in a row")
+                    return self._wave_off_decision(inputs)
         return Decision(self.mode, command, controller, self.reason, self.transition_step, self.fallback_count)
 
     def touchdown(self, step: int) -> None:
         self._transition(Mode.TOUCHDOWN, step, "UAV reached the touchdown point")
+
+    def _wave_off(self, inputs: StepInputs, reason: str) -> None:
+        self._transition(Mode.WAVE_OFF, inputs.step, "wave-off: " + reason)
+        self.wave_off_time = inputs.time
+
+    def _wave_off_decision(self, inputs: StepInputs) -> Decision:
+        m = self.model
+        command = wave_off_command(inputs.perturbation, m.trim.theta, self.config.wave_off_pitch,
+                                   (m.limits.elevator_min, m.limits.elevator_max), m.trim.elevator)
+        return Decision(self.mode, command, "wave_off", self.reason, self.transition_step, self.fallback_count)
 
     def _transition(self, mode: Mode, step: int, reason: str) -> None:
         self.mode, self.reason, self.transition_step = mode, reason, step

@@ -1,5 +1,7 @@
-# supervisor_node parameters (ROS 2 params file). The switch time to go and the controller come from
-# the scenario.
+# supervisor_node parameters (ROS 2 params file). The switch time to go, the controller and the
+# wave-off limits come from the scenario (controller and wave_off sections).
 supervisor_node:
   ros__parameters:
     use_sim_time: true
+    answer_timeout: 0.5      # s of WALL time to wait for a step's answers before taking them as missing
+                             # (in lock-step, sim time stands still while the graph waits)

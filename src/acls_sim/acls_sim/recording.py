@@ -487,3 +487,101 @@ def _deserialize(typestore, data: bytes, type_name: str):
     decode = msgdef.deserialize_cdr_le if data[1] & 1 else msgdef.deserialize_cdr_be
     message, _ = decode(memoryview(data)[4:], 0, msgdef.cls, typestore)
     return message
+
+
+# --------------------------------------------------------------------------------------------- recovery
+
+def recover(src: str | os.PathLike, dst: str | os.PathLike) -> int:
+    """Rewrite what is readable of a run file (e.g. a truncated one) as a valid, finished MCAP file.
+
+    Reads `src` with the stream reader (no summary needed): the header, schemas, channels,
+    messages (log/publish times and sequence numbers kept) and metadata records up to the
+    first damaged record; a chunk cut short is lost as a whole. Writes them to `dst` in the
+    recorder's layout (ros2 profile, the same library, zstd chunks of DEFAULT_CHUNK_SIZE,
+    messages in file order, then the metadata records by name) plus a `recovered` metadata
+    record (source, whether it was complete, why not, messages written). `dst` may be `src`
+    (written to a temporary file, then renamed). Returns the number of messages written.
+
+    RunFileError when `src` is not an MCAP file, not ros2-profile, or holds no
+    /acls/uav_state channel (nothing of a run is recoverable).
+    """
+    from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
+
+    src, dst = Path(src), Path(dst)
+    try:
+        with open(src, "rb") as stream:
+            head = stream.read(len(MCAP_MAGIC))
+    except OSError as error:
+        raise RunFileError(f"{src}: cannot read run file ({error.strerror})") from None
+    if head != MCAP_MAGIC:
+        raise RunFileError(f"{src}: not an MCAP file (starts with {head[:8]!r}, expected the MCAP magic)")
+
+    header = None
+    schemas: dict[int, Any] = {}
+    channels: dict[int, Any] = {}
+    messages: list = []
+    metadata: dict[str, dict[str, str]] = {}
+    footer = False
+    problem = ""
+    with open(src, "rb") as stream:
+        try:
+            for record in StreamReader(stream, validate_crcs=False).records:
+                if isinstance(record, Header):
+                    _check_profile(src, record)
+                    header = record
+                elif isinstance(record, Schema):
+                    schemas.setdefault(record.id, record)
+                elif isinstance(record, Channel):
+                    channels.setdefault(record.id, record)
+                elif isinstance(record, Message):
+                    if record.channel_id in channels:
+                        messages.append(record)
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Footer):
+                    footer = True
+        except RunFileError:
+            raise
+        except Exception as error:
+            problem = f"truncated after {len(messages)} messages ({type(error).__name__}: {error})"
+    if header is None:
+        raise RunFileError(f"{src}: no readable MCAP header: nothing to recover")
+    if RUN_MARKER_TOPIC not in {c.topic for c in channels.values()}:
+        found = ", ".join(sorted(c.topic for c in channels.values())) or "none"
+        raise RunFileError(f"{src}: not an acls run recording: no {RUN_MARKER_TOPIC} channel (channels: {found})")
+    if not footer and not problem:
+        problem = "no footer"
+
+    tmp = dst.with_name(f".{dst.name}.recovering")
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with open(tmp, "wb") as out:
+            writer = Writer(out, chunk_size=DEFAULT_CHUNK_SIZE, compression=CompressionType.ZSTD)
+            writer.start(profile=header.profile, library=header.library)
+            schema_ids = {old: writer.register_schema(name=s.name, encoding=s.encoding, data=s.data)
+                          for old, s in sorted(schemas.items())}
+            channel_ids = {}
+            for old, c in sorted(channels.items()):
+                if c.schema_id not in schema_ids:     # its schema was lost: the channel's messages cannot be read
+                    continue
+                channel_ids[old] = writer.register_channel(
+                    topic=c.topic, message_encoding=c.message_encoding, schema_id=schema_ids[c.schema_id],
+                    metadata=dict(c.metadata))
+            written = 0
+            for m in messages:
+                if m.channel_id in channel_ids:
+                    writer.add_message(channel_id=channel_ids[m.channel_id], log_time=m.log_time, data=m.data,
+                                       publish_time=m.publish_time, sequence=m.sequence)
+                    written += 1
+            writer.flush()                   # the last chunk, so that the metadata follows all messages
+            metadata["recovered"] = {"source": str(src), "source_complete": str(footer and not problem).lower(),
+                                     "problem": problem, "messages": str(written)}
+            for name in sorted(metadata):
+                writer.add_metadata(name, metadata[name])
+            writer.finish()
+        os.replace(tmp, dst)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return written

@@ -54,11 +54,23 @@ CONTROLLER_SETTINGS = (
     Setting("mpc_shrinking_horizon", bool, True, doc="end the horizon at the predicted touchdown"),
     Setting("mpc_throttle_min", float, 0.7, 0.0, 1.0, doc="throttle floor in the final phase"),
 )
+WAVE_OFF_SETTINGS = (
+    Setting("window_enabled", bool, False, doc="wave off outside the vertical window (off for the paper runs)"),
+    Setting("window_start_time_to_go", float, 12.5, 0.0, 60.0, unit="s", doc="window checked from this t_go"),
+    Setting("window_end_time_to_go", float, 1.5, 0.0, 60.0, unit="s", doc="... down to this t_go (then committed)"),
+    Setting("vertical_window", float, 5.0, 0.01, 100.0, unit="m", doc="allowed |glide-slope deviation|"),
+    Setting("stale_wave_off_time", float, 2.0, 0.02, 60.0, unit="s", doc="wave off after this long without a "
+                                                                             "valid command (sim time)"),
+    Setting("max_mpc_failures", int, 10, 1, 100000, doc="consecutive unsolved MPC steps before waving off"),
+    Setting("wave_off_duration", float, 5.0, 0.0, 120.0, unit="s", doc="climb-out flown before the run ends"),
+    Setting("wave_off_pitch_deg", float, 10.0, 0.0, 30.0, unit="deg", doc="pitch held in the climb-out"),
+)
 SECTIONS = {
     "uav": UAV_SETTINGS,
     "carrier": CARRIER_SETTINGS,
     "simulation": SIMULATION_SETTINGS,
     "controller": CONTROLLER_SETTINGS,
+    "wave_off": WAVE_OFF_SETTINGS,
 }
 
 
@@ -122,12 +134,27 @@ class ControllerOptions:
 
 
 @dataclass(frozen=True)
+class WaveOffOptions:
+    """When the supervisor abandons the approach (field practice: ../shared/field-practice.md)."""
+
+    window_enabled: bool = False
+    window_start_time_to_go: float = 12.5
+    window_end_time_to_go: float = 1.5
+    vertical_window: float = 5.0
+    stale_wave_off_time: float = 2.0
+    max_mpc_failures: int = 10
+    wave_off_duration: float = 5.0
+    wave_off_pitch_deg: float = 10.0
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     uav: UavInitial
     carrier: CarrierSpec
     simulation: SimulationSpec = SimulationSpec()
     controller: ControllerOptions = ControllerOptions()
+    wave_off: WaveOffOptions = WaveOffOptions()
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -152,7 +179,8 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The scenario in its file form, so that `scenario_from_dict` gives it back exactly."""
         return {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
-                "simulation": asdict(self.simulation), "controller": asdict(self.controller)}
+                "simulation": asdict(self.simulation), "controller": asdict(self.controller),
+                "wave_off": asdict(self.wave_off)}
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
@@ -177,6 +205,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         carrier=CarrierSpec(**sections["carrier"]),
         simulation=SimulationSpec(**sections["simulation"]),
         controller=ControllerOptions(**sections["controller"]),
+        wave_off=WaveOffOptions(**sections["wave_off"]),
     )
 
 

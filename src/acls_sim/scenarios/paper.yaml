@@ -26,3 +26,12 @@ controller:
   mpc_terminal_weight: 10.0  # p_d
   mpc_shrinking_horizon: true  # horizon ends at the predicted touchdown once it is inside Te
   mpc_throttle_min: 0.7  # throttle floor in the final phase (bolter margin)
+wave_off:
+  window_enabled: false          # off for the paper runs, so that Table 2 stays comparable
+  window_start_time_to_go: 12.5  # s
+  window_end_time_to_go: 1.5     # s (inside it the landing is committed)
+  vertical_window: 5.0           # m, allowed |glide-slope deviation| inside the window
+  stale_wave_off_time: 2.0       # s of sim time without a valid command before waving off
+  max_mpc_failures: 10           # consecutive unsolved MPC steps before waving off
+  wave_off_duration: 5.0         # s of climb-out flown before the run ends
+  wave_off_pitch_deg: 10.0       # deg, pitch attitude held in the climb-out

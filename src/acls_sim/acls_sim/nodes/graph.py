@@ -1,10 +1,14 @@
 """The node graph's wiring: every topic's name, message type and QoS, in one place.
 
 Lock-step topics carry one message per simulation step and must never lose
-one (the sim waits for the command answering each step), so they are
-RELIABLE; they are also TRANSIENT_LOCAL with a short history, so that a
-subscriber matched a moment after the first step still receives it instead
-of stalling the graph. One-shot data (the scenario, each node's parameters,
+one (the sim waits for the command answering each step, and the recorder must
+see every step), so they are RELIABLE with a deep history: a RELIABLE writer
+with KEEP_LAST drops samples a slow reader has not acknowledged once its
+history is full, and the recorder (writing MCAP in Python) lags the
+controllers by hundreds of steps at full lock-step speed; HISTORY_DEPTH covers
+a whole landing while keeping memory bounded in long real-time runs. They are
+also TRANSIENT_LOCAL, so that a subscriber matched a moment after the first
+step still receives it instead of stalling the graph. One-shot data (the scenario, each node's parameters,
 the run's result) are RELIABLE + TRANSIENT_LOCAL, depth 1 per writer: late
 joiners such as a recorder or `ros2 topic echo` get them. `/clock` is
 published RELIABLE so that a recorder sees every tick; the nodes' own
@@ -17,13 +21,14 @@ from dataclasses import dataclass
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-LOCK_STEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+HISTORY_DEPTH = 5000     # steps (100 s at 50 Hz)
+LOCK_STEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_MANY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any, Iterable
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import String
 
@@ -29,9 +29,10 @@ class ParameterError(ValueError):
 def _descriptor(setting: Setting) -> ParameterDescriptor:
     descriptor = ParameterDescriptor(description=f"{setting.doc} ({setting.allowed()})".strip(),
                                      additional_constraints=setting.allowed())
-    if setting.kind is float and setting.minimum is not None and setting.maximum is not None:
-        descriptor.floating_point_range = [FloatingPointRange(from_value=float(setting.minimum),
-                                                              to_value=float(setting.maximum), step=0.0)]
+    if setting.kind is float:
+        # A float written as 10 in a params file arrives as an integer: accept both types and leave the
+        # type and range check to Setting.check (rclpy's float range would refuse the integer).
+        descriptor.dynamic_typing = True
     elif setting.kind is int and setting.minimum is not None and setting.maximum is not None:
         descriptor.integer_range = [IntegerRange(from_value=int(setting.minimum), to_value=int(setting.maximum),
                                                  step=1)]

@@ -6,6 +6,7 @@ is deterministic whatever the scheduling.
 """
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
@@ -64,12 +65,17 @@ class StepJoin:
 
 
 def make_executor(context=None):
-    """EventsExecutor where this rclpy has it (Kilted), else the single-threaded executor."""
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    except ImportError:
-        return SingleThreadedExecutor(context=context)
+    """EventsExecutor where this rclpy has it (Kilted), else the single-threaded executor.
+
+    ACLS_EXECUTOR=single forces the single-threaded executor (as on Jazzy).
+    """
+    if os.environ.get("ACLS_EXECUTOR", "events") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor(context=context)
+        except ImportError:
+            pass
+    return SingleThreadedExecutor(context=context)
 
 
 def spin_until(executor, future, timeout_sec: float | None = None, context=None) -> bool:
@@ -132,3 +138,19 @@ def subscribe_scenario(node, on_scenario: Callable) -> None:
             on_scenario(scenario_from_dict(yaml.safe_load(msg.data), source=SCENARIO.name))
 
     node.create_subscription(String, SCENARIO.name, receive, SCENARIO.qos)
+
+
+def guarded(node, check: Callable, callback: Callable, label: str) -> Callable:
+    """A subscription callback that rejects what `check` finds wrong: counted in node.rejected, logged, dropped."""
+    counts = node.__dict__.setdefault("rejected", {})
+
+    def receive(msg) -> None:
+        problem = check(msg)
+        if problem is not None:
+            counts[label] = counts.get(label, 0) + 1
+            node.get_logger().warning(f"rejected {label} of step {getattr(msg, 'step', '?')}: {problem} "
+                                      f"({counts[label]} rejected so far)")
+            return
+        callback(msg)
+
+    return receive

@@ -1,0 +1,59 @@
+"""Physical plausibility of what crosses the graph: a state or command that is not finite or out of range.
+
+Each check returns None when the values are fine, or a reason naming the
+first bad field. A node rejects (drops, counts and logs) what fails, so no
+NaN or absurd value is ever flown; the supervisor's hold and wave-off logic
+then treats it as missing.
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+# (low, high) per field; SI units, radians. Generous: they catch corruption, not bad flying.
+UAV_STATE_RANGES = {
+    "delta_speed": (-50.0, 100.0), "delta_alpha": (-0.6, 0.6), "delta_theta": (-1.2, 1.2),
+    "pitch_rate": (-3.0, 3.0), "speed": (1.0, 150.0), "x": (-1e6, 1e6), "altitude": (-100.0, 10000.0),
+    "throttle": (0.0, 1.0), "elevator": (math.radians(-20.0), math.radians(20.0)),
+}
+DECK_STATE_RANGES = {
+    "x": (-1e6, 1e6), "heave": (-50.0, 50.0), "heave_state_w": (-50.0, 50.0), "heave_rate": (-50.0, 50.0),
+    "ship_speed": (0.0, 40.0),
+}
+COMMAND_RANGES = {"throttle": (0.0, 1.0), "elevator": (math.radians(-20.0), math.radians(20.0))}
+GUIDANCE_FIELDS = ("deviation", "range", "line_of_sight_angle", "horizontal_range", "height_above_deck")
+
+
+def range_problem(values: Mapping[str, float], ranges: Mapping[str, tuple[float, float]]) -> str | None:
+    for name, (low, high) in ranges.items():
+        value = values[name]
+        if not math.isfinite(value):
+            return f"{name} is {value}"
+        if not low - 1e-9 <= value <= high + 1e-9:
+            return f"{name} = {value:g} outside [{low:g}, {high:g}]"
+    return None
+
+
+def fields(msg, names) -> dict[str, float]:
+    return {name: getattr(msg, name) for name in names}
+
+
+def uav_state_problem(msg) -> str | None:
+    return range_problem(fields(msg, UAV_STATE_RANGES), UAV_STATE_RANGES)
+
+
+def deck_state_problem(msg) -> str | None:
+    return range_problem(fields(msg, DECK_STATE_RANGES), DECK_STATE_RANGES)
+
+
+def command_problem(msg) -> str | None:
+    return range_problem(fields(msg, COMMAND_RANGES), COMMAND_RANGES)
+
+
+def guidance_problem(msg) -> str | None:
+    for name in GUIDANCE_FIELDS:
+        if not math.isfinite(getattr(msg, name)):
+            return f"{name} is {getattr(msg, name)}"
+    if math.isnan(msg.time_to_go):
+        return "time_to_go is nan"
+    return None

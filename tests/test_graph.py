@@ -1,0 +1,103 @@
+"""The node graph: it lands the paper scenario, exactly as the ROS-free runner does, in one process and across
+processes, and its MCAP recording holds every topic with the touchdown that was printed."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from acls_control.launcher import run_landing
+from acls_control.runner import fly
+from acls_sim.nodes.graph import RUN_TOPICS
+
+DOMAIN = 100 + (os.getpid() % 10) * 2
+
+
+@pytest.fixture(scope="module")
+def graph_runs(tmp_path_factory):
+    runs = {}
+    for k, kind in enumerate(("lqti", "lqti+mpc")):
+        runs[kind] = run_landing("paper", kind, single_process=True, runs_dir=tmp_path_factory.mktemp("runs"),
+                                 timeout=120, domain_id=DOMAIN + k)
+    return runs
+
+
+@pytest.mark.parametrize("kind", ["lqti", "lqti+mpc"])
+def test_graph_in_one_process_lands_exactly_as_the_runner(graph_runs, paper, kind):
+    graph = graph_runs[kind].result
+    core = fly(paper.with_controller(kind))
+    assert graph["outcome"] == "touchdown"
+    # Bit-identical: the nodes call the same cores on the same float64 values.
+    assert graph["vertical_error"] == core.touchdown.vertical_error
+    assert graph["time"] == core.touchdown.time
+    assert graph["x"] == core.touchdown.x
+    assert graph["sink_rate_relative"] == core.touchdown.sink_rate_relative
+    assert graph["mode_switch_step"] == core.mode_switch_step
+    assert graph["step"] == core.touchdown.step
+
+
+def test_paper_landing_through_the_graph_meets_the_deck(graph_runs):
+    assert abs(graph_runs["lqti+mpc"].result["vertical_error"]) < 0.01
+    assert abs(graph_runs["lqti"].result["vertical_error"]) > 1.0
+
+
+def test_each_run_gets_a_directory_of_its_own(graph_runs):
+    dirs = {run.run_dir for run in graph_runs.values()}
+    assert len(dirs) == 2 and all(d.is_dir() for d in dirs)
+    assert all(run.mcap.is_file() for run in graph_runs.values())
+
+
+def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 5))
+    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--runs-dir", str(tmp_path), "--json",
+                           "--timeout", "120"], capture_output=True, text=True, env=env, timeout=180)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    lines = proc.stdout.strip().splitlines()
+    printed = json.loads(lines[-1])
+    assert "one process per node" in proc.stdout
+    summary = next(line for line in lines if line.startswith("touchdown"))
+    assert f"vertical error {printed['result']['vertical_error']:+.4f} m" in summary
+    mcap = printed["mcap"]
+    assert os.path.isfile(mcap) and f"recording: {mcap}" in proc.stdout
+
+    with AnyReader([__import__("pathlib").Path(mcap)]) as reader:
+        topics = {c.topic: c for c in reader.connections}
+        assert set(topics) == {t.name for t in RUN_TOPICS}
+        for topic in RUN_TOPICS:
+            assert topics[topic.name].msgtype == topic.type_name
+            assert topics[topic.name].ext.offered_qos_profiles
+        counts = {name: 0 for name in topics}
+        results = []
+        for connection, timestamp, raw in reader.messages():
+            counts[connection.topic] += 1
+            if connection.topic == "/acls/touchdown":
+                results.append(reader.deserialize(raw, connection.msgtype))
+            elif connection.topic == "/acls/mpc/diagnostics" and counts[connection.topic] == 1:
+                diagnostics = reader.deserialize(raw, connection.msgtype)
+                assert diagnostics.solved and len(diagnostics.predicted_altitude) == 11
+    assert all(n > 0 for n in counts.values()), counts
+    assert counts["/acls/uav_state"] == printed["result"]["step"] + 2          # steps 0..touchdown step + 1
+    assert len(results) == 1
+    result = results[0]
+    assert result.outcome_name == "touchdown"
+    assert result.vertical_error == printed["result"]["vertical_error"]
+    assert result.time == printed["result"]["time"]
+    assert abs(result.vertical_error) < 0.01
+
+
+def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nuav: {x: 1000.0, altitude: 80.0}\n"
+                   "carrier: {heave: 5.0, heave_rate: 2.0, ship_speed: 99.0}\n")
+    runs = tmp_path / "runs"
+    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--scenario", str(bad), "--runs-dir",
+                           str(runs)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "carrier.ship_speed: got 99.0; allowed: a float in [0, 40] m/s" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not runs.exists()

@@ -592,8 +592,12 @@ def test_sim_node_steps_the_plant_in_lock_step_and_stops_at_the_result(ros, pape
     reference.advance(np.array([0.61, math.radians(8.0)]))
     check_step(1)
     probe.publish(graph.COMMAND, command(0, 0.0, 0.0))           # stale: ignored
-    probe.publish(graph.COMMAND, command(1, 1.4, math.radians(-30.0)))   # outside the limits: held inside
-    reference.advance(np.array([1.4, math.radians(-30.0)]))
+    probe.publish(graph.COMMAND, command(1, 1.4, math.radians(-30.0)))   # outside the limits: rejected, never flown
+    probe.publish(graph.COMMAND, command(1, math.nan, 0.0))              # not finite: rejected
+    ros.spin_until(lambda: sum(sim.rejected.values()) == 2, what="the sim rejecting two bad commands")
+    assert sim.plant.step == 1
+    probe.publish(graph.COMMAND, command(1, 1.0, math.radians(-20.0)))
+    reference.advance(np.array([1.0, math.radians(-20.0)]))
     uav2 = check_step(2)
     assert (uav2.throttle, uav2.elevator) == (1.0, math.radians(-20.0))
     assert probe.steps(graph.UAV_STATE) == probe.steps(graph.DECK_STATE) == [0, 1, 2]

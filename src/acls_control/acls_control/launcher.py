@@ -75,14 +75,40 @@ class LaunchError(RuntimeError):
     """The graph could not fly the run (a node failed to start or died, or the run timed out)."""
 
 
+CONFIG_DIR: Path | None = None     # --config-dir: the user's params files instead of the shipped ones
+
+
 def config_path(spec: NodeSpec) -> Path:
+    if CONFIG_DIR is not None:
+        return CONFIG_DIR / spec.config
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory(spec.package)) / "config" / spec.config
 
 
 def config_parameters(spec: NodeSpec) -> dict:
-    data = yaml.safe_load(config_path(spec).read_text()) or {}
-    return dict((data.get(spec.name) or {}).get("ros__parameters") or {})
+    """The node's parameters from its params file, checked against its declarations before anything starts."""
+    import importlib
+
+    from acls_sim.spec import SpecError
+
+    path = config_path(spec)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as error:
+        raise LaunchError(f"{path}: cannot read params file ({error})") from None
+    params = dict((data.get(spec.name) or {}).get("ros__parameters") or {})
+    settings = {s.name: s for s in importlib.import_module(spec.module).SETTINGS}
+    for key, value in params.items():
+        if key == "use_sim_time":
+            continue
+        if key not in settings:
+            raise LaunchError(f"{path}: {spec.name}.{key}: unknown parameter; allowed: "
+                              + ", ".join(sorted([*settings, "use_sim_time"])))
+        try:
+            params[key] = settings[key].check(value, prefix=f"{spec.name}.")
+        except SpecError as error:
+            raise LaunchError(f"{path}: {error}") from None
+    return params
 
 
 def new_run_dir(runs_dir: Path, scenario: Scenario) -> Path:
@@ -156,9 +182,11 @@ def run_landing(scenario_ref: str = "paper", controller: str = "scenario", singl
         scenario = scenario.with_controller(controller)
     if scenario_ref.endswith((".yaml", ".yml")) or "/" in scenario_ref:
         scenario_ref = str(Path(scenario_ref).resolve())
+    specs = graph_nodes(scenario, record)
+    for spec in specs:
+        config_parameters(spec)        # a bad params file stops here, before anything is started
     run_dir = new_run_dir(Path(runs_dir), scenario)
     mcap = run_dir / "run.mcap" if record else None
-    specs = graph_nodes(scenario, record)
     uav_subscribers = len(specs) - 1          # every node but the sim subscribes to the UAV state
     overrides = {spec.name: node_overrides(spec, scenario_ref, scenario.controller.kind, lock_step,
                                            real_time_factor, uav_subscribers, mcap) for spec in specs}
@@ -184,6 +212,8 @@ def _run_single_process(scenario, specs, overrides, run_dir, mcap, timeout, doma
     try:
         for spec in specs:
             params = {**config_parameters(spec), **overrides[spec.name], "use_sim_time": True}
+            if spec is RECORDER:
+                params["exit_when_complete"] = False    # it would shut down the context every node shares
             node_class = getattr(importlib.import_module(spec.module), spec.class_name)
             nodes[spec.name] = node_class(context=context,
                                           parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
@@ -262,17 +292,25 @@ def _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id
                     [_executable(spec), *_ros_args(spec, overrides[spec.name])], env=env, stdout=log,
                     stderr=subprocess.STDOUT, start_new_session=True)
         deadline = start + timeout
+        lost: set[str] = set()
         while not result_future.done():
             spin_until(executor, result_future, 0.2, context)
             for name, process in processes.items():
-                if process.poll() is not None and not result_future.done():
-                    raise LaunchError(f"{name} exited with code {process.returncode} before the run ended:\n"
-                                      + _tail(logs[name]))
+                if process.poll() is None or result_future.done() or name in lost:
+                    continue
+                if name == RECORDER.name:
+                    # The flight goes on without its recording; what was written can be recovered.
+                    lost.add(name)
+                    print(f"warning: the recorder exited with code {process.returncode} during the run; "
+                          f"recover what it wrote with: python -m acls_sim.recover {mcap}", file=sys.stderr)
+                    continue
+                raise LaunchError(f"{name} exited with code {process.returncode} before the run ended:\n"
+                                  + _tail(logs[name]))
             if time.perf_counter() > deadline:
                 raise LaunchError(f"no result within {timeout:g} s")
         end = time.perf_counter()
         flight_start = first_step[0] if first_step else start
-        if RECORDER.name in processes:
+        if RECORDER.name in processes and RECORDER.name not in lost:
             try:
                 processes[RECORDER.name].wait(timeout=15.0)
             except subprocess.TimeoutExpired:
@@ -320,7 +358,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-record", action="store_true", help="do not record the run to MCAP")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall seconds to wait for the result")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON line as well")
+    parser.add_argument("--config-dir", type=Path, help="directory of params files (sim.yaml, lqti.yaml, ...) to "
+                                                        "use instead of the shipped ones")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    global CONFIG_DIR
+    CONFIG_DIR = args.config_dir
     try:
         run = run_landing(args.scenario, args.controller, args.single_process, not args.real_time,
                           args.real_time_factor, args.runs_dir, not args.no_record, args.timeout)
@@ -330,6 +372,10 @@ def main(argv: list[str] | None = None) -> int:
     except LaunchError as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        # Every node has been sent SIGINT and waited for; the recorder finished its file on the way out.
+        print("interrupted: all nodes stopped, the recording is finished and readable", file=sys.stderr)
+        return 130
     print(summary(run))
     if args.json:
         print(json.dumps({"result": run.result, "mcap": str(run.mcap) if run.mcap else None,

@@ -1,4 +1,7 @@
-"""guidance_node: the glide-slope deviation, range, line of sight and time to go from the UAV and deck states."""
+"""guidance_node: the glide-slope deviation, range, line of sight and time to go from the UAV and deck states.
+
+States that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
+"""
 from __future__ import annotations
 
 from acls_msgs.msg import DeckState, GlideSlopeGuidance, UavState
@@ -7,7 +10,8 @@ from rclpy.node import Node
 from acls_control.guidance import glide_slope_guidance
 from acls_sim.nodes.graph import DECK_STATE, GUIDANCE, UAV_STATE
 from acls_sim.nodes.parameters import announce_parameters, declare_settings
-from acls_sim.nodes.runtime import StepJoin, run_node, subscribe_scenario
+from acls_sim.nodes.runtime import StepJoin, guarded, run_node, subscribe_scenario
+from acls_sim.validation import deck_state_problem, uav_state_problem
 
 from .convert import guidance_msg
 
@@ -22,9 +26,10 @@ class GuidanceNode(Node):
         self.join = StepJoin(("uav", "deck"), self._on_step)
         self.join.ready = False
         self.pub = self.create_publisher(GlideSlopeGuidance, GUIDANCE.name, GUIDANCE.qos)
-        self.create_subscription(UavState, UAV_STATE.name, lambda m: self.join.add("uav", m.step, m), UAV_STATE.qos)
-        self.create_subscription(DeckState, DECK_STATE.name, lambda m: self.join.add("deck", m.step, m),
-                                 DECK_STATE.qos)
+        self.create_subscription(UavState, UAV_STATE.name, guarded(self, uav_state_problem, lambda m: self.join.add(
+            "uav", m.step, m), UAV_STATE.name), UAV_STATE.qos)
+        self.create_subscription(DeckState, DECK_STATE.name, guarded(self, deck_state_problem, lambda m: self.join.add(
+            "deck", m.step, m), DECK_STATE.name), DECK_STATE.qos)
         subscribe_scenario(self, self._configure)
 
     def _configure(self, scenario) -> None:

@@ -1,4 +1,7 @@
-"""lqti_node: the LQ tracker with integral flying the glide slope; one command per step, always."""
+"""lqti_node: the LQ tracker with integral flying the glide slope; one command per step.
+
+Inputs that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
+"""
 from __future__ import annotations
 
 from acls_msgs.msg import ControlCommand, GlideSlopeGuidance, UavState
@@ -8,7 +11,8 @@ from acls_control.lqti import LqtiConfig, LqtiController
 from acls_sim.nodes.convert import uav_from_msg
 from acls_sim.nodes.graph import GUIDANCE, LQTI_COMMAND, UAV_STATE
 from acls_sim.nodes.parameters import announce_parameters, declare_settings
-from acls_sim.nodes.runtime import StepJoin, run_node, subscribe_scenario
+from acls_sim.nodes.runtime import StepJoin, guarded, run_node, subscribe_scenario
+from acls_sim.validation import guidance_problem, uav_state_problem
 from acls_sim.spec import Setting
 from acls_sim.uav import UavModel
 
@@ -41,9 +45,10 @@ class LqtiNode(Node):
         self.join = StepJoin(("uav", "guidance"), self._on_step)
         self.join.ready = False
         self.pub = self.create_publisher(ControlCommand, LQTI_COMMAND.name, LQTI_COMMAND.qos)
-        self.create_subscription(UavState, UAV_STATE.name, lambda m: self.join.add("uav", m.step, m), UAV_STATE.qos)
-        self.create_subscription(GlideSlopeGuidance, GUIDANCE.name,
-                                 lambda m: self.join.add("guidance", m.step, m), GUIDANCE.qos)
+        self.create_subscription(UavState, UAV_STATE.name, guarded(self, uav_state_problem, lambda m: self.join.add(
+            "uav", m.step, m), UAV_STATE.name), UAV_STATE.qos)
+        self.create_subscription(GlideSlopeGuidance, GUIDANCE.name, guarded(self, guidance_problem, lambda m: self.join.add(
+            "guidance", m.step, m), GUIDANCE.name), GUIDANCE.qos)
         subscribe_scenario(self, self._configure)
 
     def _configure(self, scenario) -> None:

@@ -1,4 +1,7 @@
-"""mpc_node: the landing MPC in the final phase; diagnostics every step it runs, a command only when solved."""
+"""mpc_node: the landing MPC in the final phase; diagnostics every step it runs, a command only when solved.
+
+Inputs that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
+"""
 from __future__ import annotations
 
 from acls_msgs.msg import ControlCommand, DeckState, GlideSlopeGuidance, MpcDiagnostics, UavState
@@ -11,7 +14,8 @@ from acls_control.supervisor import in_final_phase
 from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, uav_from_msg
 from acls_sim.nodes.graph import DECK_STATE, GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, UAV_STATE
 from acls_sim.nodes.parameters import announce_parameters, declare_settings
-from acls_sim.nodes.runtime import StepJoin, run_node, subscribe_scenario
+from acls_sim.nodes.runtime import StepJoin, guarded, run_node, subscribe_scenario
+from acls_sim.validation import deck_state_problem, guidance_problem, uav_state_problem
 from acls_sim.spec import Setting
 from acls_sim.uav import UavModel
 
@@ -38,11 +42,11 @@ class MpcNode(Node):
         self.join.ready = False
         self.command_pub = self.create_publisher(ControlCommand, MPC_COMMAND.name, MPC_COMMAND.qos)
         self.diagnostics_pub = self.create_publisher(MpcDiagnostics, MPC_DIAGNOSTICS.name, MPC_DIAGNOSTICS.qos)
-        self.create_subscription(UavState, UAV_STATE.name, lambda m: self.join.add("uav", m.step, m), UAV_STATE.qos)
-        self.create_subscription(DeckState, DECK_STATE.name, lambda m: self.join.add("deck", m.step, m),
-                                 DECK_STATE.qos)
-        self.create_subscription(GlideSlopeGuidance, GUIDANCE.name,
-                                 lambda m: self.join.add("guidance", m.step, m), GUIDANCE.qos)
+        for name, msg_type, topic, check in (("uav", UavState, UAV_STATE, uav_state_problem),
+                                             ("deck", DeckState, DECK_STATE, deck_state_problem),
+                                             ("guidance", GlideSlopeGuidance, GUIDANCE, guidance_problem)):
+            self.create_subscription(msg_type, topic.name, guarded(
+                self, check, lambda m, n=name: self.join.add(n, m.step, m), topic.name), topic.qos)
         subscribe_scenario(self, self._configure)
 
     def _configure(self, scenario) -> None:

@@ -59,6 +59,14 @@ def declare_settings(node: Node, settings: Iterable[Setting]) -> dict[str, Any]:
         except SpecError as error:
             raise ParameterError(f"{node.get_name()}: parameter {error}") from None
     names = {s.name for s in settings}
+    # rclpy ignores overrides nobody declares; a misspelt parameter in a params file would silently
+    # leave the default in force, so it is an error here (rclpy keeps them in _parameter_overrides).
+    standard = {"use_sim_time", "start_type_description_service"}
+    unknown = sorted(k for k in getattr(node, "_parameter_overrides", {})
+                     if k not in names and k not in standard and not k.startswith("qos_overrides."))
+    if unknown:
+        raise ParameterError(f"{node.get_name()}: unknown parameter {unknown[0]}; allowed: "
+                             + ", ".join(sorted(names | {"use_sim_time"})))
 
     def refuse(params) -> SetParametersResult:
         for p in params:

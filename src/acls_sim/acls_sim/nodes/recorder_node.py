@@ -34,7 +34,9 @@ from .parameters import ParameterError, declare_settings
 
 RECORDER_SETTINGS = (
     Setting("output", str, "run.mcap", doc="path of the .mcap file written (parent directory created)"),
+    Setting("exit_when_complete", bool, False, doc="finish the file and stop once the run's end is recorded"),
 )
+SETTINGS = RECORDER_SETTINGS
 DEFAULT_TIME_STEP = 0.02
 # the controllers' answers to the states: dropped after the run's last step
 CONTROLLER_TOPICS = (graph.GUIDANCE.name, graph.LQTI_COMMAND.name, graph.MPC_COMMAND.name,
@@ -160,6 +162,9 @@ class RecorderNode(Node):
             self.get_logger().info(f"run ended: {self.result.outcome_name} at step {self.result.step}")
         if self.result is not None and not self.completed.done() and self._end_recorded():
             self.completed.set_result(True)
+            if self.settings["exit_when_complete"]:
+                self.finish()
+                rclpy.try_shutdown(context=self.context)   # main's spin returns; the process exits
 
     def _end_recorded(self) -> bool:
         time_step = _time_step(self.scenario_yaml)

@@ -8,6 +8,7 @@ supervisor publishes the run's result.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,16 +17,17 @@ from acls_msgs.msg import ControlCommand, DeckState, TouchdownResult, UavState
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 
 from acls_sim.plant import Plant
 from acls_sim.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, shipped_scenario
 from acls_sim.spec import Setting
+from acls_sim.validation import command_problem
 
 from .convert import deck_state_msg, uav_state_msg
 from .graph import CLOCK_TOPIC, COMMAND, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
 from .parameters import ParameterError, announce_parameters, declare_settings
-from .runtime import run_node, stamp, step_duration_ns
+from .runtime import guarded, run_node, stamp, step_duration_ns
 
 SETTINGS = (
     Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
@@ -34,6 +36,8 @@ SETTINGS = (
     Setting("lock_step", bool, True, doc="advance only when the command answering the last state arrived"),
     Setting("real_time_factor", float, 1.0, 0.01, 100.0, doc="speed of the real-time mode"),
     Setting("min_subscribers", int, 1, 0, 100, doc="lock-step start waits for this many UAV-state subscribers"),
+    Setting("command_timeout", float, 5.0, 0.1, 3600.0, unit="s",
+            doc="lock-step: wall time without the command answering a step before the run is aborted"),
 )
 
 
@@ -68,12 +72,18 @@ class SimNode(Node):
         self.deck_pub = self.create_publisher(DeckState, DECK_STATE.name, DECK_STATE.qos)
         self.scenario_pub = self.create_publisher(String, SCENARIO.name, SCENARIO.qos)
         self.scenario_pub.publish(String(data=yaml.safe_dump(scenario.to_dict(), sort_keys=False)))
-        self.command_sub = self.create_subscription(ControlCommand, COMMAND.name, self._on_command, COMMAND.qos)
+        self.command_sub = self.create_subscription(
+            ControlCommand, COMMAND.name, guarded(self, command_problem, self._on_command, COMMAND.name), COMMAND.qos)
         self.create_subscription(TouchdownResult, TOUCHDOWN.name, self._on_result, TOUCHDOWN.qos)
+        self.result_pub = self.create_publisher(TouchdownResult, TOUCHDOWN.name, TOUCHDOWN.qos)
+        self.command_timeout = params["command_timeout"]
+        self.last_published: float | None = None
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wall = wall
         if self.lock_step:
             self._start_timer = self.create_timer(0.005, self._try_start, clock=wall)
+            self.create_timer(min(0.1, self.command_timeout / 2), self._check_command_timeout, clock=wall)
         else:
             period = scenario.simulation.time_step / params["real_time_factor"]
             self._publish_state()
@@ -89,7 +99,26 @@ class SimNode(Node):
             self._start_timer.cancel()
             self._publish_state()
 
+    def _check_command_timeout(self) -> None:
+        """A lock-step graph that stopped answering (the supervisor is gone) ends with an aborted result."""
+        if self.finished or self.last_published is None:
+            return
+        waited = self._wall.now().nanoseconds * 1e-9 - self.last_published
+        if waited < self.command_timeout:
+            return
+        reason = (f"no command answering step {self.plant.step} within {self.command_timeout:g} s wall "
+                  "(is the supervisor running?)")
+        t = stamp(self.plant.step, self.step_ns)
+        self.result_pub.publish(TouchdownResult(
+            header=Header(stamp=t, frame_id="world"), outcome=TouchdownResult.OUTCOME_ABORTED, outcome_name="aborted",
+            reason=reason, controller=self.scenario.controller.kind, time=self.plant.step * self.plant.time_step,
+            step=max(self.plant.step - 1, 0), x=math.nan, vertical_error=math.nan, horizontal_error=math.nan,
+            sink_rate_relative=math.nan, mode_switch_time=math.nan))
+        self.get_logger().error(reason)
+        self.finished = True
+
     def _publish_state(self) -> None:
+        self.last_published = self._wall.now().nanoseconds * 1e-9
         t = stamp(self.plant.step, self.step_ns)
         self.clock_pub.publish(ClockMsg(clock=t))
         self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied))

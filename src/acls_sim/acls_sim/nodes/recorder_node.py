@@ -218,6 +218,11 @@ def main(args=None):
     except ParameterError as error:
         print(f"recorder: {error}", file=sys.stderr)
         return 2
+    except Exception:
+        # A shutdown (signal, or exit_when_complete) racing the executor's wait surfaces as an RCLError
+        # on the invalidated context; that is a normal end, anything else is not.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

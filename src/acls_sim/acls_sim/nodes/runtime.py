@@ -114,6 +114,9 @@ def run_node(node_class, args=None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():         # a shutdown racing the executor's wait ends as an RCLError: a normal end
+            raise
     finally:
         if node is not None:
             node.destroy_node()

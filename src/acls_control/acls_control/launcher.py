@@ -298,11 +298,16 @@ def _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id
             for name, process in processes.items():
                 if process.poll() is None or result_future.done() or name in lost:
                     continue
-                if name == RECORDER.name:
-                    # The flight goes on without its recording; what was written can be recovered.
+                if name != SIM.name and first_step:
+                    # Once flying, the graph's own guards take over: the supervisor holds and waves off without a
+                    # controller, the sim aborts without a supervisor, the flight goes on without its
+                    # recording (what was written can be recovered). Only a dead sim, or a node that dies before
+                    # the first step, ends the run here.
                     lost.add(name)
-                    print(f"warning: the recorder exited with code {process.returncode} during the run; "
-                          f"recover what it wrote with: python -m acls_sim.recover {mcap}", file=sys.stderr)
+                    hint = (f"; recover what it wrote with: python -m acls_sim.recover {mcap}"
+                            if name == RECORDER.name else "")
+                    print(f"warning: {name} exited with code {process.returncode} during the run{hint}\n"
+                          + _tail(logs[name], 5), file=sys.stderr)
                     continue
                 raise LaunchError(f"{name} exited with code {process.returncode} before the run ended:\n"
                                   + _tail(logs[name]))

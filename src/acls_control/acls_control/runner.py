@@ -89,6 +89,9 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
                                                 None if result is None else result.command, uav.perturbation))
         if decision.mode is Mode.FINAL and switch_step is None:
             switch_step = decision.transition_step
+        if supervisor.ended:               # the climb-out has been flown for its duration
+            outcome = "wave_off"
+            break
         plant.advance(decision.command)
 
         values = (k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
@@ -101,7 +104,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
 
         touchdown = detect_touchdown(k, dt, (uav.x, uav.altitude), (deck.x, deck.heave),
                                      (plant.uav.x, plant.uav.altitude), (plant.deck.x, plant.deck.heave))
-        if supervisor.mode is Mode.WAVE_OFF and (touchdown is not None or supervisor.ended):
+        if supervisor.mode is Mode.WAVE_OFF and touchdown is not None:
             outcome = "wave_off"       # climbed out; a pass over the deck keeps its clearance in `touchdown`
             break
         if touchdown is not None:

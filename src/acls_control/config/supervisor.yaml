@@ -5,3 +5,4 @@ supervisor_node:
     use_sim_time: true
     answer_timeout: 0.5      # s of WALL time to wait for a step's answers before taking them as missing
                              # (in lock-step, sim time stands still while the graph waits)
+    startup_timeout: 3.0     # s of WALL time, the same for a sender not heard from yet (still connecting)

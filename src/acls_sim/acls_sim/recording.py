@@ -263,7 +263,9 @@ class RunWriter:
         data = bytes(data)
         stamped = self._stamped[topic]
         stamp = stamp_ns(data) if stamped else None
-        log_time = self._clock_ns if stamp is None else stamp
+        # Stampless messages (the scenario, the nodes' parameters) are one-shot configuration of the run:
+        # log time 0, so that when they happen to arrive cannot change the file.
+        log_time = 0 if stamp is None else stamp
         if log_time < 0:
             log_time = 0
         tiebreak = self._arrival if stamped else (data, self._arrival)

@@ -9,7 +9,8 @@ answering, which ends the run.
 Faults: a message that is not finite or out of range is rejected. An answer
 that has not come `answer_timeout` wall seconds after the step's states (in
 lock-step, sim time stands still while the graph waits, so only a wall
-timeout can tell a dead node) is taken as missing and its sender as silent:
+timeout can tell a dead node; a sender not heard from yet gets the longer
+`startup_timeout`) is taken as missing and its sender as silent:
 later steps do not wait for it until it speaks again. The supervisor core
 then holds trim and, once no valid command has come for
 stale_wave_off_time of sim time (stamps, not wall time), waves off.
@@ -38,6 +39,8 @@ from .convert import command_from_msg, command_msg, result_msg, status_msg
 SETTINGS = (
     Setting("answer_timeout", float, 0.5, 0.01, 60.0, unit="s",
             doc="wall time to wait for a step's answers before taking them as missing"),
+    Setting("startup_timeout", float, 3.0, 0.01, 600.0, unit="s",
+            doc="the same for a sender not heard from yet (its process may still be connecting)"),
 )
 
 
@@ -46,6 +49,8 @@ class SupervisorNode(Node):
         super().__init__("supervisor_node", **kwargs)
         params = declare_settings(self, SETTINGS)
         self.answer_timeout = params["answer_timeout"]
+        self.startup_timeout = params["startup_timeout"]
+        self.heard: set[str] = set()          # senders heard from at least once
         self._parameters_pub = announce_parameters(self, params)
         self.supervisor: Supervisor | None = None
         self.pending: dict[int, dict] = {}
@@ -80,7 +85,9 @@ class SupervisorNode(Node):
         self._advance()
 
     def _add(self, name: str, msg) -> None:
-        self.silent.discard("mpc" if name == "diagnostics" else name)
+        sender = "mpc" if name == "diagnostics" else name
+        self.silent.discard(sender)
+        self.heard.add(sender)
         if self.result is None and msg.step >= self.next_step:
             self.pending.setdefault(msg.step, {})[name] = msg
             self._advance()
@@ -97,8 +104,12 @@ class SupervisorNode(Node):
         return missing
 
     def _check_timeout(self) -> None:
-        if self.waiting_since is not None and self._wall.now().nanoseconds * 1e-9 - self.waiting_since \
-                >= self.answer_timeout:
+        if self.waiting_since is None:
+            return
+        msgs = self.pending.get(self.next_step, {})
+        # A sender never heard from may still be connecting: it gets the longer start-up grace.
+        limit = (self.answer_timeout if self._missing(msgs) <= self.heard else self.startup_timeout)
+        if self._wall.now().nanoseconds * 1e-9 - self.waiting_since >= limit:
             self._advance(give_up=True)
 
     def _advance(self, give_up: bool = False) -> None:

@@ -5,7 +5,7 @@ FROM ros:kilted-ros-base
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 
 RUN apt-get update \
- && apt-get install -y --no-install-recommends python3-pip python3-numpy python3-scipy python3-yaml \
+ && apt-get install -y --no-install-recommends python3-pip python3-numpy python3-scipy python3-yaml python3-matplotlib \
  && rm -rf /var/lib/apt/lists/*
 # pins as in requirements-core.txt (numpy/scipy/yaml come from the distribution)
 RUN pip install --no-cache-dir --break-system-packages \

@@ -33,6 +33,7 @@ setup(
             # The modules are written separately; add new nodes here.
             'sim_node = acls_sim.nodes.sim_node:main',
             'recorder = acls_sim.nodes.recorder_node:main',
+            'replay = acls_sim.nodes.replay_node:main',
         ],
     },
 )

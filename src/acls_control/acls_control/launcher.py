@@ -363,6 +363,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-record", action="store_true", help="do not record the run to MCAP")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall seconds to wait for the result")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON line as well")
+    parser.add_argument("--no-report", action="store_true", help="do not write the run's report (report/ beside "
+                                                                  "its MCAP)")
     parser.add_argument("--config-dir", type=Path, help="directory of params files (sim.yaml, lqti.yaml, ...) to "
                                                         "use instead of the shipped ones")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
@@ -382,6 +384,12 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted: all nodes stopped, the recording is finished and readable", file=sys.stderr)
         return 130
     print(summary(run))
+    if run.mcap is not None and not args.no_report:
+        from .report import write_report
+        try:
+            print(f"report: {write_report([run.mcap])}")
+        except Exception as error:      # the run and its recording stand; say why there is no report
+            print(f"warning: no report ({error})", file=sys.stderr)
     if args.json:
         print(json.dumps({"result": run.result, "mcap": str(run.mcap) if run.mcap else None,
                           "wall_time": run.wall_time}))

@@ -63,7 +63,8 @@ def declare_settings(node: Node, settings: Iterable[Setting]) -> dict[str, Any]:
     # leave the default in force, so it is an error here (rclpy keeps them in _parameter_overrides).
     standard = {"use_sim_time", "start_type_description_service"}
     unknown = sorted(k for k in getattr(node, "_parameter_overrides", {})
-                     if k not in names and k not in standard and not k.startswith("qos_overrides."))
+                     if k not in names and k not in standard and not k.startswith("qos_overrides.")
+                     and not node.has_parameter(k))
     if unknown:
         raise ParameterError(f"{node.get_name()}: unknown parameter {unknown[0]}; allowed: "
                              + ", ".join(sorted(names | {"use_sim_time"})))

@@ -298,7 +298,7 @@ def _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id
             for name, process in processes.items():
                 if process.poll() is None or result_future.done() or name in lost:
                     continue
-                if name != SIM.name and first_step:
+                if name == RECORDER.name or (name != SIM.name and first_step):
                     # Once flying, the graph's own guards take over: the supervisor holds and waves off without a
                     # controller, the sim aborts without a supervisor, the flight goes on without its
                     # recording (what was written can be recovered). Only a dead sim, or a node that dies before

@@ -42,8 +42,8 @@ DEFAULT_TIME_STEP = 0.02
 CONTROLLER_TOPICS = (graph.GUIDANCE.name, graph.LQTI_COMMAND.name, graph.MPC_COMMAND.name,
                      graph.MPC_DIAGNOSTICS.name, graph.COMMAND.name)
 # lock-step topics whose message for the end step must be in before the run counts as completely recorded
-END_TOPICS = (graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name, graph.COMMAND.name,
-              graph.SUPERVISOR_STATUS.name)
+END_TOPICS = (graph.CLOCK_TOPIC.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name,
+              graph.COMMAND.name, graph.SUPERVISOR_STATUS.name)
 _INFINITE_NS = 2**63 - 1        # RMW_DURATION_INFINITE: {sec: 9223372036, nsec: 854775807}
 
 
@@ -167,9 +167,20 @@ class RecorderNode(Node):
                 rclpy.try_shutdown(context=self.context)   # main's spin returns; the process exits
 
     def _end_recorded(self) -> bool:
+        """Every topic that carried messages has reached the end of the run.
+
+        The run ends with the state after the result's step (clock, UAV and deck state, and the
+        supervisor's final status answering it); the controllers' topics end at the result's step. An
+        aborted run may have no final status (the sim aborts when the supervisor is silent).
+        """
         time_step = _time_step(self.scenario_yaml)
-        end_ns = round(int(self.result.step) * time_step * 1e9) - round(time_step * 1e9) // 2
-        return all(latest >= end_ns for latest in self._latest_ns.values())
+        step_ns = round(time_step * 1e9)
+        end_ns = round(int(self.result.step) * time_step * 1e9) - step_ns // 2
+        after = {graph.CLOCK_TOPIC.name, graph.UAV_STATE.name, graph.DECK_STATE.name}
+        if self.result.outcome_name != "aborted":
+            after.add(graph.SUPERVISOR_STATUS.name)
+        return all(latest >= (end_ns + step_ns if topic in after else end_ns)
+                   for topic, latest in self._latest_ns.items())
 
     def _end_filter(self):
         return end_of_run_filter(int(self.result.step), _time_step(self.scenario_yaml), CONTROLLER_TOPICS)

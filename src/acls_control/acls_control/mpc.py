@@ -167,6 +167,10 @@ class LandingPredictor:
         gr = config.glide_slope
         self._deviation_row = np.array([0, 0, 0, 0, math.sin(gr), -math.cos(gr), math.cos(gr), 0.0])
         self._vertical_row = np.array([0, 0, 0, 0, 0, 1.0, -1.0, 0.0])
+        # [stage; terminal] output rows: far from touchdown both are the deviation, once the touchdown is
+        # inside the horizon the terminal one is the vertical error.
+        self._output_rows = (np.vstack([self._deviation_row, self._deviation_row]),
+                             np.vstack([self._deviation_row, self._vertical_row]))
         lower = np.array([config.throttle_min, model.limits.elevator_min])
         upper = model.limits.upper
         self.lower = np.tile(lower, self.M)
@@ -216,16 +220,14 @@ class LandingPredictor:
         xi0 = np.concatenate([p, [x.uav_x - x.deck_x, x.altitude], x.heave_state])
         free = np.empty((M + 1, n))
         free[0] = xi0
-        # Markov parameters of the stage and terminal outputs: row Phi^m Gamma.
-        stage_markov = np.zeros((M + 1, 2))
-        terminal_markov = np.zeros((M + 1, 2))
-        stage, terminal = self._deviation_row, (self._vertical_row if touchdown_in_horizon else self._deviation_row)
+        # Markov parameters of the stage and terminal outputs (rows of `outputs`): row Phi^m Gamma.
+        markov = np.zeros((2, M + 1, 2))
+        outputs = self._output_rows[1] if touchdown_in_horizon else self._output_rows[0]
         for j in range(1, M + 1):
             free[j] = Phi @ free[j - 1] + offset
-            stage_markov[j - 1] = stage @ Gamma
-            terminal_markov[j - 1] = terminal @ Gamma
-            stage = stage @ Phi
-            terminal = terminal @ Phi
+            markov[:, j - 1] = outputs @ Gamma
+            outputs = outputs @ Phi
+        stage_markov, terminal_markov = markov[0], markov[1]
         # Output j (j = 1..M) responds to input i < j through Markov parameter j-1-i (lower block Toeplitz).
         rows = stage_markov[self._toeplitz].reshape(M, 2 * M)
         rows[-1] = terminal_markov[self._toeplitz[-1]].reshape(2 * M)

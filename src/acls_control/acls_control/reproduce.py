@@ -1,6 +1,6 @@
 """Reproduce the paper's Table 2: touchdown errors of LQTI alone and of MPC after LQTI, paper against ours.
 
-    python -m acls_control.reproduce [--scenario FILE]
+    python -m acls_control.reproduce [--scenario FILE] [--sweep]
 
 Flies the scenario with both controllers through the ROS-free runner and
 prints the published figures beside ours, with the touchdown time and x.
@@ -55,9 +55,37 @@ def limits_held(flight: Flight) -> bool:
                        & (s["elevator"] >= lim.elevator_min) & (s["elevator"] <= lim.elevator_max)))
 
 
+def sweep(scenario) -> str:
+    """Both controllers over 8 heave phases x 3 ship speeds x 3 start heights (same heave amplitude)."""
+    import dataclasses
+    import math
+
+    amplitude = math.hypot(scenario.carrier.heave, scenario.carrier.heave_rate / math.sqrt(
+        scenario.carrier.heave_stiffness))
+    omega = math.sqrt(scenario.carrier.heave_stiffness)
+    mpc_errors, lqti_errors = [], []
+    for phase in np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False):
+        for ship_speed in (10.0, 15.43, 20.0):
+            for altitude in (60.0, 80.0, 120.0):
+                case = dataclasses.replace(
+                    scenario,
+                    carrier=dataclasses.replace(scenario.carrier, heave=amplitude * math.sin(phase),
+                                                heave_rate=amplitude * omega * math.cos(phase),
+                                                ship_speed=ship_speed),
+                    uav=dataclasses.replace(scenario.uav, altitude=altitude))
+                for kind, errors in (("lqti+mpc", mpc_errors), ("lqti", lqti_errors)):
+                    flight = fly(case.with_controller(kind))
+                    errors.append(abs(flight.touchdown.vertical_error) if flight.touchdown else math.inf)
+    return (f"sweep of {len(mpc_errors)} cases (heave phase x ship speed 10-20 m/s x start height 60-120 m): "
+            f"LQTI+MPC worst |vertical error| {max(mpc_errors) * 1e3:.1f} mm; LQTI median "
+            f"{np.median(lqti_errors):.2f} m, worst {max(lqti_errors):.2f} m")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", help="scenario YAML file (default: the shipped paper scenario)")
+    parser.add_argument("--sweep", action="store_true", help="also fly both controllers over varied heave phase, "
+                                                              "ship speed and start height")
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario) if args.scenario else shipped_scenario("paper")
@@ -72,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(table(flights))
     print("inputs inside their limits throughout:", all(limits_held(f) for f in flights.values()))
+    if args.sweep:
+        print(sweep(scenario))
     return 0
 
 

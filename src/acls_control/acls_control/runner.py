@@ -65,7 +65,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
     gamma_r = scenario.controller.glide_slope
     lqti = LqtiController(model, lqti_config(scenario), dt)
     supervisor_cfg = supervisor_config(scenario)
-    supervisor = Supervisor(supervisor_cfg, dt, model)
+    supervisor = Supervisor(supervisor_cfg, model)
     if supervisor_cfg.uses_mpc and mpc is None:
         mpc = MpcController(model, carrier.heave, mpc_config(scenario))
 

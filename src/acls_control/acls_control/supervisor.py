@@ -90,11 +90,10 @@ class StepInputs:
 class Supervisor:
     """Mode machine over the control steps; `decide` once per step."""
 
-    def __init__(self, config: SupervisorConfig = SupervisorConfig(), time_step: float = 0.02, model=None):
+    def __init__(self, config: SupervisorConfig = SupervisorConfig(), model=None):
         from acls_sim.uav import UavModel
 
         self.config = config
-        self.time_step = time_step
         self.model = model or UavModel()
         self.mode = Mode.APPROACH
         self.reason = "start of the approach"

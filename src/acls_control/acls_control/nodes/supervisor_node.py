@@ -80,7 +80,7 @@ class SupervisorNode(Node):
         self.scenario = scenario
         self.config = supervisor_config(scenario)
         self.time_step = scenario.simulation.time_step
-        self.supervisor = Supervisor(self.config, self.time_step)
+        self.supervisor = Supervisor(self.config)
         self.max_steps = int(round(scenario.simulation.max_time / self.time_step))
         self._advance()
 

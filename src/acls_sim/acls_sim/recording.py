@@ -203,8 +203,14 @@ class RunWriter:
     """
 
     def __init__(self, path: str | os.PathLike, topics: Iterable[Any], *, library: str = LIBRARY,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: CompressionType = CompressionType.ZSTD):
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: CompressionType = CompressionType.ZSTD,
+                 held_topics: Iterable[str] = ()):
         self.path = Path(path)
+        # Topics written only at finish: one-shot messages from many publishers (the nodes' parameters)
+        # arrive whenever discovery lets them, sometimes after writing has begun; held back, they land in
+        # the same place of the file whatever their timing.
+        self._held_topics = frozenset(held_topics)
+        self._held: list[tuple] = []
         specs = sorted((_topic_spec(t) for t in topics), key=lambda s: s.name)
         names = [s.name for s in specs]
         if len(set(names)) != len(names):
@@ -271,6 +277,9 @@ class RunWriter:
         tiebreak = self._arrival if stamped else (data, self._arrival)
         self._arrival += 1
         self.added[topic] += 1
+        if topic in self._held_topics:
+            self._held.append((log_time, topic, tiebreak, data))
+            return log_time
         heapq.heappush(self._heap, (log_time, topic, tiebreak, data))
         if topic == CLOCK_TOPIC and stamp is not None and stamp > self._clock_ns:
             self._clock_ns = stamp
@@ -312,6 +321,10 @@ class RunWriter:
         try:
             if end_step_filter is not None:
                 self.end_step_filter = end_step_filter
+            self._drain(None)
+            for entry in self._held:
+                heapq.heappush(self._heap, entry)
+            self._written_until = -1       # held messages are placed, not late
             self._drain(None)
             self._writer.flush()           # the last chunk, so that the metadata follows all messages
             for name in sorted(self._metadata):

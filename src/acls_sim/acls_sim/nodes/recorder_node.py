@@ -107,7 +107,7 @@ class RecorderNode(Node):
         self.settings = declare_settings(self, RECORDER_SETTINGS)
         self.output = Path(self.settings["output"]).expanduser().resolve()
         self._topics = {t.name: t for t in graph.RUN_TOPICS}
-        self.writer = RunWriter(self.output, run_topic_specs(graph.RUN_TOPICS))
+        self.writer = RunWriter(self.output, run_topic_specs(graph.RUN_TOPICS), held_topics=(graph.PARAMETERS.name,))
         self.scenario_yaml: str | None = None
         self.result = None             # acls_msgs/TouchdownResult once it has arrived
         # done (True) once the result and, on each END_TOPICS topic that carried messages, the message for

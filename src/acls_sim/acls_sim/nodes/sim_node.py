@@ -100,8 +100,12 @@ class SimNode(Node):
             self._publish_state()
 
     def _check_command_timeout(self) -> None:
-        """A lock-step graph that stopped answering (the supervisor is gone) ends with an aborted result."""
-        if self.finished or self.last_published is None:
+        """A lock-step graph that stopped answering (the supervisor is gone) ends with an aborted result.
+
+        Counted from the first answered step on: the answer to step 0 waits for every process to have
+        connected (the supervisor's own start-up grace covers a controller that never comes).
+        """
+        if self.finished or self.last_published is None or self.plant.step == 0:
             return
         waited = self._wall.now().nanoseconds * 1e-9 - self.last_published
         if waited < self.command_timeout:

@@ -75,6 +75,7 @@ class LaunchError(RuntimeError):
     """The graph could not fly the run (a node failed to start or died, or the run timed out)."""
 
 
+STARTUP_GRACE = 5.0   # s of wall time a node's death before the first step may precede the first /clock tick
 CONFIG_DIR: Path | None = None     # --config-dir: the user's params files instead of the shipped ones
 
 
@@ -183,19 +184,19 @@ def run_landing(scenario_ref: str = "paper", controller: str = "scenario", singl
     if scenario_ref.endswith((".yaml", ".yml")) or "/" in scenario_ref:
         scenario_ref = str(Path(scenario_ref).resolve())
     specs = graph_nodes(scenario, record)
-    for spec in specs:
-        config_parameters(spec)        # a bad params file stops here, before anything is started
+    # Read and checked once: a bad params file stops here, before anything is started.
+    configs = {spec.name: config_parameters(spec) for spec in specs}
     run_dir = new_run_dir(Path(runs_dir), scenario)
     mcap = run_dir / "run.mcap" if record else None
     uav_subscribers = len(specs) - 1          # every node but the sim subscribes to the UAV state
     overrides = {spec.name: node_overrides(spec, scenario_ref, scenario.controller.kind, lock_step,
                                            real_time_factor, uav_subscribers, mcap) for spec in specs}
     if single_process:
-        return _run_single_process(scenario, specs, overrides, run_dir, mcap, timeout, domain_id)
+        return _run_single_process(scenario, specs, configs, overrides, run_dir, mcap, timeout, domain_id)
     return _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id)
 
 
-def _run_single_process(scenario, specs, overrides, run_dir, mcap, timeout, domain_id) -> LandingRun:
+def _run_single_process(scenario, specs, configs, overrides, run_dir, mcap, timeout, domain_id) -> LandingRun:
     import importlib
 
     import rclpy
@@ -211,7 +212,7 @@ def _run_single_process(scenario, specs, overrides, run_dir, mcap, timeout, doma
     launched = time.perf_counter()
     try:
         for spec in specs:
-            params = {**config_parameters(spec), **overrides[spec.name], "use_sim_time": True}
+            params = {**configs[spec.name], **overrides[spec.name], "use_sim_time": True}
             if spec is RECORDER:
                 params["exit_when_complete"] = False    # it would shut down the context every node shares
             node_class = getattr(importlib.import_module(spec.module), spec.class_name)
@@ -293,24 +294,29 @@ def _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id
                     stderr=subprocess.STDOUT, start_new_session=True)
         deadline = start + timeout
         lost: set[str] = set()
+        died_at: dict[str, float] = {}
         while not result_future.done():
             spin_until(executor, result_future, 0.2, context)
             for name, process in processes.items():
                 if process.poll() is None or result_future.done() or name in lost:
                     continue
-                if name == RECORDER.name or (name != SIM.name and first_step):
-                    # Once flying, the graph's own guards take over: the supervisor holds and waves off without a
-                    # controller, the sim aborts without a supervisor, the flight goes on without its
-                    # recording (what was written can be recovered). Only a dead sim, or a node that dies before
-                    # the first step, ends the run here.
-                    lost.add(name)
-                    hint = (f"; recover what it wrote with: python -m acls_sim.recover {mcap}"
-                            if name == RECORDER.name else "")
-                    print(f"warning: {name} exited with code {process.returncode} during the run{hint}\n"
-                          + _tail(logs[name], 5), file=sys.stderr)
+                died_at.setdefault(name, time.perf_counter())
+                # A node that dies before the flight is under way (a crash at start-up) would leave the sim
+                # waiting for it forever; the first /clock tick may still be on its way, so give it a moment.
+                starting = not first_step and time.perf_counter() - died_at[name] < STARTUP_GRACE
+                if name == SIM.name or (not first_step and not starting and name != RECORDER.name):
+                    raise LaunchError(f"{name} exited with code {process.returncode} before the run ended:\n"
+                                      + _tail(logs[name]))
+                if starting and name != RECORDER.name:
                     continue
-                raise LaunchError(f"{name} exited with code {process.returncode} before the run ended:\n"
-                                  + _tail(logs[name]))
+                # Under way, the graph's own guards take over: the supervisor holds and waves off without
+                # a controller, the sim aborts without a supervisor, the flight goes on without its
+                # recording (what was written can be recovered).
+                lost.add(name)
+                hint = (f"; recover what it wrote with: python -m acls_sim.recover {mcap}"
+                        if name == RECORDER.name else "")
+                print(f"warning: {name} exited with code {process.returncode} during the run{hint}\n"
+                      + _tail(logs[name], 5), file=sys.stderr)
             if time.perf_counter() > deadline:
                 raise LaunchError(f"no result within {timeout:g} s")
         end = time.perf_counter()

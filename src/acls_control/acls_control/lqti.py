@@ -97,9 +97,6 @@ class LqtiController:
         self._G_z_inv = np.linalg.inv(self.gains.G_z)
         self.integral = np.zeros(2)
 
-    def reset(self) -> None:
-        self.integral = np.zeros(2)
-
     def command(self, perturbation: np.ndarray, deviation: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt."""
         x_p = np.array([perturbation[0], perturbation[1], perturbation[2], perturbation[3], deviation])

@@ -193,13 +193,14 @@ class RunWriter:
     registered at construction, in topic-name order.
 
     `add(topic, data)` buffers a message with log_time = publish_time = its
-    stamp (`stamp_ns`) or, for types without a leading stamp, the sim time of
-    the last /clock message added (0 before any). Buffered messages are
+    stamp (`stamp_ns`) or, for types without a leading stamp (one-shot
+    configuration: the scenario, the parameters), 0. Buffered messages are
     written in (log_time, topic, order on the topic) order once they are more
     than 1 s of sim time older than the latest /clock; stampless messages with
     the same log time on one topic are ordered by their bytes (several
-    publishers' arrival order is not reproducible). `finish()` writes the rest
-    and the metadata, and closes the file.
+    publishers' arrival order is not reproducible); `held_topics` are written
+    only at finish. `finish()` writes the rest and the metadata, and closes
+    the file.
     """
 
     def __init__(self, path: str | os.PathLike, topics: Iterable[Any], *, library: str = LIBRARY,
@@ -254,11 +255,6 @@ class RunWriter:
     @property
     def finished(self) -> bool:
         return self._finished
-
-    @property
-    def clock_ns(self) -> int:
-        """Sim time of the latest /clock message added (0 before any)."""
-        return self._clock_ns
 
     def add(self, topic: str, data: bytes) -> int:
         """Buffer one message (CDR bytes); returns the log time given to it (ns)."""

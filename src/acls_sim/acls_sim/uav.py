@@ -27,9 +27,6 @@ B_U = np.array([
     [-0.13, 3.096],
 ])
 
-STATE_NAMES = ("delta_speed", "delta_alpha", "delta_theta", "pitch_rate")
-INPUT_NAMES = ("throttle", "elevator")
-
 
 @dataclass(frozen=True)
 class Trim:

@@ -223,7 +223,10 @@ def main(args=None):
     node = None
     try:
         node = RecorderNode()
-        rclpy.spin(node)
+        # Bounded waits: a shutdown that lands before the executor waits (a signal during start-up)
+        # is still seen within half a second.
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as error:

@@ -587,7 +587,9 @@ def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path):
         result = run.printed["result"]
         assert result["outcome"] == "aborted", report
         assert "supervisor" in result["reason"] and "1 s" in result["reason"], result["reason"]
-        assert result["step"] >= 100
+        # the result's step is the last one that got a command: the state of step 100 was out when the
+        # supervisor died, its answer may not have been
+        assert result["step"] >= 99
         assert f"aborted (lqti) at t {result['time']:.3f} s: {result['reason']}" in run.stdout
 
 

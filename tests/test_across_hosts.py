@@ -24,7 +24,7 @@ import pytest
 
 from acls_control import launcher
 from acls_control.runner import fly
-from acls_sim.recording import read_run
+from acls_graph.recording import read_run
 
 PID = os.getpid()
 DOMAIN = 228 + PID % 3                    # < 232: Fast DDS's port formula leaves no room above

@@ -57,7 +57,7 @@ from acls_sim.nodes.convert import deck_state_msg, uav_state_msg
 from acls_sim.nodes.runtime import stamp, step_duration_ns
 from acls_sim.nodes.sim_node import SimNode
 from acls_sim.plant import Plant
-from acls_sim.recording import read_run, recover
+from acls_graph.recording import read_run, recover
 from acls_sim.scenario import scenarios_dir, shipped_scenario
 from acls_sim.uav import UavModel
 

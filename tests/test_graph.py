@@ -6,22 +6,25 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+from harness import DomainLease
 
 from acls_control.launcher import run_landing
 from acls_control.runner import fly
-from acls_sim.nodes.graph import RUN_TOPICS
+from acls_graph.topics import MPC_DIAGNOSTICS, RUN_TOPICS, TOUCHDOWN, UAV_STATE
 
-DOMAIN = 100 + (os.getpid() % 10) * 2
+pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope="module")
 def graph_runs(tmp_path_factory):
     runs = {}
-    for k, kind in enumerate(("lqti", "lqti+mpc")):
-        runs[kind] = run_landing("paper", kind, single_process=True, runs_dir=tmp_path_factory.mktemp("runs"),
-                                 timeout=120, domain_id=DOMAIN + k)
+    for kind in ("lqti", "lqti+mpc"):
+        with DomainLease() as domain_id:
+            runs[kind] = run_landing("paper", kind, single_process=True, runs_dir=tmp_path_factory.mktemp("runs"),
+                                     timeout=120, domain_id=domain_id)
     return runs
 
 
@@ -50,10 +53,11 @@ def test_each_run_gets_a_directory_of_its_own(graph_runs):
     assert all(run.mcap.is_file() for run in graph_runs.values())
 
 
-def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path):
+@pytest.mark.slow
+def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, domain_id):
     from rosbags.highlevel import AnyReader
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 5))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--runs-dir", str(tmp_path), "--json",
                            "--timeout", "120"], capture_output=True, text=True, env=env, timeout=180)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
@@ -65,7 +69,7 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path):
     mcap = printed["mcap"]
     assert os.path.isfile(mcap) and f"recording: {mcap}" in proc.stdout
 
-    with AnyReader([__import__("pathlib").Path(mcap)]) as reader:
+    with AnyReader([Path(mcap)]) as reader:
         topics = {c.topic: c for c in reader.connections}
         assert set(topics) == {t.name for t in RUN_TOPICS}
         for topic in RUN_TOPICS:
@@ -75,13 +79,13 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path):
         results = []
         for connection, timestamp, raw in reader.messages():
             counts[connection.topic] += 1
-            if connection.topic == "/acls/touchdown":
+            if connection.topic == TOUCHDOWN.name:
                 results.append(reader.deserialize(raw, connection.msgtype))
-            elif connection.topic == "/acls/mpc/diagnostics" and counts[connection.topic] == 1:
+            elif connection.topic == MPC_DIAGNOSTICS.name and counts[connection.topic] == 1:
                 diagnostics = reader.deserialize(raw, connection.msgtype)
                 assert diagnostics.solved and len(diagnostics.predicted_altitude) == 11
     assert all(n > 0 for n in counts.values()), counts
-    assert counts["/acls/uav_state"] == printed["result"]["step"] + 2          # steps 0..touchdown step + 1
+    assert counts[UAV_STATE.name] == printed["result"]["step"] + 2          # steps 0..touchdown step + 1
     assert len(results) == 1
     result = results[0]
     assert result.outcome_name == "touchdown"

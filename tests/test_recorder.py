@@ -34,7 +34,7 @@ from acls_msgs.msg import (ControlCommand, DeckState, GlideSlopeGuidance, MpcDia
                            TouchdownResult, UavState)
 from acls_sim.nodes import graph
 from acls_sim.nodes.recorder_node import CONTROLLER_TOPICS, RecorderNode, offered_qos_profiles, run_topic_specs
-from acls_sim.recording import RunFileError, RunWriter, read_run, schema_text, stamp_ns
+from acls_graph.recording import RunFileError, RunWriter, read_run, schema_text, stamp_ns
 
 ROOT = Path(__file__).resolve().parent.parent
 RECORDER_EXE = ROOT / "ros2_ws" / "install" / "acls_sim" / "lib" / "acls_sim" / "recorder"

@@ -38,7 +38,7 @@ from acls_msgs.msg import ControlCommand, UavState
 from acls_sim.nodes import graph
 from acls_sim.nodes.recorder_node import CONTROLLER_TOPICS, RecorderNode
 from acls_sim.nodes.replay_node import ReplayNode, read_raw
-from acls_sim.recording import RunFileError, read_run, recover
+from acls_graph.recording import RunFileError, read_run, recover
 
 # 6 ids per pid (200..223, below Fast DDS's limit of 232); test_recorder uses 20.., test_graph 100..,
 # test_nodes 120..215 (sequential pytest runs share nothing; only concurrent runs could collide)
@@ -148,7 +148,7 @@ def foreign(tmp_path_factory):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from acls_sim.recording import schema_text
+    from acls_graph.recording import schema_text
 
     folder = tmp_path_factory.mktemp("foreign")
     text = folder / "notes.mcap"

@@ -12,6 +12,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>acls_msgs</exec_depend>
+  <exec_depend>acls_graph</exec_depend>
   <exec_depend>acls_sim</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- also needs osqp (pip; see requirements-core.txt), no rosdep key used -->

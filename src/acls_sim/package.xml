@@ -12,6 +12,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>acls_msgs</exec_depend>
+  <exec_depend>acls_graph</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- recorder also needs mcap and mcap-ros2-support (pip; see requirements-core.txt) -->

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import yaml
 
-from acls_sim.nodes.sim_node import resolve_scenario
+from acls_sim.scenario import resolve_scenario
 from acls_sim.scenario import CONTROLLERS, Scenario, ScenarioError
 
 
@@ -90,7 +90,7 @@ def config_parameters(spec: NodeSpec) -> dict:
     """The node's parameters from its params file, checked against its declarations before anything starts."""
     import importlib
 
-    from acls_sim.spec import SpecError
+    from acls_graph.spec import SpecError
 
     path = config_path(spec)
     try:
@@ -203,7 +203,7 @@ def _run_single_process(scenario, specs, configs, overrides, run_dir, mcap, time
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from acls_sim.nodes.runtime import make_executor, spin_until
+    from acls_graph.node.runtime import make_executor, spin_until
 
     context = Context()
     rclpy.init(context=context, domain_id=domain_id) if domain_id is not None else rclpy.init(context=context)
@@ -262,8 +262,9 @@ def _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id
     from rosgraph_msgs.msg import Clock
     from rclpy.task import Future
 
-    from acls_sim.nodes.graph import CLOCK_TOPIC, TOUCHDOWN
-    from acls_sim.nodes.runtime import make_executor, spin_until
+    from acls_graph.node.qos import subscription
+    from acls_graph.topics import CLOCK, TOUCHDOWN
+    from acls_graph.node.runtime import make_executor, spin_until
 
     env = dict(os.environ)
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -277,11 +278,9 @@ def _run_processes(scenario, specs, overrides, run_dir, mcap, timeout, domain_id
     rclpy.init(context=context, domain_id=domain_id) if domain_id is not None else rclpy.init(context=context)
     monitor = rclpy.create_node("launch_landing", context=context)
     result_future: Future = Future()
-    monitor.create_subscription(TouchdownResult, TOUCHDOWN.name,
-                                lambda m: result_future.done() or result_future.set_result(m), TOUCHDOWN.qos)
+    subscription(monitor, TOUCHDOWN, lambda m: result_future.done() or result_future.set_result(m))
     first_step: list[float] = []   # wall time the first /clock tick was seen: the flight starts
-    monitor.create_subscription(Clock, CLOCK_TOPIC.name,
-                                lambda m: first_step or first_step.append(time.perf_counter()), CLOCK_TOPIC.qos)
+    subscription(monitor, CLOCK, lambda m: first_step or first_step.append(time.perf_counter()))
     executor = make_executor(context)
     executor.add_node(monitor)
     try:

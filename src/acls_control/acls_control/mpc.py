@@ -303,3 +303,12 @@ class MpcController:
             touchdown_in_horizon=qp.touchdown_in_horizon,
             prediction=self.predictor.prediction(qp, U) if solved else None,
         )
+
+
+def mpc_input(uav, deck, carrier, last_command: np.ndarray) -> MpcInput:
+    """What the MPC sees from the plant's UAV and deck states (acls_sim UavState, DeckState, Carrier)."""
+    return MpcInput(
+        perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=deck.x,
+        heave_state=deck.heave_state, ship_speed=carrier.ship_speed, heave_input=carrier.heave_input,
+        last_command=last_command,
+    )

@@ -38,7 +38,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from acls_sim.recording import RunFileError, read_run  # noqa: E402
+from acls_graph.recording import RunFileError, read_run  # noqa: E402
 
 UAV_STATE = "/acls/uav_state"
 DECK_STATE = "/acls/deck_state"

@@ -3,10 +3,12 @@
 One step k, in the order the node graph runs it: the plant's state at k gives
 the glide-slope guidance; the LQTI (always) and, in the final phase, the MPC
 compute their commands; the supervisor picks one; the plant advances to k+1
-with it; touchdown is looked for inside the step.
+with it. `RunSupervisor` (shared with the supervisor node) ends the run:
+touchdown between two steps, the flown wave-off, or the time limit.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -14,13 +16,14 @@ import numpy as np
 
 from acls_sim.plant import Plant
 from acls_sim.scenario import Scenario
-from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
+from acls_sim.outcome import RunResult, Touchdown
+from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
 
 from .configuration import lqti_config, mpc_config, supervisor_config
 from .guidance import glide_slope_guidance
 from .lqti import LqtiController
-from .mpc import MpcController, MpcInput, MpcResult
-from .supervisor import Mode, StepInputs, Supervisor, Touchdown, detect_touchdown, in_final_phase
+from .mpc import MpcController, MpcResult, mpc_input
+from .supervisor import RunSupervisor, StepInputs
 
 SERIES = (
     "time", "delta_speed", "delta_alpha", "delta_theta", "pitch_rate", "speed", "flight_path_angle",
@@ -35,62 +38,60 @@ class Flight:
 
     scenario: Scenario
     series: dict[str, np.ndarray]
+    result: RunResult
     touchdown: Touchdown | None     # with outcome "wave_off": the pass over the deck, if it happened
-    mode_switch_step: int | None
-    outcome: str                    # "touchdown", "wave_off" or "aborted"
-    reason: str = ""
     mpc_results: list[MpcResult] = field(default_factory=list)
 
     @property
+    def outcome(self) -> str:       # "touchdown", "wave_off" or "aborted"
+        return self.result.outcome
+
+    @property
+    def reason(self) -> str:
+        return self.result.reason
+
+    @property
+    def mode_switch_step(self) -> int | None:
+        return self.result.mode_switch_step
+
+    @property
     def mode_switch_time(self) -> float:
-        if self.mode_switch_step is None:
-            return math.nan
-        return self.mode_switch_step * self.scenario.simulation.time_step
-
-
-def mpc_input(uav: UavState, deck, carrier, last_command: np.ndarray) -> MpcInput:
-    return MpcInput(
-        perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=deck.x,
-        heave_state=deck.heave_state, ship_speed=carrier.ship_speed, heave_input=carrier.heave_input,
-        last_command=last_command,
-    )
+        return math.nan if self.result.mode_switch_time is None else self.result.mode_switch_time
 
 
 def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | None = None,
         keep_mpc_results: bool = False) -> Flight:
-    """Fly the scenario with its controller ("lqti" or "lqti+mpc") until touchdown or max_time."""
+    """Fly the scenario with its controller ("lqti" or "lqti+mpc") until the run ends (touchdown, wave-off,
+    or max_time)."""
     model = model or UavModel()
     dt = scenario.simulation.time_step
     carrier = scenario.carrier_model()
     gamma_r = scenario.controller.glide_slope
     lqti = LqtiController(model, lqti_config(scenario), dt)
     supervisor_cfg = supervisor_config(scenario)
-    supervisor = Supervisor(supervisor_cfg, model)
+    run = RunSupervisor(supervisor_cfg, dt, scenario.simulation.max_time, model)
     if supervisor_cfg.uses_mpc and mpc is None:
         mpc = MpcController(model, carrier.heave, mpc_config(scenario))
 
     plant = Plant(scenario, model)
     rows: dict[str, list[float]] = {name: [] for name in SERIES}
     results: list[MpcResult] = []
-    touchdown, switch_step, outcome = None, None, "aborted"
-    steps = int(round(scenario.simulation.max_time / dt))
-    for k in range(steps):
+    for k in itertools.count():
         uav, deck = plant.uav, plant.deck
+        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
+            break
         speed = absolute_speed(model, uav.perturbation)
         guidance = glide_slope_guidance(uav.x, uav.altitude, speed, deck.x, deck.heave,
                                         carrier.ship_speed, gamma_r)
         lqti_command = lqti.command(uav.perturbation, guidance.deviation)
         result = None
-        if supervisor_cfg.uses_mpc and in_final_phase(guidance.time_to_go, supervisor_cfg):
+        if run.expects_mpc(guidance.time_to_go):
             result = mpc.solve(mpc_input(uav, deck, carrier, plant.applied))
             if keep_mpc_results:
                 results.append(result)
-        decision = supervisor.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
-                                                None if result is None else result.command, uav.perturbation))
-        if decision.mode is Mode.FINAL and switch_step is None:
-            switch_step = decision.transition_step
-        if supervisor.ended:               # the climb-out has been flown for its duration
-            outcome = "wave_off"
+        decision = run.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
+                                         None if result is None else result.command, uav.perturbation))
+        if run.result is not None:          # the climb-out has been flown for its duration
             break
         plant.advance(decision.command)
 
@@ -101,15 +102,5 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
                   result.solve_time if result else math.nan, result.step_time if result else math.nan)
         for name, value in zip(SERIES, values):
             rows[name].append(value)
-
-        touchdown = detect_touchdown(k, dt, (uav.x, uav.altitude), (deck.x, deck.heave),
-                                     (plant.uav.x, plant.uav.altitude), (plant.deck.x, plant.deck.heave))
-        if supervisor.mode is Mode.WAVE_OFF and touchdown is not None:
-            outcome = "wave_off"       # climbed out; a pass over the deck keeps its clearance in `touchdown`
-            break
-        if touchdown is not None:
-            supervisor.touchdown(k + 1)
-            outcome = "touchdown"
-            break
     series = {name: np.asarray(values) for name, values in rows.items()}
-    return Flight(scenario, series, touchdown, switch_step, outcome, mpc_results=results, reason=supervisor.reason)
+    return Flight(scenario, series, run.result, run.touchdown, mpc_results=results)

@@ -12,6 +12,13 @@ waves off; outside the vertical window between `window_start_time_to_go` and
 pitch-up hold, flown for `wave_off_duration` (or until the UAV passes the
 deck), and ends the run with a wave-off result. Touchdown is the instant the
 UAV reaches the touchdown point's x, found inside the step by interpolation.
+
+`RunSupervisor` is the lock-step loop's bookkeeping around the mode machine,
+shared by the ROS-free runner and the supervisor node so that both end a run
+the same way: for step k it tells whether the run ended between k-1 and k
+(touchdown, the pass over the deck while waving off, the time limit), which
+answers step k needs (the MPC's only in the final phase of an lqti+mpc run,
+not while waving off), the decision, and the run's result.
 """
 from __future__ import annotations
 
@@ -20,6 +27,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, run_result
 
 
 class Mode(enum.IntEnum):
@@ -158,41 +167,59 @@ class Supervisor:
         self.mode, self.reason, self.transition_step = mode, reason, step
 
 
-@dataclass(frozen=True)
-class Touchdown:
-    """The touchdown instant and the errors there."""
-
-    time: float                 # s
-    step: int                   # touchdown lies between this step and the next
-    x: float                    # m, world x
-    vertical_error: float       # m, UAV height minus deck height (positive above)
-    horizontal_error: float     # m, 0 by construction (the instant the UAV reaches the point's x)
-    sink_rate_relative: float   # m/s, descent rate relative to the deck, positive down
+Point = tuple[float, float]     # (x, height): the UAV's altitude or the deck's touchdown-point height
 
 
-def detect_touchdown(step: int, dt: float,
-                     uav_before: tuple[float, float], deck_before: tuple[float, float],
-                     uav_after: tuple[float, float], deck_after: tuple[float, float]) -> Touchdown | None:
-    """Touchdown inside the step from (x, altitude) of the UAV and (x, heave) of the deck before and after it.
+class RunSupervisor:
+    """One run of the supervisor: `observe` each step's states, `expects_mpc`, then `decide`; `result` at the end."""
 
-    Within a forward-Euler step every position moves linearly, so the crossing
-    of the touchdown point's x and the heights there are found exactly by
-    linear interpolation.
-    """
-    range_before = uav_before[0] - deck_before[0]
-    range_after = uav_after[0] - deck_after[0]
-    if range_before <= 0.0 or range_after > 0.0:
+    def __init__(self, config: SupervisorConfig, time_step: float, max_time: float, model=None):
+        self.config = config
+        self.supervisor = Supervisor(config, model)
+        self.time_step = time_step
+        self.max_time = max_time
+        self.max_steps = int(round(max_time / time_step))
+        self.previous: tuple[Point, Point] | None = None
+        self.switch_step: int | None = None
+        self.touchdown: Touchdown | None = None     # also the pass over the deck of a wave-off
+        self.result: RunResult | None = None
+
+    @property
+    def mode(self) -> Mode:
+        return self.supervisor.mode
+
+    def observe(self, step: int, uav: Point, deck: Point) -> RunResult | None:
+        """The states of step k: the run's result if it ended between k-1 and k, else None."""
+        if self.previous is not None:
+            touchdown = detect_touchdown(step - 1, self.time_step, *self.previous, uav, deck)
+            if touchdown is not None:
+                self.touchdown = touchdown
+                if self.mode is Mode.WAVE_OFF:
+                    return self._end("wave_off", self.supervisor.reason + "; passed over the deck", step)
+                self.supervisor.touchdown(step)
+                return self._end("touchdown", "UAV reached the touchdown point", step)
+        if step >= self.max_steps:
+            return self._end("aborted", f"no touchdown within max_time {self.max_time:g} s", step)
+        self.previous = (uav, deck)
         return None
-    fraction = range_before / (range_before - range_after)
-    altitude = uav_before[1] + fraction * (uav_after[1] - uav_before[1])
-    heave = deck_before[1] + fraction * (deck_after[1] - deck_before[1])
-    uav_x = uav_before[0] + fraction * (uav_after[0] - uav_before[0])
-    relative_climb = ((uav_after[1] - uav_before[1]) - (deck_after[1] - deck_before[1])) / dt
-    return Touchdown(
-        time=(step + fraction) * dt,
-        step=step,
-        x=uav_x,
-        vertical_error=altitude - heave,
-        horizontal_error=uav_x - (deck_before[0] + fraction * (deck_after[0] - deck_before[0])),
-        sink_rate_relative=-relative_climb,
-    )
+
+    def expects_mpc(self, time_to_go: float) -> bool:
+        """Whether step k waits for (and the runner runs) the MPC."""
+        return (self.config.uses_mpc and in_final_phase(time_to_go, self.config)
+                and self.mode is not Mode.WAVE_OFF)
+
+    def decide(self, inputs: StepInputs) -> Decision | RunResult:
+        """The decision for step k, or the run's result once the wave-off has been flown for its duration."""
+        decision = self.supervisor.decide(inputs)
+        if decision.mode is Mode.FINAL and self.switch_step is None:
+            self.switch_step = decision.transition_step
+        if self.supervisor.ended:
+            return self._end("wave_off", self.supervisor.reason, inputs.step)
+        return decision
+
+    def _end(self, outcome: str, reason: str, step: int) -> RunResult:
+        """The result, declared at the states of `step`: the last step given a command is step - 1."""
+        touchdown = self.touchdown if outcome != "aborted" else None
+        self.result = run_result(outcome, reason, self.config.controller, touchdown, self.switch_step,
+                                 self.time_step, step - 1)
+        return self.result

@@ -2,7 +2,7 @@
 
 Rewrite what is readable of a run recording (typically one whose recorder was killed before it
 finished the file: no summary, no footer, refused by indexed readers) as a valid, finished
-MCAP file: `acls_sim.recording.recover`. The default output is BROKEN.recovered.mcap beside
+MCAP file: `acls_graph.recording.recover`. The default output is BROKEN.recovered.mcap beside
 the input. Prints what was recovered per topic; exit code 0, or 2 (one line on stderr) for a
 file that is not one of our runs.
 """
@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from acls_sim.recording import RunFileError, read_run, recover
+from acls_graph.recording import RunFileError, read_run, recover
 
 
 def default_output(path: Path) -> Path:

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from .deck import Carrier, DeckState, HeaveModel
-from .spec import Setting, SpecError, check_section
+from acls_graph.spec import Setting, SpecError, check_section
 from .uav import UavState
 
 CONTROLLERS = ("lqti", "lqti+mpc")
@@ -239,3 +239,10 @@ def shipped_scenario(name: str) -> Scenario:
         known = sorted(p.stem for p in scenarios_dir().glob("*.yaml"))
         raise ScenarioError(f"no shipped scenario {name!r}; shipped: {', '.join(known)}")
     return load_scenario(path)
+
+
+def resolve_scenario(reference: str) -> Scenario:
+    """A shipped scenario by name, or a scenario file by path."""
+    if reference.endswith((".yaml", ".yml")) or "/" in reference:
+        return load_scenario(Path(reference))
+    return shipped_scenario(reference)

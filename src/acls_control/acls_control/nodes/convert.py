@@ -1,14 +1,12 @@
-"""Controller-side messages (guidance, commands, MPC diagnostics, supervisor status, result) from the cores' values."""
+"""Controller-side messages (guidance, commands, MPC diagnostics, supervisor status) from the cores' values."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from acls_msgs.msg import ControlCommand, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus, TouchdownResult
+from acls_msgs.msg import ControlCommand, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus
 
 from acls_control.guidance import Guidance
 from acls_control.mpc import MpcResult
-from acls_control.supervisor import Decision, Touchdown
+from acls_control.supervisor import Decision
 
 
 def guidance_msg(header, step: int, g: Guidance) -> GlideSlopeGuidance:
@@ -49,24 +47,3 @@ def status_msg(header, step: int, decision: Decision, time_to_go: float) -> Supe
     return SupervisorStatus(header=header, step=step, mode=int(decision.mode), mode_name=decision.mode.label,
                             time_to_go=time_to_go, active_controller=decision.controller, reason=decision.reason,
                             transition_step=decision.transition_step, fallback_count=decision.fallback_count)
-
-
-OUTCOMES = {"touchdown": TouchdownResult.OUTCOME_TOUCHDOWN, "wave_off": TouchdownResult.OUTCOME_WAVE_OFF,
-            "aborted": TouchdownResult.OUTCOME_ABORTED}
-
-
-def result_msg(header, outcome: str, reason: str, controller: str, touchdown: Touchdown | None,
-               switch_step: int | None, time_step: float, step: int) -> TouchdownResult:
-    msg = TouchdownResult(header=header, outcome=OUTCOMES[outcome], outcome_name=outcome, reason=reason,
-                          controller=controller, step=step)
-    nan = math.nan
-    if touchdown is not None:
-        msg.time, msg.step, msg.x = touchdown.time, touchdown.step, touchdown.x
-        msg.vertical_error, msg.horizontal_error = touchdown.vertical_error, touchdown.horizontal_error
-        msg.sink_rate_relative = touchdown.sink_rate_relative
-    else:
-        msg.time, msg.x = step * time_step, nan
-        msg.vertical_error = msg.horizontal_error = msg.sink_rate_relative = nan
-    msg.mode_switch_time = nan if switch_step is None else switch_step * time_step
-    msg.mode_switch_step = 0 if switch_step is None else switch_step
-    return msg

@@ -4,13 +4,14 @@ States that are not finite or out of range are rejected (counted in `rejected`, 
 """
 from __future__ import annotations
 
-from acls_msgs.msg import DeckState, GlideSlopeGuidance, UavState
 from rclpy.node import Node
 
 from acls_control.guidance import glide_slope_guidance
-from acls_sim.nodes.graph import DECK_STATE, GUIDANCE, UAV_STATE
-from acls_sim.nodes.parameters import announce_parameters, declare_settings
-from acls_sim.nodes.runtime import StepJoin, guarded, run_node, subscribe_scenario
+from acls_graph.node.parameters import announce_parameters, declare_settings
+from acls_graph.node.qos import publisher
+from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.topics import DECK_STATE, GUIDANCE, SCENARIO, UAV_STATE
+from acls_sim.nodes.convert import scenario_from_msg
 from acls_sim.validation import deck_state_problem, uav_state_problem
 
 from .convert import guidance_msg
@@ -25,12 +26,10 @@ class GuidanceNode(Node):
         self.glide_slope = None
         self.join = StepJoin(("uav", "deck"), self._on_step)
         self.join.ready = False
-        self.pub = self.create_publisher(GlideSlopeGuidance, GUIDANCE.name, GUIDANCE.qos)
-        self.create_subscription(UavState, UAV_STATE.name, guarded(self, uav_state_problem, lambda m: self.join.add(
-            "uav", m.step, m), UAV_STATE.name), UAV_STATE.qos)
-        self.create_subscription(DeckState, DECK_STATE.name, guarded(self, deck_state_problem, lambda m: self.join.add(
-            "deck", m.step, m), DECK_STATE.name), DECK_STATE.qos)
-        subscribe_scenario(self, self._configure)
+        self.pub = publisher(self, GUIDANCE)
+        guarded_subscription(self, UAV_STATE, uav_state_problem, lambda m: self.join.add("uav", m.step, m))
+        guarded_subscription(self, DECK_STATE, deck_state_problem, lambda m: self.join.add("deck", m.step, m))
+        subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
 
     def _configure(self, scenario) -> None:
         self.glide_slope = scenario.controller.glide_slope

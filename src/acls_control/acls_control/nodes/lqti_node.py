@@ -4,17 +4,17 @@ Inputs that are not finite or out of range are rejected (counted in `rejected`, 
 """
 from __future__ import annotations
 
-from acls_msgs.msg import ControlCommand, GlideSlopeGuidance, UavState
 from rclpy.node import Node
 
 from acls_control.lqti import LqtiConfig, LqtiController
-from acls_sim.nodes.convert import uav_from_msg
-from acls_sim.nodes.graph import GUIDANCE, LQTI_COMMAND, UAV_STATE
-from acls_sim.nodes.parameters import announce_parameters, declare_settings
-from acls_sim.nodes.runtime import StepJoin, guarded, run_node, subscribe_scenario
-from acls_sim.validation import guidance_problem, uav_state_problem
-from acls_sim.spec import Setting
+from acls_graph.node.parameters import announce_parameters, declare_settings
+from acls_graph.node.qos import publisher
+from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.spec import Setting
+from acls_graph.topics import GUIDANCE, LQTI_COMMAND, SCENARIO, UAV_STATE
+from acls_sim.nodes.convert import scenario_from_msg, uav_from_msg
 from acls_sim.uav import UavModel
+from acls_sim.validation import guidance_problem, uav_state_problem
 
 from .convert import command_msg
 
@@ -44,12 +44,10 @@ class LqtiNode(Node):
         self.lqti = None
         self.join = StepJoin(("uav", "guidance"), self._on_step)
         self.join.ready = False
-        self.pub = self.create_publisher(ControlCommand, LQTI_COMMAND.name, LQTI_COMMAND.qos)
-        self.create_subscription(UavState, UAV_STATE.name, guarded(self, uav_state_problem, lambda m: self.join.add(
-            "uav", m.step, m), UAV_STATE.name), UAV_STATE.qos)
-        self.create_subscription(GlideSlopeGuidance, GUIDANCE.name, guarded(self, guidance_problem, lambda m: self.join.add(
-            "guidance", m.step, m), GUIDANCE.name), GUIDANCE.qos)
-        subscribe_scenario(self, self._configure)
+        self.pub = publisher(self, LQTI_COMMAND)
+        guarded_subscription(self, UAV_STATE, uav_state_problem, lambda m: self.join.add("uav", m.step, m))
+        guarded_subscription(self, GUIDANCE, guidance_problem, lambda m: self.join.add("guidance", m.step, m))
+        subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
 
     def _configure(self, scenario) -> None:
         self.lqti = LqtiController(UavModel(), self.config, scenario.simulation.time_step)

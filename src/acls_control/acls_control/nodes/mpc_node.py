@@ -4,20 +4,19 @@ Inputs that are not finite or out of range are rejected (counted in `rejected`, 
 """
 from __future__ import annotations
 
-from acls_msgs.msg import ControlCommand, DeckState, GlideSlopeGuidance, MpcDiagnostics, UavState
 from rclpy.node import Node
 
 from acls_control.configuration import mpc_config, supervisor_config
-from acls_control.mpc import MpcConfig, MpcController
-from acls_control.runner import mpc_input
+from acls_control.mpc import MpcConfig, MpcController, mpc_input
 from acls_control.supervisor import in_final_phase
-from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, uav_from_msg
-from acls_sim.nodes.graph import DECK_STATE, GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, UAV_STATE
-from acls_sim.nodes.parameters import announce_parameters, declare_settings
-from acls_sim.nodes.runtime import StepJoin, guarded, run_node, subscribe_scenario
-from acls_sim.validation import deck_state_problem, guidance_problem, uav_state_problem
-from acls_sim.spec import Setting
+from acls_graph.node.parameters import announce_parameters, declare_settings
+from acls_graph.node.qos import publisher
+from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.spec import Setting
+from acls_graph.topics import DECK_STATE, GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
+from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, scenario_from_msg, uav_from_msg
 from acls_sim.uav import UavModel
+from acls_sim.validation import deck_state_problem, guidance_problem, uav_state_problem
 
 from .convert import command_msg, diagnostics_msg
 
@@ -40,14 +39,12 @@ class MpcNode(Node):
         self.mpc = None
         self.join = StepJoin(("uav", "deck", "guidance"), self._on_step)
         self.join.ready = False
-        self.command_pub = self.create_publisher(ControlCommand, MPC_COMMAND.name, MPC_COMMAND.qos)
-        self.diagnostics_pub = self.create_publisher(MpcDiagnostics, MPC_DIAGNOSTICS.name, MPC_DIAGNOSTICS.qos)
-        for name, msg_type, topic, check in (("uav", UavState, UAV_STATE, uav_state_problem),
-                                             ("deck", DeckState, DECK_STATE, deck_state_problem),
-                                             ("guidance", GlideSlopeGuidance, GUIDANCE, guidance_problem)):
-            self.create_subscription(msg_type, topic.name, guarded(
-                self, check, lambda m, n=name: self.join.add(n, m.step, m), topic.name), topic.qos)
-        subscribe_scenario(self, self._configure)
+        self.command_pub = publisher(self, MPC_COMMAND)
+        self.diagnostics_pub = publisher(self, MPC_DIAGNOSTICS)
+        for name, topic, check in (("uav", UAV_STATE, uav_state_problem), ("deck", DECK_STATE, deck_state_problem),
+                                   ("guidance", GUIDANCE, guidance_problem)):
+            guarded_subscription(self, topic, check, lambda m, n=name: self.join.add(n, m.step, m))
+        subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
 
     def _configure(self, scenario) -> None:
         self.supervisor_config = supervisor_config(scenario)

@@ -1,11 +1,22 @@
-"""Plant states to and from their messages (acls_msgs UavState, DeckState): the only place that maps fields."""
+"""Plant states, the scenario and the run's result to and from their messages: the only place that maps fields.
+
+(`acls_sim.outcome.result_from_message` reads a result back; it is ROS-free so that recordings decode without ROS.)
+"""
 from __future__ import annotations
 
-import numpy as np
-from acls_msgs.msg import DeckState as DeckStateMsg
-from acls_msgs.msg import UavState as UavStateMsg
+import math
 
+import numpy as np
+import yaml
+from acls_msgs.msg import DeckState as DeckStateMsg
+from acls_msgs.msg import TouchdownResult
+from acls_msgs.msg import UavState as UavStateMsg
+from std_msgs.msg import String
+
+from acls_graph.topics import SCENARIO
 from acls_sim.deck import Carrier, DeckState
+from acls_sim.outcome import OUTCOMES, RunResult
+from acls_sim.scenario import Scenario, scenario_from_dict
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 
@@ -51,3 +62,25 @@ def deck_state_msg(step: int, stamp, carrier: Carrier, deck: DeckState) -> DeckS
 
 def deck_from_msg(msg: DeckStateMsg) -> DeckState:
     return DeckState(x=msg.x, heave_state=np.array([msg.heave, msg.heave_state_w]))
+
+
+def scenario_msg(scenario: Scenario) -> String:
+    """The scenario as YAML of its file form (what /acls/scenario carries and the recorder stores)."""
+    return String(data=yaml.safe_dump(scenario.to_dict(), sort_keys=False))
+
+
+def scenario_from_msg(msg) -> Scenario:
+    return scenario_from_dict(yaml.safe_load(msg.data), source=SCENARIO.name)
+
+
+def result_msg(header, result: RunResult) -> TouchdownResult:
+    """The result message; a value the run does not have (no touchdown, no final phase) is NaN there."""
+    def value(v) -> float:
+        return math.nan if v is None else float(v)
+
+    return TouchdownResult(
+        header=header, outcome=OUTCOMES.index(result.outcome), outcome_name=result.outcome, reason=result.reason,
+        controller=result.controller, time=float(result.time), step=int(result.step), x=value(result.x),
+        vertical_error=value(result.vertical_error), horizontal_error=value(result.horizontal_error),
+        sink_rate_relative=value(result.sink_rate_relative), mode_switch_time=value(result.mode_switch_time),
+        mode_switch_step=result.mode_switch_step or 0)

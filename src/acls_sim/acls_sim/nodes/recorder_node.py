@@ -2,7 +2,7 @@
 
 Subscribes raw (CDR bytes, no deserialisation) to every topic of
 `graph.RUN_TOPICS` with the topic's own QoS and hands the bytes to
-`acls_sim.recording.RunWriter`. The scenario and each node's parameters are
+`acls_graph.recording.RunWriter`. The scenario and each node's parameters are
 also stored as metadata records (`scenario`, `parameters:<node>`), next to a
 `run` record. When the supervisor's /acls/touchdown result has arrived, the
 controllers' answers to states after the result's step are dropped at
@@ -26,11 +26,11 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from acls_sim.recording import RunWriter, end_of_run_filter
-from acls_sim.spec import Setting
-
-from . import graph
-from .parameters import ParameterError, declare_settings
+from acls_graph.recording import RunWriter, end_of_run_filter
+from acls_graph import topics as graph
+from acls_graph.node.parameters import ParameterError, declare_settings
+from acls_graph.node.qos import message_class, topic_qos
+from acls_graph.spec import Setting
 
 RECORDER_SETTINGS = (
     Setting("output", str, "run.mcap", doc="path of the .mcap file written (parent directory created)"),
@@ -42,7 +42,7 @@ DEFAULT_TIME_STEP = 0.02
 CONTROLLER_TOPICS = (graph.GUIDANCE.name, graph.LQTI_COMMAND.name, graph.MPC_COMMAND.name,
                      graph.MPC_DIAGNOSTICS.name, graph.COMMAND.name)
 # lock-step topics whose message for the end step must be in before the run counts as completely recorded
-END_TOPICS = (graph.CLOCK_TOPIC.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name,
+END_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name,
               graph.COMMAND.name, graph.SUPERVISOR_STATUS.name)
 _INFINITE_NS = 2**63 - 1        # RMW_DURATION_INFINITE: {sec: 9223372036, nsec: 854775807}
 
@@ -85,7 +85,7 @@ def offered_qos_profiles(*profiles: QoSProfile) -> str:
 
 def run_topic_specs(topics=graph.RUN_TOPICS) -> list[tuple[str, str, str]]:
     """(name, type_name, offered_qos_profiles YAML) of graph topics, as RunWriter takes them."""
-    return [(t.name, t.type_name, offered_qos_profiles(t.qos)) for t in topics]
+    return [(t.name, t.type_name, offered_qos_profiles(topic_qos(t))) for t in topics]
 
 
 def _time_step(scenario_yaml: str | None) -> float:
@@ -116,9 +116,9 @@ class RecorderNode(Node):
         self._latest_ns: dict[str, int] = {}
         try:
             self._subscriptions = [
-                self.create_subscription(topic.msg_type, topic.name,
+                self.create_subscription(message_class(topic.type_name), topic.name,
                                          lambda data, name=topic.name: self._on_message(name, data),
-                                         topic.qos, raw=True)
+                                         topic_qos(topic), raw=True)
                 for topic in graph.RUN_TOPICS]
             self.get_logger().info(f"recording {len(self._subscriptions)} topics to {self.output}")
         except BaseException:          # e.g. Ctrl-C while starting: main never gets the node to finish
@@ -135,7 +135,7 @@ class RecorderNode(Node):
         return self.writer.finished
 
     def _string(self, data: bytes) -> str:
-        return deserialize_message(data, graph.SCENARIO.msg_type).data
+        return deserialize_message(data, message_class(graph.SCENARIO.type_name)).data
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.writer.finished:
@@ -157,7 +157,7 @@ class RecorderNode(Node):
                 self.get_logger().warning(f"parameters message is not a YAML mapping: {text[:80]!r}")
             self.writer.add_metadata(f"parameters:{node}", {"yaml": text})
         elif topic == graph.TOUCHDOWN.name:
-            self.result = deserialize_message(data, graph.TOUCHDOWN.msg_type)
+            self.result = deserialize_message(data, message_class(graph.TOUCHDOWN.type_name))
             self.writer.end_step_filter = self._end_filter()
             self.get_logger().info(f"run ended: {self.result.outcome_name} at step {self.result.step}")
         if self.result is not None and not self.completed.done() and self._end_recorded():
@@ -176,7 +176,7 @@ class RecorderNode(Node):
         time_step = _time_step(self.scenario_yaml)
         step_ns = round(time_step * 1e9)
         end_ns = round(int(self.result.step) * time_step * 1e9) - step_ns // 2
-        after = {graph.CLOCK_TOPIC.name, graph.UAV_STATE.name, graph.DECK_STATE.name}
+        after = {graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name}
         if self.result.outcome_name != "aborted":
             after.add(graph.SUPERVISOR_STATUS.name)
         return all(latest >= (end_ns + step_ns if topic in after else end_ns)

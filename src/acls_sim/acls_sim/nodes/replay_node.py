@@ -69,12 +69,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from acls_sim.recording import RunFileError, read_run
-from acls_sim.spec import Setting
+from acls_graph.recording import RunFileError, read_run
+from acls_graph.spec import Setting
 
-from . import graph
-from .parameters import ParameterError, declare_settings
-from .runtime import spin_until
+from acls_graph import topics as graph
+from acls_graph.node.parameters import ParameterError, declare_settings
+from acls_graph.node.qos import topic_qos
+from acls_graph.node.runtime import spin_until
 
 REPLAY_SETTINGS = (
     Setting("input", str, "", doc="path of the run's .mcap file"),
@@ -168,7 +169,7 @@ def qos_from_offered(text: str, topic: str) -> QoSProfile:
     where the text is empty or unreadable; history `unknown` / depth 0 (as rosbag2 records
     the graph's report) take the fallback's history and depth.
     """
-    fallback = _GRAPH_TOPICS[topic].qos if topic in _GRAPH_TOPICS else _DEFAULT_QOS
+    fallback = topic_qos(_GRAPH_TOPICS[topic]) if topic in _GRAPH_TOPICS else _DEFAULT_QOS
     try:
         offers = yaml.safe_load(text) if text else None
     except yaml.YAMLError:
@@ -315,8 +316,8 @@ class ReplayNode(Node):
         if unknown:
             raise ParameterError(f"replay: parameter topics: {', '.join(unknown)} not in the recording "
                                  f"(recorded: {', '.join(sorted(known))})")
-        if s["clock"] and graph.CLOCK_TOPIC.name in known:
-            wanted.add(graph.CLOCK_TOPIC.name)
+        if s["clock"] and graph.CLOCK.name in known:
+            wanted.add(graph.CLOCK.name)
         selected = []
         for order, message in enumerate(raw):
             if message.topic not in wanted:
@@ -328,7 +329,7 @@ class ReplayNode(Node):
                 if message.topic not in ONE_SHOT_TOPICS:
                     continue
                 t = start
-            clock_last = 0 if message.topic == graph.CLOCK_TOPIC.name else 1
+            clock_last = 0 if message.topic == graph.CLOCK.name else 1
             selected.append(((t, clock_last, order), message))
         selected.sort(key=lambda item: item[0])
         return [(key[0], message) for key, message in selected]
@@ -405,7 +406,7 @@ class ReplayNode(Node):
         used: set[str] = set()
         while self._index < self.total:
             _, message = self.queue[self._index]
-            starts_batch = message.topic == graph.CLOCK_TOPIC.name or not self._stamped[message.topic]
+            starts_batch = message.topic == graph.CLOCK.name or not self._stamped[message.topic]
             if message.topic in used or (used and starts_batch):
                 return
             if not self._window_open(message.topic):

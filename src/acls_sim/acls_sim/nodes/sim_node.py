@@ -8,26 +8,23 @@ supervisor publishes the run's result.
 """
 from __future__ import annotations
 
-import math
-from pathlib import Path
-
 import numpy as np
-import yaml
-from acls_msgs.msg import ControlCommand, DeckState, TouchdownResult, UavState
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Header, String
+from std_msgs.msg import Header
 
+from acls_graph.node.parameters import ParameterError, announce_parameters, declare_settings
+from acls_graph.node.qos import publisher, subscription
+from acls_graph.node.runtime import guarded_subscription, run_node, stamp, step_duration_ns
+from acls_graph.spec import Setting
+from acls_graph.topics import CLOCK, COMMAND, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
+from acls_sim.outcome import run_result
 from acls_sim.plant import Plant
-from acls_sim.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, shipped_scenario
-from acls_sim.spec import Setting
+from acls_sim.scenario import CONTROLLERS, ScenarioError, resolve_scenario
 from acls_sim.validation import command_problem
 
-from .convert import deck_state_msg, uav_state_msg
-from .graph import CLOCK_TOPIC, COMMAND, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
-from .parameters import ParameterError, announce_parameters, declare_settings
-from .runtime import guarded, run_node, stamp, step_duration_ns
+from .convert import deck_state_msg, result_msg, scenario_msg, uav_state_msg
 
 SETTINGS = (
     Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
@@ -39,13 +36,6 @@ SETTINGS = (
     Setting("command_timeout", float, 5.0, 0.1, 3600.0, unit="s",
             doc="lock-step: wall time without the command answering a step before the run is aborted"),
 )
-
-
-def resolve_scenario(reference: str) -> Scenario:
-    """A shipped scenario by name, or a scenario file by path."""
-    if reference.endswith((".yaml", ".yml")) or "/" in reference:
-        return load_scenario(Path(reference))
-    return shipped_scenario(reference)
 
 
 class SimNode(Node):
@@ -67,15 +57,14 @@ class SimNode(Node):
         self.latest_command: np.ndarray | None = None
         self._parameters_pub = announce_parameters(self, params)
 
-        self.clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC.name, CLOCK_TOPIC.qos)
-        self.uav_pub = self.create_publisher(UavState, UAV_STATE.name, UAV_STATE.qos)
-        self.deck_pub = self.create_publisher(DeckState, DECK_STATE.name, DECK_STATE.qos)
-        self.scenario_pub = self.create_publisher(String, SCENARIO.name, SCENARIO.qos)
-        self.scenario_pub.publish(String(data=yaml.safe_dump(scenario.to_dict(), sort_keys=False)))
-        self.command_sub = self.create_subscription(
-            ControlCommand, COMMAND.name, guarded(self, command_problem, self._on_command, COMMAND.name), COMMAND.qos)
-        self.create_subscription(TouchdownResult, TOUCHDOWN.name, self._on_result, TOUCHDOWN.qos)
-        self.result_pub = self.create_publisher(TouchdownResult, TOUCHDOWN.name, TOUCHDOWN.qos)
+        self.clock_pub = publisher(self, CLOCK)
+        self.uav_pub = publisher(self, UAV_STATE)
+        self.deck_pub = publisher(self, DECK_STATE)
+        self.scenario_pub = publisher(self, SCENARIO)
+        self.scenario_pub.publish(scenario_msg(scenario))
+        self.command_sub = guarded_subscription(self, COMMAND, command_problem, self._on_command)
+        subscription(self, TOUCHDOWN, self._on_result)
+        self.result_pub = publisher(self, TOUCHDOWN)
         self.command_timeout = params["command_timeout"]
         self.last_published: float | None = None
 
@@ -112,12 +101,10 @@ class SimNode(Node):
             return
         reason = (f"no command answering step {self.plant.step} within {self.command_timeout:g} s wall "
                   "(is the supervisor running?)")
-        t = stamp(self.plant.step, self.step_ns)
-        self.result_pub.publish(TouchdownResult(
-            header=Header(stamp=t, frame_id="world"), outcome=TouchdownResult.OUTCOME_ABORTED, outcome_name="aborted",
-            reason=reason, controller=self.scenario.controller.kind, time=self.plant.step * self.plant.time_step,
-            step=max(self.plant.step - 1, 0), x=math.nan, vertical_error=math.nan, horizontal_error=math.nan,
-            sink_rate_relative=math.nan, mode_switch_time=math.nan))
+        result = run_result("aborted", reason, self.scenario.controller.kind, None, None, self.plant.time_step,
+                            max(self.plant.step - 1, 0))
+        header = Header(stamp=stamp(self.plant.step, self.step_ns), frame_id="world")
+        self.result_pub.publish(result_msg(header, result))
         self.get_logger().error(reason)
         self.finished = True
 
@@ -144,7 +131,7 @@ class SimNode(Node):
         self.plant.advance(self.latest_command if self.latest_command is not None else self.plant.applied)
         self._publish_state()
 
-    def _on_result(self, msg: TouchdownResult) -> None:
+    def _on_result(self, msg) -> None:
         if not self.finished:
             self.finished = True
             self.get_logger().info(f"run ended at step {self.plant.step}: {msg.outcome_name} ({msg.reason})")

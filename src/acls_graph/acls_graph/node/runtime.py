@@ -14,7 +14,10 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from acls_graph.topics import Topic
+
 from .parameters import ParameterError
+from .qos import subscription
 
 
 def step_duration_ns(time_step: float) -> int:
@@ -24,6 +27,12 @@ def step_duration_ns(time_step: float) -> int:
 def stamp(step: int, step_ns: int) -> Time:
     """Sim-time stamp of a step, exact in integer nanoseconds."""
     ns = step * step_ns
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_of_time(seconds: float) -> Time:
+    """Sim-time stamp of an instant inside a step (e.g. the touchdown), rounded to the nanosecond."""
+    ns = int(round(seconds * 1e9))
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
@@ -124,23 +133,21 @@ def run_node(node_class, args=None) -> int:
     return code
 
 
-def subscribe_scenario(node, on_scenario: Callable) -> None:
-    """Call on_scenario(Scenario) once, when the sim's latched scenario arrives."""
-    import yaml
-    from std_msgs.msg import String
-
-    from acls_sim.scenario import scenario_from_dict
-
-    from .graph import SCENARIO
-
+def subscribe_once(node, topic: Topic, on_message: Callable) -> None:
+    """Call on_message(msg) for the first message of a latched one-shot topic (e.g. the scenario) only."""
     state = {"done": False}
 
-    def receive(msg: String) -> None:
+    def receive(msg) -> None:
         if not state["done"]:
             state["done"] = True
-            on_scenario(scenario_from_dict(yaml.safe_load(msg.data), source=SCENARIO.name))
+            on_message(msg)
 
-    node.create_subscription(String, SCENARIO.name, receive, SCENARIO.qos)
+    subscription(node, topic, receive)
+
+
+def guarded_subscription(node, topic: Topic, check: Callable, callback: Callable):
+    """A subscription to a topic of the table whose messages `check` must pass (see `guarded`)."""
+    return subscription(node, topic, guarded(node, check, callback, topic.name))
 
 
 def guarded(node, check: Callable, callback: Callable, label: str) -> Callable:

@@ -17,9 +17,10 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersR
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from acls_sim.spec import REQUIRED, Setting, SpecError
+from acls_graph.spec import REQUIRED, Setting, SpecError
+from acls_graph.topics import PARAMETERS
 
-from .graph import PARAMETERS
+from .qos import topic_qos
 
 
 class ParameterError(ValueError):
@@ -82,7 +83,7 @@ def declare_settings(node: Node, settings: Iterable[Setting]) -> dict[str, Any]:
 
 def announce_parameters(node: Node, values: dict[str, Any]):
     """Publish the node's checked parameters (latched) for the run's recording; returns the publisher."""
-    publisher = node.create_publisher(String, PARAMETERS.name, PARAMETERS.qos)
+    publisher = node.create_publisher(String, PARAMETERS.name, topic_qos(PARAMETERS))
     text = yaml.safe_dump({"node": node.get_fully_qualified_name(), "parameters": values}, sort_keys=True)
     publisher.publish(String(data=text))
     return publisher

@@ -1,0 +1,105 @@
+"""How a run ends: the touchdown instant found inside a step, and the run's result.
+
+`RunResult` is the one form of a run's end, built by `run_result` for the
+runner, the supervisor node, the sim (an aborted run) and read back from the
+TouchdownResult message by the launcher and the report. `to_dict` is its
+machine-readable form: a value that does not exist (the errors of a run that
+never touched down) is None, which JSON writes as null, never NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+OUTCOMES = ("touchdown", "wave_off", "aborted")     # index = TouchdownResult.OUTCOME_* value
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    """The touchdown instant and the errors there."""
+
+    time: float                 # s
+    step: int                   # touchdown lies between this step and the next
+    x: float                    # m, world x
+    vertical_error: float       # m, UAV height minus deck height (positive above)
+    horizontal_error: float     # m, 0 by construction (the instant the UAV reaches the point's x)
+    sink_rate_relative: float   # m/s, descent rate relative to the deck, positive down
+
+
+def detect_touchdown(step: int, dt: float,
+                     uav_before: tuple[float, float], deck_before: tuple[float, float],
+                     uav_after: tuple[float, float], deck_after: tuple[float, float]) -> Touchdown | None:
+    """Touchdown inside the step from (x, altitude) of the UAV and (x, height) of the deck before and after it.
+
+    Within a forward-Euler step every position moves linearly, so the crossing
+    of the touchdown point's x and the heights there are found exactly by
+    linear interpolation.
+    """
+    range_before = uav_before[0] - deck_before[0]
+    range_after = uav_after[0] - deck_after[0]
+    if range_before <= 0.0 or range_after > 0.0:
+        return None
+    fraction = range_before / (range_before - range_after)
+    altitude = uav_before[1] + fraction * (uav_after[1] - uav_before[1])
+    heave = deck_before[1] + fraction * (deck_after[1] - deck_before[1])
+    uav_x = uav_before[0] + fraction * (uav_after[0] - uav_before[0])
+    relative_climb = ((uav_after[1] - uav_before[1]) - (deck_after[1] - deck_before[1])) / dt
+    return Touchdown(
+        time=(step + fraction) * dt,
+        step=step,
+        x=uav_x,
+        vertical_error=altitude - heave,
+        horizontal_error=uav_x - (deck_before[0] + fraction * (deck_after[0] - deck_before[0])),
+        sink_rate_relative=-relative_climb,
+    )
+
+
+@dataclass(frozen=True)
+class RunResult:
+    outcome: str                        # one of OUTCOMES
+    reason: str
+    controller: str                     # "lqti" or "lqti+mpc"
+    time: float                         # s, the touchdown instant, else the end step's time
+    step: int                           # the touchdown's step, else the last step given a command
+    x: float | None                     # m; None without a pass over the deck
+    vertical_error: float | None        # m
+    horizontal_error: float | None      # m
+    sink_rate_relative: float | None    # m/s
+    mode_switch_time: float | None      # s; None if the final phase never started
+    mode_switch_step: int | None
+
+    @property
+    def landed(self) -> bool:
+        return self.outcome == "touchdown"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def run_result(outcome: str, reason: str, controller: str, touchdown: Touchdown | None, switch_step: int | None,
+               time_step: float, step: int) -> RunResult:
+    """The run's result; `step` is the last step given a command (used when there is no touchdown)."""
+    if outcome not in OUTCOMES:
+        raise ValueError(f"outcome {outcome!r}: one of {', '.join(OUTCOMES)}")
+    t = touchdown
+    return RunResult(
+        outcome=outcome, reason=reason, controller=controller,
+        time=t.time if t else step * time_step, step=t.step if t else step,
+        x=t.x if t else None, vertical_error=t.vertical_error if t else None,
+        horizontal_error=t.horizontal_error if t else None, sink_rate_relative=t.sink_rate_relative if t else None,
+        mode_switch_time=None if switch_step is None else switch_step * time_step, mode_switch_step=switch_step)
+
+
+def _present(value: float) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def result_from_message(msg) -> RunResult:
+    """A RunResult from a TouchdownResult message (rclpy's or a decoded one from a recording)."""
+    has_switch = math.isfinite(msg.mode_switch_time)
+    return RunResult(
+        outcome=msg.outcome_name, reason=msg.reason, controller=msg.controller, time=float(msg.time),
+        step=int(msg.step), x=_present(msg.x), vertical_error=_present(msg.vertical_error),
+        horizontal_error=_present(msg.horizontal_error), sink_rate_relative=_present(msg.sink_rate_relative),
+        mode_switch_time=_present(msg.mode_switch_time),
+        mode_switch_step=int(msg.mode_switch_step) if has_switch else None)

@@ -22,8 +22,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
 
@@ -133,14 +133,22 @@ class Probe:
     """The rest of the graph: publishes some topics, records what arrives on others (per topic, in order)."""
 
     def __init__(self, g: RosGraph, publish=(), subscribe=(), name: str = "probe"):
-        from acls_graph.node.qos import publisher, subscription
+        from acls_graph.node.qos import publisher
 
         self.g = g
         self.node = g.node(name)
         self.pubs = {t.name: publisher(self.node, t) for t in publish}
-        self.received: dict[str, list] = {t.name: [] for t in subscribe}
-        self.subs = {t.name: subscription(self.node, t, lambda m, n=t.name: self.received[n].append(m))
-                     for t in subscribe}
+        self.received: dict[str, list] = {}
+        self.subs: dict = {}
+        for topic in subscribe:
+            self.subscribe(topic)
+
+    def subscribe(self, topic) -> None:
+        """Start recording a topic (also later, e.g. to hold back a lock-step start that waits for subscribers)."""
+        from acls_graph.node.qos import subscription
+
+        self.received[topic.name] = []
+        self.subs[topic.name] = subscription(self.node, topic, lambda m, n=topic.name: self.received[n].append(m))
 
     def wait_matched(self, publishers=None, subscriptions=None) -> None:
         """Discovery: every (named) publisher has a subscriber and every (named) subscription a publisher."""
@@ -274,7 +282,7 @@ class Launch:
 
         latest = [-1]
         with ros_graph(self.domain_id) as g:
-            from rclpy.qos import qos_profile_sensor_data      # best effort: never slows the run's /clock writer
+            from rclpy.qos import qos_profile_sensor_data  # best effort: never slows the run's /clock writer
             from rosgraph_msgs.msg import Clock
 
             g.node("clock_probe").create_subscription(

@@ -1,159 +1,66 @@
-"""The ROS 2 nodes, one at a time, in real rclpy graphs (private contexts and domains, real DDS, no mocks).
+"""The ROS 2 nodes, one at a time, in real rclpy graphs (private contexts and leased domains, real DDS, no mocks).
 
-Each test starts the node under test in-process next to a probe node that
-plays the rest of the graph: it publishes the latched scenario and the
-lock-step inputs with the graph's own QoS, and collects what the node
-publishes. Every answer is compared, bit for bit, with the ROS-free core the
-node wraps, fed the same numbers. "Nothing published" is checked with a
-sentinel where the topic's ordering allows it (a later step's answer proves
-the earlier one was never sent), otherwise with the node's own state plus a
-short spin window.
+Each test starts the node under test in-process next to a probe node
+(`harness.Probe`) that plays the rest of the graph: it publishes the latched
+scenario and the lock-step inputs with the topic table's QoS, and collects
+what the node publishes. Every answer is compared, bit for bit, with the
+ROS-free core the node wraps, fed the same numbers. "Nothing published" is
+checked with a sentinel where the topic's ordering allows it (a later step's
+answer proves the earlier one was never sent), otherwise with the node's own
+state plus a short spin window.
 """
 from __future__ import annotations
 
-import contextlib
-import itertools
+import importlib
 import math
-import os
-import time
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from acls_msgs.msg import ControlCommand, MpcDiagnostics, TouchdownResult
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from std_msgs.msg import String
+from std_msgs.msg import Header
 
+from acls_control import launcher
 from acls_control.configuration import lqti_config, mpc_config
 from acls_control.guidance import glide_slope_guidance
 from acls_control.lqti import LqtiController
-from acls_control.mpc import MpcController
-from acls_control.nodes import guidance_node, lqti_node, mpc_node, supervisor_node
+from acls_control.mpc import MpcController, mpc_input
+from acls_control.nodes import mpc_node
 from acls_control.nodes.convert import guidance_msg
 from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode, lqti_config_from
 from acls_control.nodes.mpc_node import MpcNode
 from acls_control.nodes.supervisor_node import SupervisorNode
-from acls_control.runner import fly, mpc_input
-from acls_control.supervisor import detect_touchdown
-from acls_msgs.msg import ControlCommand, MpcDiagnostics, SupervisorStatus, TouchdownResult
+from acls_control.runner import fly
+from acls_control.supervisor import Mode
+from acls_graph import topics
+from acls_graph.node.parameters import ParameterError
+from acls_graph.node.runtime import stamp, stamp_ns, step_duration_ns
 from acls_sim.deck import DeckState
-from acls_sim.nodes import graph, sim_node
-from acls_sim.nodes.convert import deck_from_msg, deck_state_msg, uav_from_msg, uav_state_msg
-from acls_sim.nodes.parameters import ParameterError
-from acls_sim.nodes.recorder_node import RECORDER_SETTINGS, RecorderNode
-from acls_sim.nodes.runtime import stamp, stamp_ns, step_duration_ns
+from acls_sim.nodes.convert import (
+    deck_from_msg,
+    deck_state_msg,
+    result_msg,
+    scenario_from_msg,
+    scenario_msg,
+    uav_from_msg,
+    uav_state_msg,
+)
 from acls_sim.nodes.sim_node import SimNode
+from acls_sim.outcome import detect_touchdown, result_from_message, run_result
 from acls_sim.plant import Plant
-from acls_sim.scenario import scenario_from_dict
 from acls_sim.uav import UavModel, UavState
+from harness import QUIET, WAIT, Approach, Probe
+
+pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-# 8 domain ids per pid (120..215, below Fast DDS's limit of 232), picked differently from test_recorder's
-# (20 + (pid % 25) * 8). The graphs here are sequential, each shut down before the next starts, so the
-# ids are reused in turn.
-DOMAIN_FIRST = 120 + (os.getpid() % 12) * 8
-DOMAIN_SLOTS = 8
-_graphs = itertools.count()
 SIM_TIME = Parameter("use_sim_time", value=True)
-TIMEOUT = 10.0          # s, bound on every wait for discovery or an answer
-QUIET = 0.25            # s, spin window for "nothing more is published" where no sentinel exists
-
-
-# ------------------------------------------------------------------------------------------------ helpers
-
-class Graph:
-    """A private rclpy context on its own domain with a single-threaded executor."""
-
-    def __init__(self, ctx, executor, domain_id):
-        self.ctx, self.executor, self.domain_id = ctx, executor, domain_id
-        self.nodes: list[Node] = []
-
-    def add(self, node: Node) -> Node:
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, predicate, timeout: float = TIMEOUT, what: str = "condition") -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-
-@contextlib.contextmanager
-def ros_graph():
-    domain_id = DOMAIN_FIRST + next(_graphs) % DOMAIN_SLOTS
-    assert domain_id < 232
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=ctx)
-    g = Graph(ctx, executor, domain_id)
-    try:
-        yield g
-    finally:
-        for node in g.nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        ctx.try_shutdown()
-
-
-@pytest.fixture
-def ros():
-    with ros_graph() as g:
-        yield g
-
-
-class Probe:
-    """The rest of the graph: publishes some topics, records what arrives on others (per topic, in order)."""
-
-    def __init__(self, g: Graph, publish=(), subscribe=(), name="probe"):
-        self.g = g
-        self.node = g.add(Node(name, context=g.ctx))
-        self.pubs = {t.name: self.node.create_publisher(t.msg_type, t.name, t.qos) for t in publish}
-        self.received: dict[str, list] = {t.name: [] for t in subscribe}
-        self.subs = {t.name: self.node.create_subscription(t.msg_type, t.name,
-                                                           lambda m, n=t.name: self.received[n].append(m), t.qos)
-                     for t in subscribe}
-
-    def wait_matched(self, publishers=None, subscriptions=None) -> None:
-        """Discovery: every (named) publisher has a subscriber and every (named) subscription a publisher."""
-        pubs = [self.pubs[t.name] for t in publishers] if publishers is not None else list(self.pubs.values())
-        subs = [self.subs[t.name] for t in subscriptions] if subscriptions is not None else list(self.subs.values())
-        self.g.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs)
-                          and all(s.get_publisher_count() > 0 for s in subs), what="discovery")
-
-    def publish(self, topic: graph.Topic, msg) -> None:
-        self.pubs[topic.name].publish(msg)
-
-    def of(self, topic: graph.Topic, step: int | None = None) -> list:
-        msgs = self.received[topic.name]
-        return msgs if step is None else [m for m in msgs if m.step == step]
-
-    def steps(self, topic: graph.Topic) -> list[int]:
-        return [m.step for m in self.received[topic.name]]
-
-    def wait_for(self, topic: graph.Topic, step: int, what: str = ""):
-        """The one message of that step on the topic (waits for it)."""
-        self.g.spin_until(lambda: self.of(topic, step), what=what or f"{topic.name} step {step}")
-        (msg,) = self.of(topic, step)
-        return msg
-
-
-def scenario_msg(scenario) -> String:
-    return String(data=yaml.safe_dump(scenario.to_dict()))
 
 
 def fields(msg) -> dict:
@@ -161,41 +68,11 @@ def fields(msg) -> dict:
     return {name: getattr(msg, name) for name in msg.get_fields_and_field_types()}
 
 
-class Approach:
-    """The LQTI approach of a scenario flown ROS-free, as the messages the sim and guidance nodes would publish."""
-
-    def __init__(self, scenario):
-        self.scenario = scenario
-        self.plant = Plant(scenario)
-        self.step_ns = step_duration_ns(scenario.simulation.time_step)
-        self.lqti = LqtiController(self.plant.model, lqti_config(scenario), scenario.simulation.time_step)
-
-    def messages(self):
-        """(UavState, DeckState, GlideSlopeGuidance) of the plant's current step, with its guidance core value."""
-        p, k = self.plant, self.plant.step
-        t = stamp(k, self.step_ns)
-        uav = uav_state_msg(k, t, p.model, p.uav, p.applied)
-        deck = deck_state_msg(k, t, p.carrier, p.deck)
-        g = glide_slope_guidance(uav.x, uav.altitude, uav.speed, deck.x, deck.heave, deck.ship_speed,
-                                 self.scenario.controller.glide_slope)
-        return uav, deck, guidance_msg(uav.header, k, g)
-
-    def fly_lqti_until(self, final_time_to_go: float):
-        """Advance under LQTI until the time to go is at or below the value; the messages of the last two steps."""
-        previous = None
-        while True:
-            current = self.messages()
-            if current[2].time_to_go <= final_time_to_go:
-                return previous, current
-            self.plant.advance(self.lqti.command(self.plant.uav.perturbation, current[2].deviation))
-            previous = current
-
-
 # ------------------------------------------------------------------------------------------------ guidance
 
 def test_guidance_node_answers_each_complete_step_with_the_core_guidance(ros, paper):
     node = ros.add(GuidanceNode(context=ros.ctx, parameter_overrides=[SIM_TIME]))
-    probe = Probe(ros, publish=(graph.SCENARIO, graph.UAV_STATE, graph.DECK_STATE), subscribe=(graph.GUIDANCE,))
+    probe = Probe(ros, publish=(topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE), subscribe=(topics.GUIDANCE,))
     probe.wait_matched()
 
     plant = Plant(paper)
@@ -213,14 +90,14 @@ def test_guidance_node_answers_each_complete_step_with_the_core_guidance(ros, pa
                                     paper.controller.glide_slope)
 
     uav7, deck7 = states(7)
-    probe.publish(graph.UAV_STATE, uav7)
-    probe.publish(graph.DECK_STATE, deck7)
+    probe.publish(topics.UAV_STATE, uav7)
+    probe.publish(topics.DECK_STATE, deck7)
     # Without the scenario (no glide slope yet) the complete step is held, not answered.
     ros.spin_until(lambda: len(node.join.pending.get(7, {})) == 2, what="step 7 at the guidance node")
-    assert probe.of(graph.GUIDANCE) == []
-    probe.publish(graph.SCENARIO, scenario_msg(paper))
+    assert probe.of(topics.GUIDANCE) == []
+    probe.publish(topics.SCENARIO, scenario_msg(paper))
 
-    msg = probe.wait_for(graph.GUIDANCE, 7)
+    msg = probe.wait_for(topics.GUIDANCE, 7)
     assert msg.header == uav7.header and msg.header.stamp == stamp(7, step_ns)
     g = expected(uav7, deck7)
     assert (msg.deviation, msg.range, msg.line_of_sight_angle, msg.horizontal_range, msg.height_above_deck,
@@ -233,20 +110,20 @@ def test_guidance_node_answers_each_complete_step_with_the_core_guidance(ros, pa
     # topic) that no answer for step 8 was sent; step 8's deck state arriving afterwards is stale.
     plant.advance(plant.applied)
     uav8, deck8 = states(8)
-    probe.publish(graph.UAV_STATE, uav8)
+    probe.publish(topics.UAV_STATE, uav8)
     plant.advance(plant.applied)
     uav9, deck9 = states(9)
-    probe.publish(graph.UAV_STATE, uav9)
-    probe.publish(graph.DECK_STATE, deck9)
-    msg9 = probe.wait_for(graph.GUIDANCE, 9)
+    probe.publish(topics.UAV_STATE, uav9)
+    probe.publish(topics.DECK_STATE, deck9)
+    msg9 = probe.wait_for(topics.GUIDANCE, 9)
     assert msg9.deviation == expected(uav9, deck9).deviation and msg9.header == uav9.header
-    probe.publish(graph.DECK_STATE, deck8)
+    probe.publish(topics.DECK_STATE, deck8)
     plant.advance(plant.applied)
     uav10, deck10 = states(10)
-    probe.publish(graph.DECK_STATE, deck10)
-    probe.publish(graph.UAV_STATE, uav10)
-    probe.wait_for(graph.GUIDANCE, 10)
-    assert probe.steps(graph.GUIDANCE) == [7, 9, 10]
+    probe.publish(topics.DECK_STATE, deck10)
+    probe.publish(topics.UAV_STATE, uav10)
+    probe.wait_for(topics.GUIDANCE, 10)
+    assert probe.steps(topics.GUIDANCE) == [7, 9, 10]
 
 
 # ------------------------------------------------------------------------------------------------ LQTI
@@ -260,9 +137,9 @@ def high_start(paper):
 def fly_lqti_node(ros, scenario, steps):
     """Close the loop around an lqti_node for `steps` steps; each command checked against the core controller."""
     node = ros.add(LqtiNode(context=ros.ctx, parameter_overrides=[SIM_TIME]))
-    probe = Probe(ros, publish=(graph.SCENARIO, graph.UAV_STATE, graph.GUIDANCE), subscribe=(graph.LQTI_COMMAND,))
+    probe = Probe(ros, publish=(topics.SCENARIO, topics.UAV_STATE, topics.GUIDANCE), subscribe=(topics.LQTI_COMMAND,))
     probe.wait_matched()
-    probe.publish(graph.SCENARIO, scenario_msg(scenario))
+    probe.publish(topics.SCENARIO, scenario_msg(scenario))
 
     approach = Approach(scenario)
     reference = LqtiController(UavModel(), lqti_config(scenario), scenario.simulation.time_step)
@@ -271,22 +148,22 @@ def fly_lqti_node(ros, scenario, steps):
     for k in range(steps):
         uav, _, guidance = approach.messages()
         if previous is not None and k % 10 == 5:         # a repeated old step must not advance the integrators
-            probe.publish(graph.UAV_STATE, previous[0])
-            probe.publish(graph.GUIDANCE, previous[1])
-        first, second = ((graph.UAV_STATE, uav), (graph.GUIDANCE, guidance))[:: 1 if k % 2 else -1]
+            probe.publish(topics.UAV_STATE, previous[0])
+            probe.publish(topics.GUIDANCE, previous[1])
+        first, second = ((topics.UAV_STATE, uav), (topics.GUIDANCE, guidance))[:: 1 if k % 2 else -1]
         probe.publish(*first)
         probe.publish(*second)
         expected = reference.command(uav_from_msg(uav).perturbation, guidance.deviation)
-        msg = probe.wait_for(graph.LQTI_COMMAND, k)
+        msg = probe.wait_for(topics.LQTI_COMMAND, k)
         assert (msg.throttle, msg.elevator) == (expected[0], expected[1]), f"step {k}"
         assert msg.controller == "lqti" and msg.header.stamp == uav.header.stamp == msg.state_stamp
         assert limits.throttle_min <= msg.throttle <= limits.throttle_max
         assert limits.elevator_min <= msg.elevator <= limits.elevator_max
         approach.plant.advance(np.array([msg.throttle, msg.elevator]))
         previous = (uav, guidance)
-    assert probe.steps(graph.LQTI_COMMAND) == list(range(steps))
+    assert probe.steps(topics.LQTI_COMMAND) == list(range(steps))
     np.testing.assert_array_equal(node.lqti.integral, reference.integral)
-    return np.array([[m.throttle, m.elevator] for m in probe.of(graph.LQTI_COMMAND)])
+    return np.array([[m.throttle, m.elevator] for m in probe.of(topics.LQTI_COMMAND)])
 
 
 def test_lqti_node_commands_are_the_core_controllers_step_by_step(ros, high_start):
@@ -320,7 +197,7 @@ def test_lqti_node_refuses_runtime_parameter_changes(ros):
     ros.add(LqtiNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("r_throttle", value=20.0)]))
     probe = Probe(ros, name="param_probe")
     client = AsyncParameterClient(probe.node, "lqti_node")
-    assert client.wait_for_services(timeout_sec=TIMEOUT), "lqti_node parameter services"
+    assert client.wait_for_services(timeout_sec=WAIT), "lqti_node parameter services"
 
     def call(future):
         ros.spin_until(future.done, what="parameter service response")
@@ -354,38 +231,36 @@ def reference_input(scenario, uav, deck):
 
 def publish_step(probe, msgs):
     uav, deck, guidance = msgs
-    probe.publish(graph.UAV_STATE, uav)
-    probe.publish(graph.DECK_STATE, deck)
-    probe.publish(graph.GUIDANCE, guidance)
+    probe.publish(topics.UAV_STATE, uav)
+    probe.publish(topics.DECK_STATE, deck)
+    probe.publish(topics.GUIDANCE, guidance)
 
 
-MPC_INPUTS = (graph.SCENARIO, graph.UAV_STATE, graph.DECK_STATE, graph.GUIDANCE)
+MPC_INPUTS = (topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE, topics.GUIDANCE)
 
 
 def test_mpc_node_solves_only_in_the_final_phase_like_the_core(ros, paper, final_phase):
     ros.add(MpcNode(context=ros.ctx, parameter_overrides=[SIM_TIME]))
-    probe = Probe(ros, publish=MPC_INPUTS, subscribe=(graph.MPC_COMMAND, graph.MPC_DIAGNOSTICS))
+    probe = Probe(ros, publish=MPC_INPUTS, subscribe=(topics.MPC_COMMAND, topics.MPC_DIAGNOSTICS))
     probe.wait_matched()
-    probe.publish(graph.SCENARIO, scenario_msg(paper))
+    probe.publish(topics.SCENARIO, scenario_msg(paper))
     carrier = paper.carrier_model()
     reference = MpcController(UavModel(), carrier.heave, mpc_config(paper, **mpc_defaults()))
 
     publish_step(probe, final_phase.before)                  # time to go above 6 s: nothing
     plant = final_phase.approach.plant
     k = plant.step
-    for j, msgs in enumerate((final_phase.first, None)):
-        if msgs is None:                                     # the next step, flown with the MPC's command
-            plant.advance(np.array([command.throttle, command.elevator]))
-            msgs = final_phase.approach.messages()
+
+    def check_step(msgs):
         uav, deck, guidance = msgs
-        assert uav.step == k + j and guidance.time_to_go <= 6.0
+        assert guidance.time_to_go <= 6.0
         publish_step(probe, msgs)
         expected = reference.solve(reference_input(paper, uav, deck))
         assert expected.command is not None
-        command = probe.wait_for(graph.MPC_COMMAND, k + j)
-        diagnostics = probe.wait_for(graph.MPC_DIAGNOSTICS, k + j)
+        command = probe.wait_for(topics.MPC_COMMAND, uav.step)
+        diagnostics = probe.wait_for(topics.MPC_DIAGNOSTICS, uav.step)
         assert command.controller == "mpc" and command.header.stamp == uav.header.stamp == command.state_stamp
-        assert (command.throttle, command.elevator) == tuple(expected.command), f"step {k + j}"
+        assert (command.throttle, command.elevator) == tuple(expected.command), f"step {uav.step}"
         assert diagnostics.solved is True and diagnostics.solver_status == 1
         assert diagnostics.iterations == expected.iterations > 0
         assert diagnostics.cost == expected.cost and diagnostics.horizon == expected.horizon
@@ -399,16 +274,22 @@ def test_mpc_node_solves_only_in_the_final_phase_like_the_core(ros, paper, final
             np.testing.assert_array_equal(got, want, err_msg=name)
         np.testing.assert_array_equal(diagnostics.planned_throttle, p.throttle)
         assert len(diagnostics.planned_elevator) == 10
+        return command
+
+    assert final_phase.first[0].step == k
+    command = check_step(final_phase.first)
+    plant.advance(np.array([command.throttle, command.elevator]))    # the next step, flown with the MPC's command
+    check_step(final_phase.approach.messages())
     # Reliable and ordered: the answers to the first final step came first, so none was sent for the step before.
-    assert probe.steps(graph.MPC_COMMAND) == probe.steps(graph.MPC_DIAGNOSTICS) == [k, k + 1]
+    assert probe.steps(topics.MPC_COMMAND) == probe.steps(topics.MPC_DIAGNOSTICS) == [k, k + 1]
 
 
 def test_mpc_node_publishes_no_command_when_not_solved(ros, paper, final_phase):
     node = ros.add(MpcNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("max_iter", value=1)]))
     assert node.params["max_iter"] == 1
-    probe = Probe(ros, publish=MPC_INPUTS, subscribe=(graph.MPC_COMMAND, graph.MPC_DIAGNOSTICS))
+    probe = Probe(ros, publish=MPC_INPUTS, subscribe=(topics.MPC_COMMAND, topics.MPC_DIAGNOSTICS))
     probe.wait_matched()
-    probe.publish(graph.SCENARIO, scenario_msg(paper))
+    probe.publish(topics.SCENARIO, scenario_msg(paper))
     uav, deck, _ = final_phase.first
     reference = MpcController(UavModel(), paper.carrier_model().heave,
                               mpc_config(paper, **dict(mpc_defaults(), max_iter=1)))
@@ -416,27 +297,27 @@ def test_mpc_node_publishes_no_command_when_not_solved(ros, paper, final_phase):
     assert expected.command is None and expected.status != 1
 
     publish_step(probe, final_phase.first)
-    diagnostics = probe.wait_for(graph.MPC_DIAGNOSTICS, uav.step)
+    diagnostics = probe.wait_for(topics.MPC_DIAGNOSTICS, uav.step)
     assert diagnostics.solved is False and diagnostics.solver_status == expected.status
     assert diagnostics.solver_status_text == expected.status_text and diagnostics.iterations == 1
     assert math.isnan(diagnostics.cost) and len(diagnostics.predicted_altitude) == 0
     ros.spin_for(QUIET)             # the command would have been published before the diagnostics
-    assert probe.of(graph.MPC_COMMAND) == []
+    assert probe.of(topics.MPC_COMMAND) == []
 
 
 # ------------------------------------------------------------------------------------------------ supervisor
 
-SUPERVISOR_INPUTS = (graph.SCENARIO, graph.UAV_STATE, graph.DECK_STATE, graph.GUIDANCE, graph.LQTI_COMMAND,
-                     graph.MPC_COMMAND, graph.MPC_DIAGNOSTICS)
+SUPERVISOR_INPUTS = (topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE, topics.GUIDANCE, topics.LQTI_COMMAND,
+                     topics.MPC_COMMAND, topics.MPC_DIAGNOSTICS)
 
 
 def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
     assert paper.controller.kind == "lqti+mpc"
     node = ros.add(SupervisorNode(context=ros.ctx, parameter_overrides=[SIM_TIME]))
     probe = Probe(ros, publish=SUPERVISOR_INPUTS,
-                  subscribe=(graph.COMMAND, graph.SUPERVISOR_STATUS, graph.TOUCHDOWN))
+                  subscribe=(topics.COMMAND, topics.SUPERVISOR_STATUS, topics.TOUCHDOWN))
     probe.wait_matched()
-    probe.publish(graph.SCENARIO, scenario_msg(paper))
+    probe.publish(topics.SCENARIO, scenario_msg(paper))
 
     model, carrier = UavModel(), paper.carrier_model()
     dt = paper.simulation.time_step
@@ -453,8 +334,8 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
         uav = uav_state_msg(k, t, model, UavState(np.array([0.1, 0.0, -0.01, 0.0]), x, h), model.trim.inputs)
         deck = deck_state_msg(k, t, carrier, DeckState(deck_x, np.array([heave, 1.0])))
         states[k] = (uav, deck)
-        probe.publish(graph.UAV_STATE, uav)
-        probe.publish(graph.DECK_STATE, deck)
+        probe.publish(topics.UAV_STATE, uav)
+        probe.publish(topics.DECK_STATE, deck)
         return uav
 
     def publish_guidance(k):
@@ -463,7 +344,7 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
                                                              states[k][1].heave, carrier.ship_speed,
                                                              paper.controller.glide_slope))
         g.time_to_go = track[k][2]
-        probe.publish(graph.GUIDANCE, g)
+        probe.publish(topics.GUIDANCE, g)
 
     def command(k, throttle, elevator, controller):
         t = stamp(k, step_ns)
@@ -480,66 +361,65 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
     # Step 0, approach: the LQTI command is forwarded.
     uav0 = publish_states(0)
     publish_guidance(0)
-    probe.publish(graph.LQTI_COMMAND, command(0, 0.55, 0.12, "lqti"))
-    out = probe.wait_for(graph.COMMAND, 0)
+    probe.publish(topics.LQTI_COMMAND, command(0, 0.55, 0.12, "lqti"))
+    out = probe.wait_for(topics.COMMAND, 0)
     assert (out.throttle, out.elevator, out.controller) == (0.55, 0.12, "lqti")
     assert out.header.stamp == uav0.header.stamp == out.state_stamp
-    status = probe.wait_for(graph.SUPERVISOR_STATUS, 0)
+    status = probe.wait_for(topics.SUPERVISOR_STATUS, 0)
     assert (status.mode, status.mode_name, status.active_controller, status.time_to_go, status.fallback_count) == (
-        SupervisorStatus.MODE_APPROACH, "approach", "lqti", 20.0, 0)
+        Mode.APPROACH, "approach", "lqti", 20.0, 0)
 
     # Step 1, final phase: held until the MPC's diagnostics (and, solved, its command) are in.
     publish_states(1)
     publish_guidance(1)
-    probe.publish(graph.LQTI_COMMAND, command(1, 0.5, 0.1, "lqti"))
+    probe.publish(topics.LQTI_COMMAND, command(1, 0.5, 0.1, "lqti"))
     ros.spin_until(lambda: {"uav", "deck", "guidance", "lqti"} <= node.pending.get(1, {}).keys(),
                    what="step 1 without the MPC at the supervisor")
-    probe.publish(graph.MPC_DIAGNOSTICS, diagnostics(1, True))
+    probe.publish(topics.MPC_DIAGNOSTICS, diagnostics(1, True))
     ros.spin_until(lambda: "diagnostics" in node.pending.get(1, {}), what="step 1 diagnostics at the supervisor")
-    assert node.next_step == 1 and probe.of(graph.COMMAND, 1) == []      # solved: waits for the MPC command
-    probe.publish(graph.MPC_COMMAND, command(1, 0.8, -0.05, "mpc"))
-    out = probe.wait_for(graph.COMMAND, 1)
+    assert node.next_step == 1 and probe.of(topics.COMMAND, 1) == []      # solved: waits for the MPC command
+    probe.publish(topics.MPC_COMMAND, command(1, 0.8, -0.05, "mpc"))
+    out = probe.wait_for(topics.COMMAND, 1)
     assert (out.throttle, out.elevator, out.controller) == (0.8, -0.05, "mpc")
-    status = probe.wait_for(graph.SUPERVISOR_STATUS, 1)
+    status = probe.wait_for(topics.SUPERVISOR_STATUS, 1)
     assert (status.mode, status.mode_name, status.active_controller, status.transition_step,
-            status.fallback_count) == (SupervisorStatus.MODE_FINAL, "final", "mpc", 1, 0)
+            status.fallback_count) == (Mode.FINAL, "final", "mpc", 1, 0)
 
     # Step 2, final phase, MPC not solved: the LQTI flies, counted as a fallback.
     publish_states(2)
     publish_guidance(2)
-    probe.publish(graph.LQTI_COMMAND, command(2, 0.45, 0.09, "lqti"))
-    probe.publish(graph.MPC_DIAGNOSTICS, diagnostics(2, False))
-    out = probe.wait_for(graph.COMMAND, 2)
+    probe.publish(topics.LQTI_COMMAND, command(2, 0.45, 0.09, "lqti"))
+    probe.publish(topics.MPC_DIAGNOSTICS, diagnostics(2, False))
+    out = probe.wait_for(topics.COMMAND, 2)
     assert (out.throttle, out.elevator, out.controller) == (0.45, 0.09, "lqti")
-    status = probe.wait_for(graph.SUPERVISOR_STATUS, 2)
-    assert (status.mode, status.active_controller, status.fallback_count) == (SupervisorStatus.MODE_FINAL, "lqti", 1)
+    status = probe.wait_for(topics.SUPERVISOR_STATUS, 2)
+    assert (status.mode, status.active_controller, status.fallback_count) == (Mode.FINAL, "lqti", 1)
 
     # Step 3: the UAV is past the deck's x: touchdown inside step 2..3 is declared, and step 3 is not answered.
     uav3 = publish_states(3)
     assert uav3.x < states[3][1].x
-    result = probe.wait_for(graph.TOUCHDOWN, 2, what="the touchdown result")
+    result = probe.wait_for(topics.TOUCHDOWN, 2, what="the touchdown result")
     (uav2, deck2), deck3 = states[2], states[3][1]
     td = detect_touchdown(2, dt, (uav2.x, uav2.altitude), (deck2.x, deck2.heave), (uav3.x, uav3.altitude),
                           (deck3.x, deck3.heave))
-    assert (result.outcome, result.outcome_name, result.controller) == (TouchdownResult.OUTCOME_TOUCHDOWN,
-                                                                        "touchdown", "lqti+mpc")
+    assert result_from_message(result).outcome == result.outcome_name == "touchdown"
+    assert result.outcome == TouchdownResult.OUTCOME_TOUCHDOWN and result.controller == "lqti+mpc"
     assert (result.vertical_error, result.time, result.x, result.horizontal_error, result.sink_rate_relative) == (
         td.vertical_error, td.time, td.x, td.horizontal_error, td.sink_rate_relative)
     assert (result.mode_switch_step, result.mode_switch_time) == (1, 1 * dt)
     assert stamp_ns(result.header.stamp) == round(td.time * 1e9)
-    status = probe.wait_for(graph.SUPERVISOR_STATUS, 3)
-    assert (status.mode, status.mode_name, status.active_controller) == (SupervisorStatus.MODE_TOUCHDOWN,
-                                                                         "touchdown", "none")
+    status = probe.wait_for(topics.SUPERVISOR_STATUS, 3)
+    assert (status.mode, status.mode_name, status.active_controller) == (Mode.TOUCHDOWN, "touchdown", "none")
     publish_guidance(3)
-    probe.publish(graph.LQTI_COMMAND, command(3, 0.4, 0.0, "lqti"))
-    probe.publish(graph.MPC_DIAGNOSTICS, diagnostics(3, False))
+    probe.publish(topics.LQTI_COMMAND, command(3, 0.4, 0.0, "lqti"))
+    probe.publish(topics.MPC_DIAGNOSTICS, diagnostics(3, False))
     publish_states(4)
     publish_guidance(4)
-    probe.publish(graph.LQTI_COMMAND, command(4, 0.4, 0.0, "lqti"))
-    probe.publish(graph.MPC_DIAGNOSTICS, diagnostics(4, False))
+    probe.publish(topics.LQTI_COMMAND, command(4, 0.4, 0.0, "lqti"))
+    probe.publish(topics.MPC_DIAGNOSTICS, diagnostics(4, False))
     ros.spin_for(QUIET)
-    assert probe.steps(graph.COMMAND) == [0, 1, 2]
-    assert probe.steps(graph.SUPERVISOR_STATUS) == [0, 1, 2, 3] and len(probe.of(graph.TOUCHDOWN)) == 1
+    assert probe.steps(topics.COMMAND) == [0, 1, 2]
+    assert probe.steps(topics.SUPERVISOR_STATUS) == [0, 1, 2, 3] and len(probe.of(topics.TOUCHDOWN)) == 1
     assert node.finished.done() and node.next_step == 3
 
 
@@ -548,33 +428,29 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
 def test_sim_node_steps_the_plant_in_lock_step_and_stops_at_the_result(ros, paper):
     sim = ros.add(SimNode(context=ros.ctx, parameter_overrides=[
         SIM_TIME, Parameter("lock_step", value=True), Parameter("min_subscribers", value=1)]))
-    probe = Probe(ros, publish=(graph.COMMAND, graph.TOUCHDOWN),
-                  subscribe=(graph.CLOCK_TOPIC, graph.DECK_STATE, graph.SCENARIO))
+    probe = Probe(ros, publish=(topics.COMMAND, topics.TOUCHDOWN),
+                  subscribe=(topics.CLOCK, topics.DECK_STATE, topics.SCENARIO))
     probe.wait_matched()
     ros.spin_until(lambda: sim.command_sub.get_publisher_count() > 0, what="the sim's command subscription")
-    ros.spin_until(lambda: probe.of(graph.SCENARIO), what="the latched scenario")
-    scenario = scenario_from_dict(yaml.safe_load(probe.of(graph.SCENARIO)[0].data))
+    ros.spin_until(lambda: probe.of(topics.SCENARIO), what="the latched scenario")
+    scenario = scenario_from_msg(probe.of(topics.SCENARIO)[0])
     assert scenario == paper
     # With the command publisher matched but no UAV-state subscriber the run has not started.
     ros.spin_for(0.1)
-    assert probe.of(graph.DECK_STATE) == [] and probe.of(graph.CLOCK_TOPIC) == [] and sim.plant.step == 0
+    assert probe.of(topics.DECK_STATE) == [] and probe.of(topics.CLOCK) == [] and sim.plant.step == 0
 
-    uav_sub = probe.node.create_subscription(graph.UAV_STATE.msg_type, graph.UAV_STATE.name,
-                                             lambda m: probe.received[graph.UAV_STATE.name].append(m),
-                                             graph.UAV_STATE.qos)
-    probe.received[graph.UAV_STATE.name] = []
-    probe.subs[graph.UAV_STATE.name] = uav_sub
+    probe.subscribe(topics.UAV_STATE)
     reference = Plant(paper)
     step_ns = step_duration_ns(paper.simulation.time_step)
 
     def check_step(k):
-        uav = probe.wait_for(graph.UAV_STATE, k)
-        deck = probe.wait_for(graph.DECK_STATE, k)
-        ros.spin_until(lambda: len(probe.of(graph.CLOCK_TOPIC)) > k, what=f"/clock for step {k}")
+        uav = probe.wait_for(topics.UAV_STATE, k)
+        deck = probe.wait_for(topics.DECK_STATE, k)
+        ros.spin_until(lambda: len(probe.of(topics.CLOCK)) > k, what=f"/clock for step {k}")
         t = stamp(k, step_ns)
         assert fields(uav) == fields(uav_state_msg(k, t, reference.model, reference.uav, reference.applied))
         assert fields(deck) == fields(deck_state_msg(k, t, reference.carrier, reference.deck))
-        assert probe.of(graph.CLOCK_TOPIC)[k].clock == t
+        assert probe.of(topics.CLOCK)[k].clock == t
         return uav
 
     uav0 = check_step(0)
@@ -587,29 +463,28 @@ def test_sim_node_steps_the_plant_in_lock_step_and_stops_at_the_result(ros, pape
         msg.header.stamp = msg.state_stamp
         return msg
 
-    probe.publish(graph.COMMAND, command(3, 0.0, 0.0))           # not the current step: ignored
-    probe.publish(graph.COMMAND, command(0, 0.61, math.radians(8.0)))
+    probe.publish(topics.COMMAND, command(3, 0.0, 0.0))           # not the current step: ignored
+    probe.publish(topics.COMMAND, command(0, 0.61, math.radians(8.0)))
     reference.advance(np.array([0.61, math.radians(8.0)]))
     check_step(1)
-    probe.publish(graph.COMMAND, command(0, 0.0, 0.0))           # stale: ignored
-    probe.publish(graph.COMMAND, command(1, 1.4, math.radians(-30.0)))   # outside the limits: rejected, never flown
-    probe.publish(graph.COMMAND, command(1, math.nan, 0.0))              # not finite: rejected
+    probe.publish(topics.COMMAND, command(0, 0.0, 0.0))           # stale: ignored
+    probe.publish(topics.COMMAND, command(1, 1.4, math.radians(-30.0)))   # outside the limits: rejected, never flown
+    probe.publish(topics.COMMAND, command(1, math.nan, 0.0))              # not finite: rejected
     ros.spin_until(lambda: sum(sim.rejected.values()) == 2, what="the sim rejecting two bad commands")
     assert sim.plant.step == 1
-    probe.publish(graph.COMMAND, command(1, 1.0, math.radians(-20.0)))
+    probe.publish(topics.COMMAND, command(1, 1.0, math.radians(-20.0)))
     reference.advance(np.array([1.0, math.radians(-20.0)]))
     uav2 = check_step(2)
     assert (uav2.throttle, uav2.elevator) == (1.0, math.radians(-20.0))
-    assert probe.steps(graph.UAV_STATE) == probe.steps(graph.DECK_STATE) == [0, 1, 2]
+    assert probe.steps(topics.UAV_STATE) == probe.steps(topics.DECK_STATE) == [0, 1, 2]
 
-    result = TouchdownResult(outcome=TouchdownResult.OUTCOME_TOUCHDOWN, outcome_name="touchdown",
-                             reason="test", controller="lqti", step=1)
-    probe.publish(graph.TOUCHDOWN, result)
+    result = run_result("touchdown", "test", "lqti", None, None, paper.simulation.time_step, 1)
+    probe.publish(topics.TOUCHDOWN, result_msg(Header(stamp=stamp(1, step_ns)), result))
     ros.spin_until(lambda: sim.finished, what="the result at the sim")
-    probe.publish(graph.COMMAND, command(2, 0.5, 0.0))
+    probe.publish(topics.COMMAND, command(2, 0.5, 0.0))
     ros.spin_for(QUIET)
-    assert probe.steps(graph.UAV_STATE) == [0, 1, 2] and sim.plant.step == 2
-    assert len(probe.of(graph.CLOCK_TOPIC)) == 3
+    assert probe.steps(topics.UAV_STATE) == [0, 1, 2] and sim.plant.step == 2
+    assert len(probe.of(topics.CLOCK)) == 3
 
 
 def test_sim_node_refuses_a_bad_scenario_by_field_and_range(ros, paper, tmp_path):
@@ -630,27 +505,26 @@ def test_sim_node_refuses_a_bad_scenario_by_field_and_range(ros, paper, tmp_path
 
 # ------------------------------------------------------------------------------------------------ config files
 
-NODES = {
-    "sim_node": (SimNode, sim_node.SETTINGS),
-    "recorder": (RecorderNode, RECORDER_SETTINGS),
-    "guidance_node": (GuidanceNode, guidance_node.SETTINGS),
-    "lqti_node": (LqtiNode, lqti_node.SETTINGS),
-    "mpc_node": (MpcNode, mpc_node.SETTINGS),
-    "supervisor_node": (SupervisorNode, supervisor_node.SETTINGS),
-}
+NODE_SPECS = {s.name: s for s in (launcher.SIM, launcher.GUIDANCE, launcher.LQTI, launcher.MPC, launcher.SUPERVISOR,
+                                  launcher.RECORDER)}
 CONFIG_FILES = sorted(ROOT.glob("src/*/config/*.yaml"))
 
 
-def test_every_node_has_one_config_file():
-    names = [next(iter(yaml.safe_load(p.read_text()))) for p in CONFIG_FILES]
-    assert sorted(names) == sorted(NODES)
+def node_class_and_settings(spec):
+    module = importlib.import_module(spec.module)
+    return getattr(module, spec.class_name), module.SETTINGS
+
+
+def test_every_node_the_launcher_starts_has_one_params_file_in_its_package():
+    shipped = {(p.parent.parent.name, p.name): next(iter(yaml.safe_load(p.read_text()))) for p in CONFIG_FILES}
+    assert shipped == {(spec.package, spec.config): name for name, spec in NODE_SPECS.items()}
 
 
 @pytest.mark.parametrize("path", CONFIG_FILES, ids=[p.name for p in CONFIG_FILES])
-def test_config_file_declares_exactly_the_settings_with_their_defaults(ros, path, paper, tmp_path, monkeypatch):
+def test_params_file_loads_into_its_node_with_the_declared_settings(ros, path, paper, tmp_path, monkeypatch):
     data = yaml.safe_load(path.read_text())
     ((name, section),) = data.items()
-    node_class, settings = NODES[name]
+    node_class, settings = node_class_and_settings(NODE_SPECS[name])
     params = section["ros__parameters"]
     assert set(params) == {s.name for s in settings} | {"use_sim_time"}
     assert params["use_sim_time"] is True

@@ -75,6 +75,15 @@ def wait_until(predicate: Callable[[], bool], timeout: float, what: str, poll: f
         time.sleep(poll)
 
 
+def first_index(mask) -> int:
+    """The first index where a boolean series holds (fails the test if it never does)."""
+    import numpy as np
+
+    indices = np.flatnonzero(mask)
+    assert indices.size, "never"
+    return int(indices[0])
+
+
 class RosGraph:
     """A private rclpy context on its own domain with a single-threaded executor."""
 

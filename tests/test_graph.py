@@ -2,18 +2,15 @@
 processes, and its MCAP recording holds every topic with the touchdown that was printed."""
 from __future__ import annotations
 
-import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from harness import DomainLease
 
 from acls_control.launcher import run_landing
-from acls_control.runner import fly
 from acls_graph.topics import MPC_DIAGNOSTICS, RUN_TOPICS, TOUCHDOWN, UAV_STATE
+from harness import DomainLease, launched
 
 pytestmark = pytest.mark.ros
 
@@ -28,25 +25,24 @@ def graph_runs(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["lqti", "lqti+mpc"])
-def test_graph_in_one_process_lands_exactly_as_the_runner(graph_runs, paper, kind):
+def test_graph_in_one_process_lands_exactly_as_the_runner(graph_runs, paper_flights, kind):
     graph = graph_runs[kind].result
-    core = fly(paper.with_controller(kind))
+    core = paper_flights[kind]
     assert graph["outcome"] == "touchdown"
-    # Bit-identical: the nodes call the same cores on the same float64 values.
-    assert graph["vertical_error"] == core.touchdown.vertical_error
-    assert graph["time"] == core.touchdown.time
-    assert graph["x"] == core.touchdown.x
-    assert graph["sink_rate_relative"] == core.touchdown.sink_rate_relative
-    assert graph["mode_switch_step"] == core.mode_switch_step
-    assert graph["step"] == core.touchdown.step
+    # Bit-identical: the nodes call the same cores on the same float64 values, and the result the supervisor
+    # node publishes reads back as the runner's.
+    assert graph == core.result.to_dict()
 
 
+@pytest.mark.slow
 def test_paper_landing_through_the_graph_meets_the_deck(graph_runs):
     assert abs(graph_runs["lqti+mpc"].result["vertical_error"]) < 0.01
     assert abs(graph_runs["lqti"].result["vertical_error"]) > 1.0
 
 
+@pytest.mark.slow
 def test_each_run_gets_a_directory_of_its_own(graph_runs):
     dirs = {run.run_dir for run in graph_runs.values()}
     assert len(dirs) == 2 and all(d.is_dir() for d in dirs)
@@ -54,20 +50,18 @@ def test_each_run_gets_a_directory_of_its_own(graph_runs):
 
 
 @pytest.mark.slow
-def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, domain_id):
+def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, paper_flights):
     from rosbags.highlevel import AnyReader
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--runs-dir", str(tmp_path), "--json",
-                           "--timeout", "120"], capture_output=True, text=True, env=env, timeout=180)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
-    lines = proc.stdout.strip().splitlines()
-    printed = json.loads(lines[-1])
-    assert "one process per node" in proc.stdout
-    summary = next(line for line in lines if line.startswith("touchdown"))
+    with launched(tmp_path / "runs", timeout=120.0) as run:
+        assert run.communicate() == 0, run.report()
+        printed, stdout = run.printed, run.stdout
+    assert printed["result"] == paper_flights["lqti+mpc"].result.to_dict()
+    assert "one process per node" in stdout
+    summary = next(line for line in stdout.splitlines() if line.startswith("touchdown"))
     assert f"vertical error {printed['result']['vertical_error']:+.4f} m" in summary
     mcap = printed["mcap"]
-    assert os.path.isfile(mcap) and f"recording: {mcap}" in proc.stdout
+    assert Path(mcap).is_file() and f"recording: {mcap}" in stdout
 
     with AnyReader([Path(mcap)]) as reader:
         topics = {c.topic: c for c in reader.connections}
@@ -77,7 +71,7 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, dom
             assert topics[topic.name].ext.offered_qos_profiles
         counts = {name: 0 for name in topics}
         results = []
-        for connection, timestamp, raw in reader.messages():
+        for connection, _, raw in reader.messages():
             counts[connection.topic] += 1
             if connection.topic == TOUCHDOWN.name:
                 results.append(reader.deserialize(raw, connection.msgtype))

@@ -1,0 +1,100 @@
+"""launch_landing: start the whole node graph, fly a scenario to touchdown, stop every node, report.
+
+    launch_landing [--scenario paper|FILE] [--controller lqti|lqti+mpc] [--single-process]
+                   [--real-time [--real-time-factor F]] [--runs-dir DIR] [--no-record] [--no-report]
+                   [--timeout S] [--config-dir DIR] [--json]
+
+Prints the touchdown summary, the graph's speed, the recording's and the
+report's paths, and with --json the run as one JSON line last (null, never
+NaN, for a value the run does not have). Exit code 0 for a touchdown, 3 for
+a wave-off or an aborted run, 2 for a bad scenario or option, 1 when the
+graph could not fly the run, 130 on SIGINT (every node stopped, the
+recording finished).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from acls_graph.spec import SpecError
+from acls_sim.scenario import ScenarioError
+
+from .graph import LaunchError
+from .options import BY_NAME, LandingRun, LaunchOptions
+from .run import launch
+
+_DEFAULTS = LaunchOptions()
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="launch_landing", description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", default=_DEFAULTS.scenario,
+                   help=f"shipped scenario name or scenario file (default {_DEFAULTS.scenario})")
+    p.add_argument("--controller", default=_DEFAULTS.controller, choices=BY_NAME["controller"].choices,
+                   help="controller to fly (default: the scenario's)")
+    p.add_argument("--single-process", action="store_true", help=BY_NAME["single_process"].doc)
+    p.add_argument("--real-time", action="store_true", help="step on a wall timer instead of lock-step")
+    p.add_argument("--real-time-factor", type=float, default=_DEFAULTS.real_time_factor,
+                   help=f"speed of --real-time (default {_DEFAULTS.real_time_factor:g})")
+    p.add_argument("--runs-dir", type=Path, default=_DEFAULTS.runs_dir,
+                   help=f"where run directories go (default {_DEFAULTS.runs_dir}/)")
+    p.add_argument("--no-record", action="store_true", help="do not record the run to MCAP")
+    p.add_argument("--no-report", action="store_true", help="do not write the run's report (report/ beside its "
+                                                            "MCAP)")
+    p.add_argument("--timeout", type=float, default=_DEFAULTS.timeout,
+                   help=f"wall seconds to wait for the result (default {_DEFAULTS.timeout:g})")
+    p.add_argument("--config-dir", type=Path, help="directory of params files (sim.yaml, lqti.yaml, ...) to use "
+                                                   "instead of the shipped ones")
+    p.add_argument("--json", action="store_true", help="print the run as one JSON line as well (last)")
+    return p
+
+
+def options_from(args: argparse.Namespace) -> LaunchOptions:
+    return LaunchOptions(scenario=args.scenario, controller=args.controller, single_process=args.single_process,
+                         lock_step=not args.real_time, real_time_factor=args.real_time_factor,
+                         runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
+                         timeout=args.timeout, config_dir=args.config_dir)
+
+
+def summary(run: LandingRun) -> str:
+    """The lines printed after a run: the result, the graph's speed, the recording and the report."""
+    r = run.run_result
+    if r.landed:
+        line = (f"touchdown ({r.controller}): vertical error {r.vertical_error:+.4f} m, horizontal error "
+                f"{r.horizontal_error:.4f} m, sink rate {r.sink_rate_relative:.3f} m/s relative to the deck, "
+                f"t {r.time:.3f} s, x {r.x:.2f} m, final phase from t "
+                + ("-" if r.mode_switch_time is None else f"{r.mode_switch_time:.2f}") + " s")
+    else:
+        line = f"{r.outcome} ({r.controller}) at t {r.time:.3f} s: {r.reason}"
+    factor = "-" if run.real_time_factor is None else f"{run.real_time_factor:.1f}x"
+    lines = [line, f"graph: {run.mode}, flight {run.wall_time:.2f} s wall, real-time factor {factor} "
+                   f"(start-up {run.startup_time:.1f} s)"]
+    if run.mcap is not None:
+        lines.append(f"recording: {run.mcap}")
+    if run.report is not None:
+        lines.append(f"report: {run.report}")
+    return "\n".join(lines)
+
+
+def json_line(run: LandingRun) -> str:
+    """The run as one line of strict JSON (ValueError rather than a NaN written)."""
+    return json.dumps(run.to_dict(), allow_nan=False)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        run = launch(options_from(args))
+    except KeyboardInterrupt:
+        # Every node has been sent SIGINT and waited for; the recorder finished its file on the way out.
+        print("interrupted: all nodes stopped, the recording is finished and readable", file=sys.stderr)
+        return 130
+    except (ScenarioError, SpecError, LaunchError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1 if isinstance(error, LaunchError) else 2
+    print(summary(run))
+    if args.json:
+        print(json_line(run))
+    return 0 if run.run_result.landed else 3

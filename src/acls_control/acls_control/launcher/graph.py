@@ -1,0 +1,121 @@
+"""The graph as data: which nodes a run needs, where each one's params file is, and what the launcher sets on top.
+
+`NodeSpec` names a node's package, installed executable, Python class and
+params file; `graph_nodes` picks the nodes a scenario flies with. Params files
+are read and checked against the node's own declarations (its module's
+`SETTINGS`) here, before anything is started, so that a bad one stops the
+launch with the file, the parameter and its allowed range. `GraphPlan` is all
+of that for one run, handed to either way of running it (`processes`,
+`single_process`).
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from acls_control.configuration import supervisor_config
+from acls_graph.spec import SpecError
+from acls_sim.scenario import Scenario
+
+
+class LaunchError(RuntimeError):
+    """The graph could not fly the run (a bad params file, a node failed to start or died, or a timeout)."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    name: str            # the node's name (and its section in the params file)
+    package: str
+    executable: str      # installed in lib/<package>/ (what `ros2 run` starts)
+    module: str          # Python module of the node class; its SETTINGS declare the parameters
+    class_name: str
+    config: str          # params file in the package's share/<package>/config/
+
+    def node_class(self):
+        return getattr(importlib.import_module(self.module), self.class_name)
+
+    def settings(self) -> dict:
+        return {s.name: s for s in importlib.import_module(self.module).SETTINGS}
+
+
+SIM = NodeSpec("sim_node", "acls_sim", "sim_node", "acls_sim.nodes.sim_node", "SimNode", "sim.yaml")
+GUIDANCE = NodeSpec("guidance_node", "acls_control", "guidance_node", "acls_control.nodes.guidance_node",
+                    "GuidanceNode", "guidance.yaml")
+LQTI = NodeSpec("lqti_node", "acls_control", "lqti_node", "acls_control.nodes.lqti_node", "LqtiNode", "lqti.yaml")
+MPC = NodeSpec("mpc_node", "acls_control", "mpc_node", "acls_control.nodes.mpc_node", "MpcNode", "mpc.yaml")
+SUPERVISOR = NodeSpec("supervisor_node", "acls_control", "supervisor_node", "acls_control.nodes.supervisor_node",
+                      "SupervisorNode", "supervisor.yaml")
+RECORDER = NodeSpec("recorder", "acls_sim", "recorder", "acls_sim.nodes.recorder_node", "RecorderNode",
+                    "recorder.yaml")
+NODES = (SIM, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER)
+
+
+def graph_nodes(scenario: Scenario, record: bool) -> list[NodeSpec]:
+    """The nodes that fly the scenario: the MPC only for a controller that uses it, the recorder if recording."""
+    nodes = [SIM, GUIDANCE, LQTI]
+    if supervisor_config(scenario).uses_mpc:
+        nodes.append(MPC)
+    nodes.append(SUPERVISOR)
+    if record:
+        nodes.append(RECORDER)
+    return nodes
+
+
+def config_path(spec: NodeSpec, config_dir: Path | None = None) -> Path:
+    """The node's params file: in `config_dir` if given (the user's own), else the one its package ships."""
+    if config_dir is not None:
+        return Path(config_dir) / spec.config
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory(spec.package)) / "config" / spec.config
+
+
+def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
+    """The node's parameters from its params file, checked against its declarations (LaunchError naming them)."""
+    path = config_path(spec, config_dir)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as error:
+        raise LaunchError(f"{path}: cannot read params file ({error})") from None
+    params = dict((data.get(spec.name) or {}).get("ros__parameters") or {})
+    settings = spec.settings()
+    for key, value in params.items():
+        if key == "use_sim_time":
+            continue
+        if key not in settings:
+            raise LaunchError(f"{path}: {spec.name}.{key}: unknown parameter; allowed: "
+                              + ", ".join(sorted([*settings, "use_sim_time"])))
+        try:
+            params[key] = settings[key].check(value, prefix=f"{spec.name}.")
+        except SpecError as error:
+            raise LaunchError(f"{path}: {error}") from None
+    return params
+
+
+def node_overrides(spec: NodeSpec, scenario_ref: str, controller: str, lock_step: bool, real_time_factor: float,
+                   uav_subscribers: int, mcap: Path | None) -> dict:
+    """Parameters the launcher sets on top of the node's params file."""
+    if spec is SIM:
+        return {"scenario": scenario_ref, "controller": controller, "lock_step": lock_step,
+                "real_time_factor": real_time_factor, "min_subscribers": uav_subscribers}
+    if spec is RECORDER:
+        return {"output": str(mcap), "exit_when_complete": True}
+    return {}
+
+
+@dataclass(frozen=True)
+class GraphPlan:
+    """One run's graph, checked and ready to start."""
+
+    scenario: Scenario
+    specs: tuple[NodeSpec, ...]
+    parameters: dict[str, dict]       # node name -> the params file's parameters (checked)
+    overrides: dict[str, dict]        # node name -> what the launcher sets on top
+    run_dir: Path
+    mcap: Path | None                 # the recording, if the recorder runs
+
+    def node_parameters(self, spec: NodeSpec) -> dict:
+        """Everything the node gets in one process: its params file, the launcher's overrides, sim time."""
+        return {**self.parameters[spec.name], **self.overrides[spec.name], "use_sim_time": True}

@@ -1,0 +1,77 @@
+"""One landing through the node graph: plan it (scenario, nodes, checked params files, run directory), fly it, report.
+
+`launch(LaunchOptions(...))` is the entry point; `run_landing(...)` takes the
+options' fields as arguments (`run_landing("paper", "lqti", single_process=True)`).
+Nothing is started, and no run directory made, before the scenario and every
+params file have been read and checked.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from acls_sim.scenario import Scenario, resolve_scenario
+
+from . import processes, single_process
+from .graph import GraphPlan, LaunchError, config_parameters, graph_nodes, node_overrides
+from .options import LandingRun, LaunchOptions
+
+
+def new_run_dir(runs_dir: Path, scenario: Scenario, now: _dt.datetime | None = None) -> Path:
+    """A directory that did not exist before: runs/<time>-<scenario>-<controller>[-n]."""
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    now = _dt.datetime.now() if now is None else now
+    stem = f"{now:%Y%m%d-%H%M%S}-{scenario.name}-{scenario.controller.kind.replace('+', '-')}"
+    for n in range(1, 10000):
+        path = runs_dir / (stem if n == 1 else f"{stem}-{n}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+    raise LaunchError(f"no free run directory under {runs_dir}")
+
+
+def plan_graph(options: LaunchOptions) -> GraphPlan:
+    """The run's graph, checked: ScenarioError or LaunchError before anything exists on a bad input."""
+    scenario = resolve_scenario(options.scenario)
+    if options.controller != "scenario":
+        scenario = scenario.with_controller(options.controller)
+    specs = tuple(graph_nodes(scenario, options.record))
+    parameters = {spec.name: config_parameters(spec, options.config_dir) for spec in specs}
+    run_dir = new_run_dir(options.runs_dir, scenario)
+    mcap = run_dir / "run.mcap" if options.record else None
+    uav_subscribers = len(specs) - 1          # every node but the sim subscribes to the UAV state
+    overrides = {spec.name: node_overrides(spec, options.scenario, scenario.controller.kind, options.lock_step,
+                                           options.real_time_factor, uav_subscribers, mcap) for spec in specs}
+    return GraphPlan(scenario, specs, parameters, overrides, run_dir, mcap)
+
+
+def _report(mcap: Path) -> Path | None:
+    from acls_control.report import write_report
+    try:
+        return write_report([mcap])
+    except Exception as error:      # the run and its recording stand; say why there is no report
+        print(f"warning: no report ({error})", file=sys.stderr)
+        return None
+
+
+def launch(options: LaunchOptions) -> LandingRun:
+    """Fly one landing through the node graph as the options say; the report too if asked and recorded."""
+    plan = plan_graph(options)
+    fly = single_process.fly if options.single_process else processes.fly
+    run = fly(plan, options)
+    if options.report and run.mcap is not None:
+        run = replace(run, report=_report(run.mcap))
+    return run
+
+
+def run_landing(scenario_ref: str | None = None, controller: str | None = None, **options) -> LandingRun:
+    """`launch` with the options as arguments: the scenario and controller, then any LaunchOptions field by name."""
+    if scenario_ref is not None:
+        options["scenario"] = scenario_ref
+    if controller is not None:
+        options["controller"] = controller
+    return launch(LaunchOptions(**options))

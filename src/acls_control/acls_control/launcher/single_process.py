@@ -1,0 +1,60 @@
+"""All nodes in this process, on one executor and a private rclpy context: the fast and deterministic way to fly.
+
+The nodes are the same classes their executables run, given the same
+parameters (params file, the launcher's overrides, sim time). The executor
+spins until the supervisor declares the result, then until the recorder has
+the run's end; every node is destroyed and the context shut down, so that
+landings can follow one another in one process.
+"""
+from __future__ import annotations
+
+import time
+
+from acls_sim.outcome import result_from_message
+
+from .graph import RECORDER, SUPERVISOR, GraphPlan, LaunchError
+from .options import LandingRun, LaunchOptions
+
+MODE = "one process"
+RECORDER_GRACE = 10.0     # s the recorder gets to receive the run's end once the result is in
+
+
+def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
+    """Construct every node of the plan in this process, spin them to the result, destroy them."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from acls_graph.node.runtime import make_executor, spin_until
+
+    context = Context()
+    rclpy.init(context=context, domain_id=options.domain_id)
+    nodes = {}
+    executor = None
+    launched = time.perf_counter()
+    try:
+        for spec in plan.specs:
+            params = plan.node_parameters(spec)
+            if spec is RECORDER:
+                params["exit_when_complete"] = False    # it would shut down the context every node shares
+            nodes[spec.name] = spec.node_class()(
+                context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        executor = make_executor(context)
+        for node in nodes.values():
+            executor.add_node(node)
+        supervisor, recorder = nodes[SUPERVISOR.name], nodes.get(RECORDER.name)
+        start = time.perf_counter()
+        if not spin_until(executor, supervisor.finished, options.timeout, context):
+            raise LaunchError(f"no result within {options.timeout:g} s")
+        wall = time.perf_counter() - start
+        if recorder is not None:
+            spin_until(executor, recorder.completed, RECORDER_GRACE, context)
+            recorder.finish()
+        return LandingRun(plan.scenario, result_from_message(supervisor.result), plan.run_dir, plan.mcap, wall,
+                          MODE, startup_time=start - launched)
+    finally:
+        for node in nodes.values():
+            node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=context)

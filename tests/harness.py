@@ -67,11 +67,16 @@ class DomainLease:
         self.release()
 
 
-def wait_until(predicate: Callable[[], bool], timeout: float, what: str, poll: float = 0.02) -> None:
-    """Poll a condition that no executor drives (a process, a file) until it holds, within a bound."""
+def wait_until(predicate: Callable[[], bool], timeout: float, what: str | Callable[[], str],
+               poll: float = 0.02) -> None:
+    """Poll a condition that no executor drives (a process, a file) until it holds, within a bound.
+
+    `what` names the awaited thing in the failure; a callable is asked only then (e.g. for a log's last lines).
+    """
     deadline = time.monotonic() + timeout
     while not predicate():
-        assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
+        if time.monotonic() >= deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what() if callable(what) else what}")
         time.sleep(poll)
 
 

@@ -8,7 +8,8 @@ the shared-memory transport must not carry the data whatever Fast DDS decides
 about the two sides being one host), and the veth byte counters show that the
 run's traffic crossed the link.
 
-Needs root (CAP_NET_ADMIN, CAP_SYS_ADMIN) and iproute2; skipped otherwise.
+Needs root (CAP_NET_ADMIN, CAP_SYS_ADMIN) and iproute2 (marker `root`); skipped otherwise. The DDS domain is
+leased from tests/harness.py like every other ROS test's.
 """
 from __future__ import annotations
 
@@ -23,11 +24,13 @@ from pathlib import Path
 import pytest
 
 from acls_control import launcher
-from acls_control.runner import fly
 from acls_graph.recording import read_run
+from acls_graph.topics import TOUCHDOWN, UAV_STATE
+from harness import wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.root]
 
 PID = os.getpid()
-DOMAIN = 228 + PID % 3                    # < 232: Fast DDS's port formula leaves no room above
 NS_A, NS_B = f"acls-a-{PID}", f"acls-b-{PID}"
 VETH_A, VETH_B = f"aclsa{PID}", f"aclsb{PID}"   # interface names: at most 15 characters
 ADDR_A, ADDR_B = "10.231.7.1/24", "10.231.7.2/24"   # exists only inside the two namespaces
@@ -87,22 +90,21 @@ def two_hosts():
             _ip("link", "del", VETH_A, check=False)
 
 
+def _link_states() -> dict[str, str]:
+    return {dev: json.loads(_ip("-n", ns, "-j", "link", "show", "dev", dev).stdout)[0]["operstate"]
+            for ns, dev in ((NS_A, VETH_A), (NS_B, VETH_B))}
+
+
 def _wait_link_up(timeout: float = 5.0) -> None:
     """Both veth ends report operstate UP (a veth end is up only once its peer is)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        states = {dev: json.loads(_ip("-n", ns, "-j", "link", "show", "dev", dev).stdout)[0]["operstate"]
-                  for ns, dev in ((NS_A, VETH_A), (NS_B, VETH_B))}
-        if all(state == "UP" for state in states.values()):
-            return
-        assert time.monotonic() < deadline, f"the veth pair did not come up: {states}"
-        time.sleep(0.05)
+    wait_until(lambda: all(state == "UP" for state in _link_states().values()), timeout,
+               lambda: f"the veth pair to come up: {_link_states()}", poll=0.05)
 
 
-def _node_env() -> dict[str, str]:
+def _node_env(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    env["ROS_DOMAIN_ID"] = str(DOMAIN)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
     env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
     env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"          # no shared-memory transport: DDS over the network
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"      # not localhost-only, whatever the caller's environment
@@ -144,52 +146,51 @@ def _run_ended(log: Path) -> bool:
     return "run ended" in text
 
 
-def test_graph_split_over_two_network_namespaces_lands_as_the_runner(two_hosts, paper, tmp_path):
+def test_graph_split_over_two_network_namespaces_lands_as_the_runner(two_hosts, domain_id, paper_flights, paper,
+                                                                      tmp_path):
     assert paper.controller.kind == "lqti+mpc"
-    core = fly(paper)
+    core = paper_flights["lqti+mpc"]
     assert core.outcome == "touchdown"
 
     specs = launcher.graph_nodes(paper, record=True)
     assert {s.name for s in specs} == {s.name for s in (*SIDE_A, *SIDE_B)}
     mcap = tmp_path / "run.mcap"
-    uav_subscribers = len(specs) - 1                    # as run_landing: every node but the sim (5)
+    uav_subscribers = len(specs) - 1                    # as the launcher: every node but the sim (5)
     namespace_of = {**{s.name: two_hosts["A"][0] for s in SIDE_A}, **{s.name: two_hosts["B"][0] for s in SIDE_B}}
-    commands = {spec.name: ["ip", "netns", "exec", namespace_of[spec.name], launcher._executable(spec),
-                            *launcher._ros_args(spec, launcher.node_overrides(
+    commands = {spec.name: ["ip", "netns", "exec", namespace_of[spec.name], launcher.executable(spec),
+                            *launcher.ros_args(spec, launcher.node_overrides(
                                 spec, "paper", paper.controller.kind, True, 1.0, uav_subscribers, mcap))]
                 for spec in specs}
-    env = _node_env()
+    env = _node_env(domain_id)
     logs = {name: tmp_path / f"{name}.log" for name in commands}
     ns_b, veth_b = two_hosts["B"]
     rx0, tx0 = _veth_bytes(ns_b, veth_b)
 
     processes: dict[str, subprocess.Popen] = {}
     recorder = launcher.RECORDER.name
+
+    def run_over() -> bool:
+        """The recorder has exited or has seen the run end; a node exiting before that fails the test."""
+        ended = _run_ended(logs[recorder])
+        for name, process in processes.items():
+            if name != recorder and process.poll() is not None and not ended:
+                pytest.fail(f"{name} exited with code {process.returncode} before the run ended:\n"
+                            + _tail(logs[name]))
+        return ended or processes[recorder].poll() is not None
+
     try:
-        start = time.monotonic()
         for name, command in commands.items():
             with open(logs[name], "w") as log:
                 processes[name] = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT,
                                                    start_new_session=True)
-        ended_at = None
-        while processes[recorder].poll() is None:
-            elapsed = time.monotonic() - start
-            assert elapsed < RESULT_TIMEOUT, (f"the recorder did not finish within {RESULT_TIMEOUT:g} s; sim log:\n"
-                                              + _tail(logs[launcher.SIM.name]) + "\nrecorder log:\n"
-                                              + _tail(logs[recorder]))
-            for name, process in processes.items():
-                if name != recorder and process.poll() is not None and not _run_ended(logs[recorder]):
-                    pytest.fail(f"{name} exited with code {process.returncode} before the run ended:\n"
-                                + _tail(logs[name]))
-            if ended_at is None and _run_ended(logs[recorder]):
-                ended_at = time.monotonic()
-            if ended_at is not None and time.monotonic() - ended_at > RECORDER_GRACE:
-                # a recorder that does not exit on completion: finish its file with SIGINT, as the launcher does
-                processes[recorder].send_signal(signal.SIGINT)
-                processes[recorder].wait(timeout=10)
-                break
-            time.sleep(0.05)
-        wall = time.monotonic() - start
+        wait_until(run_over, RESULT_TIMEOUT, lambda: "the run to end; sim log:\n" + _tail(logs[launcher.SIM.name])
+                   + "\nrecorder log:\n" + _tail(logs[recorder]), poll=0.05)
+        try:
+            processes[recorder].wait(timeout=RECORDER_GRACE)
+        except subprocess.TimeoutExpired:
+            # a recorder that does not exit on completion: finish its file with SIGINT, as the launcher does
+            processes[recorder].send_signal(signal.SIGINT)
+            processes[recorder].wait(timeout=10)
     finally:
         _stop(processes)
     rx1, tx1 = _veth_bytes(ns_b, veth_b)
@@ -197,7 +198,7 @@ def test_graph_split_over_two_network_namespaces_lands_as_the_runner(two_hosts, 
     assert processes[recorder].returncode == 0, _tail(logs[recorder])
     run = read_run(mcap)
     assert run.complete, run.problem
-    results = [msg for _, msg in run.messages["/acls/touchdown"]]
+    results = [msg for _, msg in run.messages[TOUCHDOWN.name]]
     assert len(results) == 1, results
     result = results[0]
     assert result.outcome_name == "touchdown", result.reason
@@ -209,12 +210,12 @@ def test_graph_split_over_two_network_namespaces_lands_as_the_runner(two_hosts, 
     assert result.vertical_error == core.touchdown.vertical_error, warnings
     assert result.step == core.touchdown.step, warnings
     assert result.mode_switch_step == core.mode_switch_step, warnings
-    assert len(run.messages["/acls/uav_state"]) >= core.touchdown.step + 1   # every state up to the result's step
+    assert len(run.messages[UAV_STATE.name]) >= core.touchdown.step + 1   # every state up to the result's step
 
     # The graph's traffic went over the veth: B received the states, A the commands (B's tx is A's rx).
     steps = int(result.step) + 1
     received, sent = rx1 - rx0, tx1 - tx0
     print(f"\nveth {veth_b} in {ns_b}: rx {received} B, tx {sent} B over {steps} steps "
-          f"({received / steps:.0f} / {sent / steps:.0f} B a step), {wall:.1f} s wall to the recorder's exit")
+          f"({received / steps:.0f} / {sent / steps:.0f} B a step)")
     assert received >= steps * MIN_BYTES_PER_STEP, (received, steps)
     assert sent >= steps * MIN_BYTES_PER_STEP, (sent, steps)

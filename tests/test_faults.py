@@ -115,10 +115,10 @@ def compare_with_runner(result: dict, flight, scenario) -> None:
 
 
 @pytest.mark.slow
-def test_graph_mpc_never_solved_waves_off_like_the_runner(tmp_path, monkeypatch, domain_id, paper, unsolved):
-    monkeypatch.setattr(launcher, "CONFIG_DIR", config_dir(tmp_path, mpc={"max_iter": 1}))
+def test_graph_mpc_never_solved_waves_off_like_the_runner(tmp_path, domain_id, paper, unsolved):
     run = launcher.run_landing("paper", single_process=True, runs_dir=tmp_path / "runs", record=False,
-                               timeout=LAUNCH_TIMEOUT, domain_id=domain_id)
+                               timeout=LAUNCH_TIMEOUT, domain_id=domain_id,
+                               config_dir=config_dir(tmp_path, mpc={"max_iter": 1}))
     assert run.result is not None
     compare_with_runner(run.result, unsolved, paper)
 

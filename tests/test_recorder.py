@@ -1,42 +1,63 @@
-"""The MCAP run recorder: real rclpy graphs (private contexts and domains), files read back by rosbags and mcap."""
+"""The run recorder and its bag: real rclpy graphs (harness: leased domains), files read back by independent readers.
+
+The recorder writes run.mcap and rosbag2's metadata.yaml into its directory. What it wrote is read
+back by rosbags (as a rosbag2 bag directory and as a bare MCAP file), by mcap's own reader and by
+mcap_ros2's decoder, none of which share code with the writer.
+"""
 from __future__ import annotations
 
-import contextlib
-import functools
-import itertools
 import os
 import random
 import signal
 import subprocess
-import time
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-import rclpy
 import yaml
+from acls_msgs.msg import (
+    ControlCommand,
+    DeckState,
+    GlideSlopeGuidance,
+    MpcDiagnostics,
+    SupervisorStatus,
+    TouchdownResult,
+    UavState,
+)
 from builtin_interfaces.msg import Time
-from mcap.reader import SeekingReader
+from mcap.reader import make_reader
 from mcap.writer import Writer
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.rosbag2 import Reader as BagReader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from acls_msgs.msg import (ControlCommand, DeckState, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus,
-                           TouchdownResult, UavState)
-from acls_sim.nodes import graph
-from acls_sim.nodes.recorder_node import CONTROLLER_TOPICS, RecorderNode, offered_qos_profiles, run_topic_specs
-from acls_graph.recording import RunFileError, RunWriter, read_run, schema_text, stamp_ns
+from acls_control.supervisor import Mode
+from acls_graph import topics
+from acls_graph.recording import (
+    METADATA_FILE,
+    RunFileError,
+    RunWriter,
+    is_stamped,
+    offered_qos_profiles,
+    parse_offered_qos,
+    read_bag_metadata,
+    read_run,
+    schema_text,
+    stamp_ns,
+    typestore,
+)
+from acls_sim.nodes.recorder_node import RecorderNode
+from harness import ROOT, Probe, ros_graph, wait_until
 
-ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.ros
+
 RECORDER_EXE = ROOT / "ros2_ws" / "install" / "acls_sim" / "lib" / "acls_sim" / "recorder"
 STEP_NS = 20_000_000
 STEPS = 7                 # states 0..6
@@ -44,9 +65,7 @@ END_STEP = 4              # the touchdown result's step: controller answers to 5
 SCENARIO_YAML = yaml.safe_dump({"simulation": {"time_step": 0.02, "max_time": 120.0, "seed": 0},
                                 "controller": {"kind": "lqti+mpc"}}, sort_keys=True)
 PARAMS = {"/sim": {"rate": 50.0}, "/supervisor": {"switch": 6.0}}
-DOMAIN_FIRST = 20 + (os.getpid() % 25) * 8       # 8 ids per pid, all below Fast DDS's limit of 232
-DOMAIN_IDS = itertools.count(DOMAIN_FIRST)
-DOMAIN_END = DOMAIN_FIRST + 8
+CONTROLLER_TOPICS = {t.name for t in topics.CONTROLLER_TOPICS}
 
 
 def stamp(step: int, extra_ns: int = 0) -> Time:
@@ -57,13 +76,13 @@ def stamp(step: int, extra_ns: int = 0) -> Time:
 def run_messages() -> list[tuple[str, object]]:
     """One short run's messages, grouped by step (each step in publication order)."""
     msgs: list[tuple[str, object]] = [
-        (graph.SCENARIO.name, String(data=SCENARIO_YAML)),
-        *((graph.PARAMETERS.name, String(data=yaml.safe_dump({"node": n, "parameters": p}, sort_keys=True)))
+        (topics.SCENARIO.name, String(data=SCENARIO_YAML)),
+        *((topics.PARAMETERS.name, String(data=yaml.safe_dump({"node": n, "parameters": p}, sort_keys=True)))
           for n, p in PARAMS.items()),
     ]
     for k in range(STEPS):
         t = stamp(k)
-        msgs.append((graph.CLOCK_TOPIC.name, Clock(clock=t)))
+        msgs.append((topics.CLOCK.name, Clock(clock=t)))
         uav = UavState(step=k, x=1000.0 - 60.0 * k, altitude=50.0 - 0.5 * k, speed=60.0, throttle=0.8)
         uav.header.stamp, uav.header.frame_id = t, "world"
         deck = DeckState(step=k, x=-10.0 * k, heave=0.1 * k, ship_speed=10.0)
@@ -79,24 +98,23 @@ def run_messages() -> list[tuple[str, object]]:
         diag.header.stamp = t
         command = ControlCommand(step=k, state_stamp=t, throttle=0.75, elevator=-0.02 * k, controller="mpc")
         command.header.stamp = t
-        status = SupervisorStatus(step=k, mode=SupervisorStatus.MODE_FINAL, mode_name="final",
-                                  active_controller="mpc")
+        status = SupervisorStatus(step=k, mode=int(Mode.FINAL), mode_name="final", active_controller="mpc")
         status.header.stamp = t
-        msgs += [(graph.UAV_STATE.name, uav), (graph.DECK_STATE.name, deck), (graph.GUIDANCE.name, guidance),
-                 (graph.LQTI_COMMAND.name, lqti), (graph.MPC_COMMAND.name, mpc),
-                 (graph.MPC_DIAGNOSTICS.name, diag), (graph.COMMAND.name, command),
-                 (graph.SUPERVISOR_STATUS.name, status)]
+        msgs += [(topics.UAV_STATE.name, uav), (topics.DECK_STATE.name, deck), (topics.GUIDANCE.name, guidance),
+                 (topics.LQTI_COMMAND.name, lqti), (topics.MPC_COMMAND.name, mpc),
+                 (topics.MPC_DIAGNOSTICS.name, diag), (topics.COMMAND.name, command),
+                 (topics.SUPERVISOR_STATUS.name, status)]
         if k == END_STEP + 1:
             result = TouchdownResult(outcome=TouchdownResult.OUTCOME_TOUCHDOWN, outcome_name="touchdown",
                                      reason="reached the deck", controller="lqti+mpc", time=0.09,
                                      step=END_STEP, vertical_error=0.05, sink_rate_relative=1.5)
             result.header.stamp = stamp(END_STEP, 10_000_000)
-            msgs.append((graph.TOUCHDOWN.name, result))
+            msgs.append((topics.TOUCHDOWN.name, result))
     return msgs
 
 
 def expected_counts(msgs) -> dict[str, int]:
-    counts = {t.name: 0 for t in graph.RUN_TOPICS}
+    counts = {t.name: 0 for t in topics.RUN_TOPICS}
     for topic, _ in msgs:
         counts[topic] += 1
     return counts
@@ -106,44 +124,27 @@ def kept(topic: str, msg) -> bool:
     return topic not in CONTROLLER_TOPICS or msg.step <= END_STEP
 
 
-def spin_until(executor, condition, timeout=10.0, what="condition"):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        executor.spin_once(timeout_sec=0.02)
+def mcap_statistics(path: Path):
+    """The file's summary, read with mcap's own reader."""
+    with open(path, "rb") as stream:
+        return make_reader(stream).get_summary()
 
 
-@contextlib.contextmanager
-def ros_graph():
-    """A private rclpy context on its own domain, with a single-threaded executor; shut down after."""
-    domain_id = next(DOMAIN_IDS)
-    assert domain_id < DOMAIN_END, "more ROS tests than reserved domain ids"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=ctx)
-    env = SimpleNamespace(ctx=ctx, executor=executor, domain_id=domain_id, nodes=[])
-    try:
-        yield env
-    finally:
-        for node in env.nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        ctx.try_shutdown()
-
-
-@pytest.fixture
-def ros():
-    with ros_graph() as env:
-        yield env
-
-
-def publisher_node(env, name="feeder"):
-    node = Node(name, context=env.ctx)
-    env.nodes.append(node)
-    env.executor.add_node(node)
-    pubs = {t.name: node.create_publisher(t.msg_type, t.name, t.qos) for t in graph.RUN_TOPICS}
-    return node, pubs
+def check_bag_against_mcap(run_dir: Path, mcap: Path) -> dict[str, int]:
+    """rosbags opens the directory as a rosbag2 bag; its figures equal the MCAP's statistics. Per-topic counts."""
+    summary = mcap_statistics(mcap)
+    stats = summary.statistics
+    mcap_counts = {c.topic: stats.channel_message_counts.get(i, 0) for i, c in summary.channels.items()}
+    with BagReader(run_dir) as bag:
+        counts = {c.topic: c.msgcount for c in bag.connections}
+        assert counts == mcap_counts
+        assert bag.message_count == stats.message_count == sum(mcap_counts.values())
+        assert bag.start_time == stats.message_start_time
+        # rosbags' duration and end time include the last nanosecond
+        assert bag.duration == stats.message_end_time - stats.message_start_time + 1
+        assert bag.end_time == stats.message_end_time + 1
+        assert sum(1 for _ in bag.messages()) == stats.message_count
+    return counts
 
 
 # --------------------------------------------------------------------------------------------- in process
@@ -152,23 +153,24 @@ def publisher_node(env, name="feeder"):
 def recorded(tmp_path_factory):
     """A recorder in its own graph, fed one short run; finished (shared by the tests reading it)."""
     path = tmp_path_factory.mktemp("recorded") / "out" / "run.mcap"
-    with ros_graph() as ros:
-        recorder = RecorderNode(context=ros.ctx, parameter_overrides=[
-            Parameter("output", value=str(path)), Parameter("use_sim_time", value=True)])
-        ros.nodes.append(recorder)
-        ros.executor.add_node(recorder)
-        _, pubs = publisher_node(ros)
-        spin_until(ros.executor, lambda: all(p.get_subscription_count() > 0 for p in pubs.values()),
-                   what="the recorder's subscriptions")
+    with ros_graph() as g:
+        recorder = g.add(RecorderNode(context=g.ctx, parameter_overrides=[
+            Parameter("output", value=str(path)), Parameter("use_sim_time", value=True)]))
+        probe = Probe(g, publish=topics.RUN_TOPICS, name="feeder")
+        probe.wait_matched()
         msgs = run_messages()
         for topic, msg in msgs:
-            pubs[topic].publish(msg)
+            probe.pubs[topic].publish(msg)
         want = expected_counts(msgs)
-        spin_until(ros.executor, lambda: recorder.counts == want, what=f"all messages at the recorder {want}")
+        g.spin_until(lambda: recorder.counts == want, what=f"all messages at the recorder {want}")
         assert recorder.completed.done() and recorder.completed.result() is True
         recorder.finish()
         recorder.finish()                       # idempotent
-        yield SimpleNamespace(path=path, msgs=msgs, recorder=recorder)
+        # the graph's view of each topic: type hash and offered QoS (for the tests below)
+        reported = {t.name: probe.node.get_publishers_info_by_topic(t.name)[0] for t in topics.RUN_TOPICS}
+        hashes = {name: str(info.topic_type_hash) for name, info in reported.items()}
+        yield SimpleNamespace(path=path, run_dir=path.parent, msgs=msgs, recorder=recorder, reported=reported,
+                              hashes=hashes)
 
 
 def test_recorder_counts_and_end_of_run(recorded):
@@ -177,57 +179,82 @@ def test_recorder_counts_and_end_of_run(recorded):
     assert counts == expected
     for topic in CONTROLLER_TOPICS:
         assert counts[topic] == END_STEP + 1
-    assert counts[graph.UAV_STATE.name] == STEPS
+    assert counts[topics.UAV_STATE.name] == STEPS
 
 
 def test_rosbags_reads_every_topic_with_types_and_qos(recorded):
     with AnyReader([recorded.path]) as reader:        # registers the types from the connections' msgdef
         by_topic = {c.topic: c for c in reader.connections}
-        assert set(by_topic) == {t.name for t in graph.RUN_TOPICS}
-        for topic in graph.RUN_TOPICS:
+        assert set(by_topic) == {t.name for t in topics.RUN_TOPICS}
+        for topic in topics.RUN_TOPICS:
             connection = by_topic[topic.name]
             assert connection.msgtype == topic.type_name
             (qos,) = connection.ext.offered_qos_profiles
             assert qos.reliability == QosReliability.RELIABLE
             assert qos.history == QosHistory.KEEP_LAST and qos.depth == topic.qos.depth
-            assert qos.durability == (QosDurability.VOLATILE if topic is graph.CLOCK_TOPIC
+            assert qos.durability == (QosDurability.VOLATILE if topic is topics.CLOCK
                                       else QosDurability.TRANSIENT_LOCAL)
         decoded: dict[str, list] = {}
         for connection, timestamp, raw in reader.messages():
             decoded.setdefault(connection.topic, []).append((timestamp, reader.deserialize(raw, connection.msgtype)))
-    assert set(decoded) == {t.name for t in graph.RUN_TOPICS}
-    states = decoded[graph.UAV_STATE.name]
+    assert set(decoded) == {t.name for t in topics.RUN_TOPICS}
+    states = decoded[topics.UAV_STATE.name]
     assert [m.step for _, m in states] == list(range(STEPS))
     for timestamp, m in states:
         assert timestamp == m.step * STEP_NS == m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
         assert m.x == pytest.approx(1000.0 - 60.0 * m.step) and m.header.frame_id == "world"
-    (result_time, result), = decoded[graph.TOUCHDOWN.name]
+    (result_time, result), = decoded[topics.TOUCHDOWN.name]
     assert (result.step, result.outcome_name, result.vertical_error) == (END_STEP, "touchdown", 0.05)
     assert result_time == END_STEP * STEP_NS + 10_000_000
-    diag = decoded[graph.MPC_DIAGNOSTICS.name][-1][1]
+    diag = decoded[topics.MPC_DIAGNOSTICS.name][-1][1]
     assert list(diag.planned_throttle) == [0.7, 0.71, 0.72] and diag.solver_status_text == "solved"
     for topic in CONTROLLER_TOPICS:
         assert [m.step for _, m in decoded[topic]] == list(range(END_STEP + 1))
-    assert [m.step for _, m in decoded[graph.SUPERVISOR_STATUS.name]] == list(range(STEPS))   # not filtered
-    clock = [t for t, _ in decoded[graph.CLOCK_TOPIC.name]]
+    assert [m.step for _, m in decoded[topics.SUPERVISOR_STATUS.name]] == list(range(STEPS))   # not filtered
+    clock = [t for t, _ in decoded[topics.CLOCK.name]]
     assert clock == [k * STEP_NS for k in range(STEPS)]
+
+
+def test_run_directory_is_a_rosbag2_bag(recorded):
+    """rosbags opens the recorder's directory as a rosbag2 bag: counts, start, duration equal the MCAP's."""
+    counts = check_bag_against_mcap(recorded.run_dir, recorded.path)
+    assert counts == recorded.recorder.counts
+    info = read_bag_metadata(recorded.run_dir)
+    assert (info["version"], info["storage_identifier"], info["relative_file_paths"]) == (9, "mcap", ["run.mcap"])
+    (entry,) = info["files"]
+    assert entry["path"] == "run.mcap" and entry["message_count"] == info["message_count"]
+    by_topic = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert set(by_topic) == {t.name for t in topics.RUN_TOPICS}
+    for topic in topics.RUN_TOPICS:
+        meta = by_topic[topic.name]["topic_metadata"]
+        assert (meta["type"], meta["serialization_format"]) == (topic.type_name, "cdr")
+        assert parse_offered_qos(meta["offered_qos_profiles"]) == topic.qos      # the table's QoS, back
+        assert meta["type_description_hash"] == recorded.hashes[topic.name]
+    # the bag decodes to what read_run gives from the file
+    run = read_run(recorded.run_dir)
+    assert run.path == recorded.path and run.complete
+    with AnyReader([recorded.run_dir]) as reader:
+        steps = [reader.deserialize(raw, c.msgtype).step for c, _, raw in reader.messages()
+                 if c.topic == topics.UAV_STATE.name]
+    assert steps == [m.step for _, m in run.messages[topics.UAV_STATE.name]] == list(range(STEPS))
 
 
 def test_mcap_schemas_metadata_and_log_times(recorded):
     with open(recorded.path, "rb") as stream:
-        reader = SeekingReader(stream, decoder_factories=[DecoderFactory()])
-        header = reader.get_header()
-        assert header.profile == "ros2"
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
         schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) == {t.type_name for t in topics.RUN_TOPICS}
         uav = schemas["acls_msgs/msg/UavState"]
         assert uav.encoding == "ros2msg"
         text = uav.data.decode()
-        assert text.startswith(schema_text("acls_msgs/msg/UavState")[:40])
+        assert text == schema_text("acls_msgs/msg/UavState")
         assert f"\n{'=' * 80}\nMSG: std_msgs/Header\n" in text
         assert f"\n{'=' * 80}\nMSG: builtin_interfaces/Time\n" in text
         assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
-        assert all("offered_qos_profiles" in c.metadata for c in summary.channels.values())
+        for channel in summary.channels.values():
+            assert channel.metadata["topic_type_hash"] == recorded.hashes[channel.topic]
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
         assert metadata["scenario"] == {"yaml": SCENARIO_YAML}
         for node, params in PARAMS.items():
@@ -236,12 +263,14 @@ def test_mcap_schemas_metadata_and_log_times(recorded):
         assert (run["recorder"], run["profile"], run["end_step"], run["outcome"]) == ("acls", "ros2", "4",
                                                                                      "touchdown")
         seen = []
-        for schema, channel, message, decoded in reader.iter_decoded_messages():
+        for _, channel, message, decoded in reader.iter_decoded_messages():
             assert message.publish_time == message.log_time
             stamped = getattr(decoded, "header", None)
             t = stamped.stamp if stamped is not None else getattr(decoded, "clock", None)
-            if t is not None:                        # stampless String topics: sim time of the last /clock
+            if t is not None:
                 assert message.log_time == t.sec * 10**9 + t.nanosec, channel.topic
+            else:                                    # the table's stampless topics: logged at 0
+                assert not topics.BY_NAME[channel.topic].stamped and message.log_time == 0
             if channel.topic in CONTROLLER_TOPICS:
                 assert decoded.step <= END_STEP
             seen.append((message.log_time, channel.topic))
@@ -249,30 +278,75 @@ def test_mcap_schemas_metadata_and_log_times(recorded):
     run = read_run(recorded.path)
     assert run.complete and run.problem == ""
     assert run.metadata["scenario"]["yaml"] == SCENARIO_YAML
-    assert [m.step for _, m in run.messages[graph.UAV_STATE.name]] == list(range(STEPS))
-    assert run.channels[graph.UAV_STATE.name].offered_qos_profiles == offered_qos_profiles(graph.LOCK_STEP)
+    assert [m.step for _, m in run.messages[topics.UAV_STATE.name]] == list(range(STEPS))
+    assert parse_offered_qos(run.channels[topics.UAV_STATE.name].offered_qos_profiles) == topics.UAV_STATE.qos
 
 
-def test_offered_qos_matches_what_the_graph_reports(ros):
-    node, pubs = publisher_node(ros, "qos_probe")
-    for topic in graph.RUN_TOPICS:
-        (info,) = node.get_publishers_info_by_topic(topic.name)
-        reported = yaml.safe_load(offered_qos_profiles(info.qos_profile))[0]
-        ours = yaml.safe_load(offered_qos_profiles(topic.qos))[0]
-        for key in ("reliability", "durability", "deadline", "lifespan", "liveliness",
-                    "liveliness_lease_duration", "avoid_ros_namespace_conventions"):
-            assert ours[key] == reported[key], (topic.name, key)
-        assert ours["history"] == "keep_last" and ours["depth"] == topic.qos.depth
+def test_schemas_decode_from_the_file_alone(recorded):
+    """Without the ament index (so no installed .msg file can help), mcap_ros2 and read_run decode the file."""
+    code = f"""
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from acls_graph.recording import read_run, schema_text
+with pytest.raises(LookupError):
+    schema_text("acls_msgs/msg/UavState")       # the writer's source of definitions is gone
+steps = {{}}
+with open({str(recorded.path)!r}, "rb") as stream:
+    for _, channel, _, msg in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        steps.setdefault(channel.topic, []).append(getattr(msg, "step", None))
+run = read_run({str(recorded.path)!r})
+assert steps["/acls/uav_state"] == [m.step for _, m in run.messages["/acls/uav_state"]] == list(range({STEPS}))
+assert run.messages["/acls/mpc/diagnostics"][-1][1].planned_throttle.tolist() == [0.7, 0.71, 0.72]
+print(sum(len(v) for v in steps.values()))
+"""
+    env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout) == sum(recorded.recorder.counts.values())
+
+
+def test_offered_qos_matches_what_the_graph_reports(recorded):
+    """Our offered_qos_profiles text has the values the graph reports for the same publishers."""
+    for topic in topics.RUN_TOPICS:
+        (ours,) = yaml.safe_load(offered_qos_profiles(topic.qos))
+        reported = recorded.reported[topic.name].qos_profile
+        for key in ("reliability", "durability", "liveliness"):
+            assert ours[key] == getattr(reported, key).name.lower(), (topic.name, key)
+        for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+            assert ours[key]["sec"] * 10**9 + ours[key]["nsec"] == getattr(reported, key).nanoseconds, (topic.name,
+                                                                                                       key)
+        assert ours["avoid_ros_namespace_conventions"] is reported.avoid_ros_namespace_conventions
+        assert ours["history"] == "keep_last" and ours["depth"] == topic.qos.depth     # declared (reported: unknown)
 
 
 # --------------------------------------------------------------------------------------------- no graph
 
-@functools.lru_cache(maxsize=None)
-def typestore():
-    store = get_typestore(Stores.EMPTY)
-    for topic in graph.RUN_TOPICS:
-        store.register(get_types_from_msg(schema_text(topic.type_name), topic.type_name))
-    return store
+def test_offered_qos_text_parses_back_and_combines_offers():
+    for topic in topics.RUN_TOPICS:
+        assert parse_offered_qos(offered_qos_profiles(topic.qos)) == topic.qos
+    reliable, other = topics.Qos(5), topics.Qos(20, reliability="best_effort", durability="transient_local")
+    # several publishers: what all their subscribers accept, the deepest history
+    assert parse_offered_qos(offered_qos_profiles(reliable, other)) == topics.Qos(20, "best_effort", "volatile")
+    # rosbag2 recording what the graph reports (format 8 numbers, history unknown, depth 0)
+    graph_report = ("- history: 3\n  depth: 0\n  reliability: 1\n  durability: 1\n  deadline: {sec: 0, nsec: 0}\n"
+                    "  lifespan: {sec: 0, nsec: 0}\n  liveliness: 1\n  liveliness_lease_duration: {sec: 0, nsec: 0}\n"
+                    "  avoid_ros_namespace_conventions: false")
+    assert parse_offered_qos(graph_report, topics.LOCK_STEP_QOS) == topics.LOCK_STEP_QOS
+    assert parse_offered_qos(graph_report, topics.Qos(7)) == topics.Qos(7, durability="transient_local")
+    for unreadable in ("", "[unclosed", "- {history: keep_last}", "just text"):
+        assert parse_offered_qos(unreadable, topics.LATCHED_QOS) == topics.LATCHED_QOS, unreadable
+
+
+def test_stamping_comes_from_the_table_with_a_fallback_for_other_topics():
+    store = typestore()
+    schema_text("acls_msgs/msg/UavState")          # registers our types in the writer's store
+    for topic in topics.RUN_TOPICS:
+        assert is_stamped(topic.name, topic.type_name, store) is topic.stamped
+    # a topic someone else recorded: stamped when its first field is a Header or a Time
+    assert is_stamped("/other/state", "acls_msgs/msg/UavState", store)
+    assert is_stamped("/other/clock", "rosgraph_msgs/msg/Clock", store)
+    assert not is_stamped("/other/text", "std_msgs/msg/String", store)
 
 
 def cdr(topic: str, msg) -> bytes:
@@ -283,13 +357,13 @@ def cdr(topic: str, msg) -> bytes:
     cut it to the message, as the bytes received from DDS are.
     """
     raw = serialize_message(msg)
-    msgdef = typestore().get_msgdef(next(t.type_name for t in graph.RUN_TOPICS if t.name == topic))
+    msgdef = typestore().get_msgdef(topics.BY_NAME[topic].type_name)
     _, size = msgdef.deserialize_cdr_le(memoryview(raw)[4:], 0, msgdef.cls, typestore())
     return raw[:4 + size]
 
 
 def write_run(path, arrivals, **kwargs):
-    with RunWriter(path, run_topic_specs(), **kwargs) as writer:
+    with RunWriter(path, topics.RUN_TOPICS, **kwargs) as writer:
         for topic, data in arrivals:
             writer.add(topic, data)
         writer.add_metadata("scenario", {"yaml": SCENARIO_YAML})
@@ -302,7 +376,7 @@ def shuffled_arrivals(msgs, seed):
     rng = random.Random(seed)
     head, steps, current = [], [], None
     for topic, msg in msgs:
-        if topic == graph.CLOCK_TOPIC.name:
+        if topic == topics.CLOCK.name:
             current = []
             steps.append(current)
         (head if current is None else current).append((topic, cdr(topic, msg)))
@@ -315,7 +389,7 @@ def shuffled_arrivals(msgs, seed):
         rng.shuffle(order)
         out += [(t, queues[t].pop(0)) for t in order]
     if seed % 2:       # several publishers on /acls/parameters: their arrival order varies too
-        params = [i for i, (t, _) in enumerate(out) if t == graph.PARAMETERS.name]
+        params = [i for i, (t, _) in enumerate(out) if t == topics.PARAMETERS.name]
         a, b = params[0], params[1]
         out[a], out[b] = out[b], out[a]
     return out
@@ -336,12 +410,12 @@ def test_read_run_tolerates_serialize_message_tails(tmp_path):
     diag = MpcDiagnostics(step=3, solver_status_text="solved", prediction_time=[0.0, 0.2])
     diag.header.stamp = stamp(3)
     raw = serialize_message(diag)
-    assert len(raw) > len(cdr(graph.MPC_DIAGNOSTICS.name, diag))     # the rmw size estimate's tail
+    assert len(raw) > len(cdr(topics.MPC_DIAGNOSTICS.name, diag))     # the rmw size estimate's tail
     uav = UavState(step=3)
     uav.header.stamp = stamp(3)
     path = tmp_path / "tails.mcap"
-    write_run(path, [(graph.UAV_STATE.name, serialize_message(uav)), (graph.MPC_DIAGNOSTICS.name, raw)])
-    (t, decoded), = read_run(path).messages[graph.MPC_DIAGNOSTICS.name]
+    write_run(path, [(topics.UAV_STATE.name, serialize_message(uav)), (topics.MPC_DIAGNOSTICS.name, raw)])
+    (t, decoded), = read_run(path).messages[topics.MPC_DIAGNOSTICS.name]
     assert t == 3 * STEP_NS and decoded.step == 3 and list(decoded.prediction_time) == [0.0, 0.2]
 
 
@@ -357,31 +431,33 @@ def test_stamp_ns_reads_both_byte_orders():
 def long_run(path, steps, **kwargs):
     arrivals = []
     for k in range(steps):
-        arrivals.append((graph.CLOCK_TOPIC.name, cdr(graph.CLOCK_TOPIC.name, Clock(clock=stamp(k)))))
+        arrivals.append((topics.CLOCK.name, cdr(topics.CLOCK.name, Clock(clock=stamp(k)))))
         uav = UavState(step=k, x=float(k))
         uav.header.stamp = stamp(k)
-        arrivals.append((graph.UAV_STATE.name, cdr(graph.UAV_STATE.name, uav)))
+        arrivals.append((topics.UAV_STATE.name, cdr(topics.UAV_STATE.name, uav)))
     return write_run(path, arrivals, **kwargs)
 
 
 def test_truncated_file_reads_what_is_there(tmp_path):
     full = tmp_path / "full.mcap"
     writer = long_run(full, 3000, chunk_size=16 * 1024)
-    assert writer.counts[graph.UAV_STATE.name] == 3000
+    assert writer.counts[topics.UAV_STATE.name] == 3000
     data = full.read_bytes()
-    cut = tmp_path / "cut.mcap"
+    cut = tmp_path / "killed" / "run.mcap"           # a killed recorder's directory: no metadata.yaml
+    cut.parent.mkdir()
     cut.write_bytes(data[: int(len(data) * 0.7)])
-    run = read_run(cut)
-    assert not run.complete and run.problem
-    states = run.messages[graph.UAV_STATE.name]
-    assert 0 < len(states) < 3000
-    assert [m.step for _, m in states] == list(range(len(states)))
-    assert all(t == m.step * STEP_NS for t, m in states)
-    assert run.metadata == {}                       # metadata records are written at finish
+    for named in (cut, cut.parent):
+        run = read_run(named)
+        assert run.path == cut and not run.complete and run.problem
+        states = run.messages[topics.UAV_STATE.name]
+        assert 0 < len(states) < 3000
+        assert [m.step for _, m in states] == list(range(len(states)))
+        assert all(t == m.step * STEP_NS for t, m in states)
+        assert run.metadata == {}                       # metadata records are written at finish
     assert read_run(full).complete
 
 
-def test_not_a_run_file_is_refused_clearly(tmp_path):
+def test_not_a_run_is_refused_clearly(tmp_path):
     text = tmp_path / "notes.mcap"
     text.write_text("just some text\n")
     with pytest.raises(RunFileError, match="not an MCAP file"):
@@ -399,34 +475,45 @@ def test_not_a_run_file_is_refused_clearly(tmp_path):
     with pytest.raises(RunFileError, match="profile ''"):
         read_run(foreign)
     other_ros2 = tmp_path / "other.mcap"
-    with RunWriter(other_ros2, [(graph.CLOCK_TOPIC.name, graph.CLOCK_TOPIC.type_name, "")]) as writer:
-        writer.add(graph.CLOCK_TOPIC.name, serialize_message(Clock(clock=stamp(1))))
+    with RunWriter(other_ros2, [topics.CLOCK]) as writer:
+        writer.add(topics.CLOCK.name, serialize_message(Clock(clock=stamp(1))))
     with pytest.raises(RunFileError, match="no /acls/uav_state channel"):
         read_run(other_ros2)
+    # directories: several files and no metadata.yaml; none; a bag of another storage
+    with pytest.raises(RunFileError, match=r"3 \.mcap files"):
+        read_run(tmp_path)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(RunFileError, match=r"no \.mcap file"):
+        read_run(tmp_path / "empty")
+    sqlite_bag = tmp_path / "sqlite"
+    sqlite_bag.mkdir()
+    (sqlite_bag / METADATA_FILE).write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
+        "version": 9, "storage_identifier": "sqlite3", "relative_file_paths": ["x_0.db3"]}}))
+    with pytest.raises(RunFileError, match="storage 'sqlite3'"):
+        read_run(sqlite_bag)
 
 
 # --------------------------------------------------------------------------------------------- subprocess
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_recorder_process_leaves_a_complete_file_on_signal(ros, tmp_path, signum):
+def test_recorder_process_leaves_a_complete_bag_on_signal(ros, tmp_path, signum):
     assert RECORDER_EXE.is_file(), "run scripts/setup.sh"
-    path = tmp_path / "proc.mcap"
+    path = tmp_path / "run.mcap"
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id))
     proc = subprocess.Popen([str(RECORDER_EXE), "--ros-args", "-p", f"output:={path}", "-p", "use_sim_time:=true"],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        _, pubs = publisher_node(ros)
-        used = [graph.SCENARIO.name, graph.CLOCK_TOPIC.name, graph.UAV_STATE.name, graph.COMMAND.name]
-        deadline = time.monotonic() + 15
-        while not all(pubs[t].get_subscription_count() > 0 for t in used):
-            assert proc.poll() is None, proc.communicate()[0]
-            assert time.monotonic() < deadline, "recorder process never subscribed"
-            ros.executor.spin_once(timeout_sec=0.05)
-        msgs = [(t, m) for t, m in run_messages() if t in used]
+        used = [topics.SCENARIO, topics.CLOCK, topics.UAV_STATE, topics.COMMAND]
+        probe = Probe(ros, publish=used, name="feeder")
+        ros.spin_until(lambda: proc.poll() is not None or all(p.get_subscription_count() > 0
+                                                              for p in probe.pubs.values()),
+                       timeout=15, what="the recorder process's subscriptions")
+        assert proc.poll() is None, proc.communicate()[0]
+        msgs = [(t, m) for t, m in run_messages() if t in probe.pubs]
         for topic, msg in msgs:
-            pubs[topic].publish(msg)
-        for topic in used:                 # reliable: acknowledged means the recorder has it
-            assert pubs[topic].wait_for_all_acked(Duration(seconds=5)), topic
+            probe.pubs[topic].publish(msg)
+        for topic, publisher in probe.pubs.items():     # reliable: acknowledged means the recorder has it
+            assert publisher.wait_for_all_acked(Duration(seconds=5)), topic
         proc.send_signal(signum)
         output, _ = proc.communicate(timeout=10)
     finally:
@@ -435,9 +522,12 @@ def test_recorder_process_leaves_a_complete_file_on_signal(ros, tmp_path, signum
             proc.wait()
     assert proc.returncode == 0, output
     assert "recording" in output and "wrote" in output, output
-    run = read_run(path)
+    wait_until((tmp_path / METADATA_FILE).is_file, 1.0, "metadata.yaml")
+    run = read_run(tmp_path)
     assert run.complete, run.problem
-    assert [m.step for _, m in run.messages[graph.UAV_STATE.name]] == list(range(STEPS))
-    assert [m.step for _, m in run.messages[graph.COMMAND.name]] == list(range(STEPS))   # no result: all kept
+    assert [m.step for _, m in run.messages[topics.UAV_STATE.name]] == list(range(STEPS))
+    assert [m.step for _, m in run.messages[topics.COMMAND.name]] == list(range(STEPS))   # no result: all kept
     assert run.metadata["scenario"] == {"yaml": SCENARIO_YAML}
     assert run.metadata["run"]["result_received"] == "false"
+    counts = check_bag_against_mcap(tmp_path, path)
+    assert counts[topics.UAV_STATE.name] == STEPS and counts[topics.TOUCHDOWN.name] == 0

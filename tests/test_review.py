@@ -1,8 +1,10 @@
-"""Review tools on real recorded runs: replay (real rclpy graphs, private contexts and domains), report, recover.
+"""Review tools on real recorded runs: replay (real rclpy graphs, harness: leased domains), report, recover.
 
-Two landings are flown once (single process, recorded). The replay is checked by recording it
-again with the RecorderNode and by flying a fresh MpcNode on the replayed states; the report by
-its table and figures; truncated and foreign files through the three command lines.
+Two landings are flown once (single process, recorded: each run directory holds run.mcap and
+rosbag2's metadata.yaml). The replay is checked by recording it again with the RecorderNode and
+by flying a fresh MpcNode on the replayed states; the report by its table and figures; truncated
+and foreign files through the three command lines. The tools are handed run directories and
+files alike; rosbags opens every directory written as a rosbag2 bag.
 
 Deliberate differences between a run and the recording of its replay: none. The original
 recorder drops the controllers' answers after the touchdown step at finish (its `dropped`
@@ -12,84 +14,66 @@ both files hold the same messages with the same log times, the same metadata rec
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import html.parser
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from acls_msgs.msg import ControlCommand, UavState
+from mcap.reader import make_reader
 from rclpy.parameter import Parameter
+from rosbags.rosbag2 import Reader as BagReader
+from std_msgs.msg import String
 
 from acls_control import report
 from acls_control.launcher import run_landing
 from acls_control.nodes.mpc_node import MpcNode
-from acls_msgs.msg import ControlCommand, UavState
-from acls_sim.nodes import graph
-from acls_sim.nodes.recorder_node import CONTROLLER_TOPICS, RecorderNode
-from acls_sim.nodes.replay_node import ReplayNode, read_raw
-from acls_graph.recording import RunFileError, read_run, recover
+from acls_graph import topics
+from acls_graph.node.qos import subscription
+from acls_graph.recording import METADATA_FILE, RunFileError, read_bag_metadata, read_run, recover, scan
+from acls_sim.nodes.recorder_node import RecorderNode
+from acls_sim.nodes.replay_node import ReplayNode
+from harness import DomainLease, ros_graph
 
-# 6 ids per pid (200..223, below Fast DDS's limit of 232); test_recorder uses 20.., test_graph 100..,
-# test_nodes 120..215 (sequential pytest runs share nothing; only concurrent runs could collide)
-DOMAIN_FIRST = 200 + (os.getpid() % 4) * 6
-DOMAIN = {"land_mpc": 0, "land_lqti": 1, "rerecord": 2, "mpc_same": 3, "mpc_other": 4, "replay_misc": 5}
+pytestmark = pytest.mark.ros
+
 TIMEOUT = 15.0          # s, bound on every wait
 SIM_TIME = Parameter("use_sim_time", value=True)
-
-
-def domain(name: str) -> int:
-    value = DOMAIN_FIRST + DOMAIN[name]
-    assert 200 <= value < 232
-    return value
+CONTROLLER_TOPICS = {t.name for t in topics.CONTROLLER_TOPICS}
 
 
 # --------------------------------------------------------------------------------------------- helpers
 
-@contextlib.contextmanager
-def ros_graph(name: str):
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain(name))
-    executor = SingleThreadedExecutor(context=ctx)
-    env = SimpleNamespace(ctx=ctx, executor=executor, nodes=[])
-
-    def add(node):
-        env.nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    env.add = add
-    try:
-        yield env
-    finally:
-        for node in reversed(env.nodes):
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        ctx.try_shutdown()
-
-
-def spin_until(executor, condition, what: str, timeout: float = TIMEOUT) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        executor.spin_once(timeout_sec=0.05)
-
-
-def replay_node(env, path, **params) -> ReplayNode:
+def replay_node(g, path, **params) -> ReplayNode:
     values = {"input": str(path), "rate": 0.0, "min_subscribers": 1, **params}
-    return env.add(ReplayNode(context=env.ctx, parameter_overrides=[Parameter(k, value=v)
-                                                                     for k, v in values.items()]))
+    return g.add(ReplayNode(context=g.ctx, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()]))
+
+
+def raw(path) -> list[tuple[str, int, bytes]]:
+    """(topic, log time, CDR bytes) of every readable message, in file order (the one scan, undecoded)."""
+    found = scan(path)
+    return [(found.topic(m), m.log_time, bytes(m.data)) for m in found.messages]
+
+
+def check_bag(run_dir: Path) -> None:
+    """rosbags opens the directory as a rosbag2 bag; its counts and times equal the MCAP file's statistics."""
+    mcap = run_dir / read_bag_metadata(run_dir)["relative_file_paths"][0]
+    with open(mcap, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    stats = summary.statistics
+    with BagReader(run_dir) as bag:
+        assert {c.topic: c.msgcount for c in bag.connections} == {
+            c.topic: stats.channel_message_counts.get(i, 0) for i, c in summary.channels.items()}
+        assert (bag.message_count, bag.start_time) == (stats.message_count, stats.message_start_time)
+        assert bag.duration == stats.message_end_time - stats.message_start_time + 1
 
 
 def plain(value):
@@ -113,12 +97,14 @@ def decoded(run, topic):
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """The paper scenario flown with LQTI+MPC and LQTI only, recorded (one process each)."""
+    """The paper scenario flown with LQTI+MPC and LQTI only, recorded (one process each): run directories."""
     out = {}
-    for kind, name in (("lqti+mpc", "land_mpc"), ("lqti", "land_lqti")):
-        run = run_landing("paper", kind, single_process=True, runs_dir=tmp_path_factory.mktemp("runs"),
-                          timeout=120, domain_id=domain(name))
+    for kind in ("lqti+mpc", "lqti"):
+        with DomainLease() as domain_id:
+            run = run_landing("paper", kind, single_process=True, runs_dir=tmp_path_factory.mktemp("runs"),
+                              timeout=120, domain_id=domain_id)
         assert run.result["outcome"] == "touchdown" and run.mcap.is_file()
+        assert (run.mcap.parent / METADATA_FILE).is_file()
         out[kind] = run
     return out
 
@@ -131,26 +117,29 @@ def mpc_run(runs):
 
 @pytest.fixture(scope="module")
 def truncated(runs, mpc_run, tmp_path_factory):
-    """The LQTI+MPC run's file cut to 60 % of its bytes (as if the recorder had been killed)."""
+    """The LQTI+MPC run's file cut to 60 % of its bytes (as if the recorder had been killed: its directory holds
+    run.mcap and no metadata.yaml)."""
     data = runs["lqti+mpc"].mcap.read_bytes()
-    path = tmp_path_factory.mktemp("cut") / "cut.mcap"
+    path = tmp_path_factory.mktemp("cut") / "run.mcap"
     path.write_bytes(data[: int(len(data) * 0.6)])
     run = read_run(path)
     assert not run.complete and run.problem
-    assert 0 < len(run.messages[graph.UAV_STATE.name]) < len(mpc_run.messages[graph.UAV_STATE.name])
+    assert 0 < len(run.messages[topics.UAV_STATE.name]) < len(mpc_run.messages[topics.UAV_STATE.name])
     return path
 
 
 @pytest.fixture(scope="module")
 def foreign(tmp_path_factory):
-    """A text file, and an MCAP file (ros2 profile) without our channels, written with the plain mcap Writer."""
+    """A text file, an MCAP file (ros2 profile) without our channels, written with the plain mcap Writer, and
+    a directory that holds neither a bag nor an MCAP file."""
     from mcap.writer import Writer
     from rclpy.serialization import serialize_message
-    from std_msgs.msg import String
 
     from acls_graph.recording import schema_text
 
     folder = tmp_path_factory.mktemp("foreign")
+    empty = folder / "empty"
+    empty.mkdir()
     text = folder / "notes.mcap"
     text.write_text("not a recording\n")
     other = folder / "chatter.mcap"
@@ -162,76 +151,76 @@ def foreign(tmp_path_factory):
         for k in range(3):
             writer.add_message(channel, log_time=k, data=serialize_message(String(data=f"hi {k}")), publish_time=k)
         writer.finish()
-    return {"text": text, "other": other}
+    return {"text": text, "other": other, "directory": empty}
 
 
 # --------------------------------------------------------------------------------------------- replay
 
 def test_replay_recorded_again_gives_the_same_run(runs, mpc_run, tmp_path):
-    source = runs["lqti+mpc"].mcap
-    target = tmp_path / "replayed.mcap"
+    """The run directory replayed into a recorder: the new bag holds the same messages, bytes and log times."""
+    source = runs["lqti+mpc"].run_dir
+    target = tmp_path / "replayed" / "run.mcap"
     want = {topic: len(msgs) for topic, msgs in mpc_run.messages.items() if msgs}
-    with ros_graph("rerecord") as env:
-        recorder = env.add(RecorderNode(context=env.ctx, parameter_overrides=[
+    with ros_graph() as g:
+        recorder = g.add(RecorderNode(context=g.ctx, parameter_overrides=[
             Parameter("output", value=str(target)), SIM_TIME]))
-        replay = replay_node(env, source)
+        replay = replay_node(g, source)
         assert replay.complete and replay.total == sum(want.values())
-        spin_until(env.executor, replay.finished.done, "the replay")
+        g.spin_until(replay.finished.done, TIMEOUT, "the replay")
         assert replay.finished.result() == replay.total
-        spin_until(env.executor, lambda: {t: n for t, n in recorder.counts.items() if n} == want,
-                   f"every replayed message at the recorder {want}")
+        g.spin_until(lambda: {t: n for t, n in recorder.counts.items() if n} == want, TIMEOUT,
+                     f"every replayed message at the recorder {want}")
         assert recorder.completed.done() and recorder.completed.result() is True
         recorder.finish()
     assert sum(recorder.writer.dropped.values()) == 0          # nothing after the touchdown step left to drop
 
-    a, b = mpc_run, read_run(target)
+    a, b = mpc_run, read_run(target.parent)
     assert a.complete and b.complete
-    assert set(a.channels) == set(b.channels) == {t.name for t in graph.RUN_TOPICS}
+    assert set(a.channels) == set(b.channels) == {t.name for t in topics.RUN_TOPICS}
     for topic in a.channels:
         assert a.channels[topic] == b.channels[topic], topic           # type and offered QoS
         assert [t for t, _ in a.messages[topic]] == [t for t, _ in b.messages[topic]], topic   # log times
         assert decoded(a, topic) == decoded(b, topic), topic           # payloads, stamps included
     assert a.metadata == b.metadata                                     # scenario, parameters:*, run
-    raw_a, raw_b = read_raw(source)[0], read_raw(target)[0]
-    assert raw_a == raw_b                                               # the very CDR bytes, in file order
+    assert raw(source) == raw(target)                                   # the very CDR bytes, in file order
+    for run_dir in (source, target.parent):
+        check_bag(run_dir)
     # the original run had controller answers after the touchdown step that its recorder dropped
-    result = a.messages[graph.TOUCHDOWN.name][0][1]
+    result = a.messages[topics.TOUCHDOWN.name][0][1]
     for topic in CONTROLLER_TOPICS:
         assert all(m.step <= result.step for _, m in b.messages[topic])
 
 
-def fly_mpc_on_replay(name: str, source: Path, run, weights: dict) -> list[ControlCommand]:
+def fly_mpc_on_replay(source: Path, run, weights: dict) -> list[ControlCommand]:
     """A fresh MpcNode (the run's recorded parameters, then `weights`) fed the replayed scenario, states and
     guidance; its commands."""
     recorded_params = yaml.safe_load(run.metadata["parameters:/mpc_node"]["yaml"])["parameters"]
     params = {**recorded_params, **weights}
-    expected = len(run.messages[graph.MPC_COMMAND.name])
-    with ros_graph(name) as env:
+    expected = len(run.messages[topics.MPC_COMMAND.name])
+    replayed = (topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE, topics.GUIDANCE)
+    with ros_graph() as g:
         commands: list[ControlCommand] = []
-        listener = env.add(Node("listener", context=env.ctx))
-        listener.create_subscription(ControlCommand, graph.MPC_COMMAND.name, commands.append, graph.MPC_COMMAND.qos)
-        env.add(MpcNode(context=env.ctx, parameter_overrides=[SIM_TIME] + [Parameter(k, value=v)
-                                                                           for k, v in params.items()]))
-        replay = replay_node(env, source, topics=[graph.SCENARIO.name, graph.UAV_STATE.name,
-                                                  graph.DECK_STATE.name, graph.GUIDANCE.name])
-        assert set(replay.publishers_by_topic) == {graph.SCENARIO.name, graph.UAV_STATE.name, graph.DECK_STATE.name,
-                                                   graph.GUIDANCE.name, graph.CLOCK_TOPIC.name}
-        spin_until(env.executor, replay.finished.done, "the replay")
-        spin_until(env.executor, lambda: len(commands) >= expected, f"{expected} MPC commands")
+        subscription(g.node("listener"), topics.MPC_COMMAND, commands.append)
+        g.add(MpcNode(context=g.ctx, parameter_overrides=[SIM_TIME] + [Parameter(k, value=v)
+                                                                       for k, v in params.items()]))
+        replay = replay_node(g, source, topics=[t.name for t in replayed])
+        assert set(replay.publishers_by_topic) == {t.name for t in (*replayed, topics.CLOCK)}
+        g.spin_until(replay.finished.done, TIMEOUT, "the replay")
+        g.spin_until(lambda: len(commands) >= expected, TIMEOUT, f"{expected} MPC commands")
         return commands
 
 
 def test_replay_into_a_fresh_mpc_node(runs, mpc_run):
     source = runs["lqti+mpc"].mcap
-    recorded = [m for _, m in mpc_run.messages[graph.MPC_COMMAND.name]]
+    recorded = [m for _, m in mpc_run.messages[topics.MPC_COMMAND.name]]
     assert len(recorded) > 100
-    same = fly_mpc_on_replay("mpc_same", source, mpc_run, {})
+    same = fly_mpc_on_replay(source, mpc_run, {})
     assert [c.step for c in same] == [m.step for m in recorded]
     assert [(c.throttle, c.elevator) for c in same] == [(m.throttle, m.elevator) for m in recorded]
 
-    other = fly_mpc_on_replay("mpc_other", source, mpc_run, {"elevator_increment_weight": 100.0})
+    other = fly_mpc_on_replay(source, mpc_run, {"elevator_increment_weight": 100.0})
     assert [c.step for c in other] == [m.step for m in recorded]
-    differences = [abs(c.elevator - m.elevator) for c, m in zip(other, recorded)]
+    differences = [abs(c.elevator - m.elevator) for c, m in zip(other, recorded, strict=True)]
     print(f"elevator differs by > 1e-3 rad in {sum(d > 1e-3 for d in differences)} of {len(recorded)} steps, "
           f"by up to {max(differences):.4f} rad")
     assert max(differences) > 0.01
@@ -241,35 +230,33 @@ def test_replay_into_a_fresh_mpc_node(runs, mpc_run):
 def test_replay_window_at_a_rate(runs):
     """rate 4, sim time 20..21 s: about 0.25 s of wall time; the scenario recorded at 0 s still comes first."""
     source = runs["lqti+mpc"].mcap
-    with ros_graph("replay_misc") as env:
-        got: dict[str, list] = {graph.SCENARIO.name: [], graph.UAV_STATE.name: []}
-        listener = env.add(Node("listener", context=env.ctx))
-        from std_msgs.msg import String
-        listener.create_subscription(String, graph.SCENARIO.name, lambda m: got[graph.SCENARIO.name].append(
-            (time.monotonic(), m)), graph.SCENARIO.qos)
-        listener.create_subscription(UavState, graph.UAV_STATE.name, lambda m: got[graph.UAV_STATE.name].append(
-            (time.monotonic(), m)), graph.UAV_STATE.qos)
-        replay = replay_node(env, source, rate=4.0, start_time=20.0, end_time=21.0, clock=False,
-                             topics=[graph.SCENARIO.name, graph.UAV_STATE.name])
-        spin_until(env.executor, replay.finished.done, "the replay")
-        spin_until(env.executor, lambda: len(got[graph.UAV_STATE.name]) == 51, "51 states")
-    states = [m for _, m in got[graph.UAV_STATE.name]]
+    with ros_graph() as g:
+        got: dict[str, list] = {topics.SCENARIO.name: [], topics.UAV_STATE.name: []}
+        listener = g.node("listener")
+        for topic in (topics.SCENARIO, topics.UAV_STATE):
+            subscription(listener, topic, lambda m, name=topic.name: got[name].append((time.monotonic(), m)))
+        replay = replay_node(g, source, rate=4.0, start_time=20.0, end_time=21.0, clock=False,
+                             topics=[topics.SCENARIO.name, topics.UAV_STATE.name])
+        g.spin_until(replay.finished.done, TIMEOUT, "the replay")
+        g.spin_until(lambda: len(got[topics.UAV_STATE.name]) == 51, TIMEOUT, "51 states")
+    states = [m for _, m in got[topics.UAV_STATE.name]]
     assert [m.step for m in states] == list(range(1000, 1051))
-    assert len(got[graph.SCENARIO.name]) == 1 and got[graph.SCENARIO.name][0][0] <= got[graph.UAV_STATE.name][0][0]
-    wall = got[graph.UAV_STATE.name][-1][0] - got[graph.UAV_STATE.name][0][0]
+    assert len(got[topics.SCENARIO.name]) == 1
+    assert got[topics.SCENARIO.name][0][0] <= got[topics.UAV_STATE.name][0][0]
+    wall = got[topics.UAV_STATE.name][-1][0] - got[topics.UAV_STATE.name][0][0]
     assert 0.2 < wall < 1.5, wall
 
 
-def test_replay_of_a_truncated_file_publishes_what_is_readable(truncated):
-    readable = [m for _, m in read_run(truncated).messages[graph.UAV_STATE.name]]
-    with ros_graph("replay_misc") as env:
+def test_replay_of_a_truncated_run_publishes_what_is_readable(truncated):
+    """A killed recorder's directory (no metadata.yaml): its one .mcap file, as far as readable."""
+    readable = [m for _, m in read_run(truncated).messages[topics.UAV_STATE.name]]
+    with ros_graph() as g:
         states: list[UavState] = []
-        listener = env.add(Node("listener", context=env.ctx))
-        listener.create_subscription(UavState, graph.UAV_STATE.name, states.append, graph.UAV_STATE.qos)
-        replay = replay_node(env, truncated, topics=[graph.UAV_STATE.name], clock=False)
+        subscription(g.node("listener"), topics.UAV_STATE, states.append)
+        replay = replay_node(g, truncated.parent, topics=[topics.UAV_STATE.name], clock=False)
         assert not replay.complete and replay.total == len(readable)
-        spin_until(env.executor, replay.finished.done, "the replay")
-        spin_until(env.executor, lambda: len(states) == len(readable), f"{len(readable)} states")
+        g.spin_until(replay.finished.done, TIMEOUT, "the replay")
+        g.spin_until(lambda: len(states) == len(readable), TIMEOUT, f"{len(readable)} states")
     assert [m.step for m in states] == [m.step for m in readable]
     assert [m.altitude for m in states] == [m.altitude for m in readable]
 
@@ -348,8 +335,8 @@ def test_report_of_two_runs_carries_the_touchdown_errors(runs, capsys):
     check_figures(index.parent, images)
 
 
-def test_report_of_a_truncated_file_says_incomplete(truncated, tmp_path, capsys):
-    assert report.main([str(truncated), "--out", str(tmp_path / "cut")]) == 0
+def test_report_of_a_truncated_run_says_incomplete(truncated, tmp_path, capsys):
+    assert report.main([str(truncated.parent), "--out", str(tmp_path / "cut")]) == 0     # the run's directory
     out = capsys.readouterr().out
     assert "INCOMPLETE RUN" in out
     index = tmp_path / "cut" / "index.html"
@@ -374,8 +361,11 @@ def test_recover_writes_a_complete_file_with_the_early_messages(truncated, tmp_p
     for topic in broken.channels:
         assert repaired.channels[topic] == broken.channels[topic]
         assert decoded(repaired, topic) == decoded(broken, topic), topic
-    assert read_raw(fixed)[0] == read_raw(truncated)[0]
+    assert raw(fixed) == raw(truncated)
     assert repaired.metadata["recovered"]["source_complete"] == "false"
+    # its directory is a bag of the recovered file
+    assert read_bag_metadata(tmp_path)["relative_file_paths"] == ["fixed.mcap"] and read_run(tmp_path).complete
+    check_bag(tmp_path)
     assert repaired.metadata["recovered"]["messages"] == str(written)
     # the launcher's entry point on the recovered file: complete now, its source named
     index = report.write_report([fixed], tmp_path / "report")
@@ -383,19 +373,26 @@ def test_recover_writes_a_complete_file_with_the_early_messages(truncated, tmp_p
     assert "INCOMPLETE RUN" not in index.read_text() and "recovered from" in index.read_text()
 
 
-def test_recover_cli_prints_what_it_recovered(truncated, tmp_path):
-    out = tmp_path / "out.mcap"
-    proc = subprocess.run([sys.executable, "-m", "acls_sim.recover", str(truncated), "-o", str(out)],
+def test_recover_cli_makes_a_killed_recorders_directory_a_bag(truncated, tmp_path):
+    """Given the run directory, recover writes run.recovered.mcap and metadata.yaml naming it."""
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    shutil.copy(truncated, run_dir / "run.mcap")
+    proc = subprocess.run([sys.executable, "-m", "acls_sim.recover", str(run_dir)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
-    assert "INCOMPLETE" in proc.stdout and "recovered" in proc.stdout and graph.UAV_STATE.name in proc.stdout
-    assert read_run(out).complete
+    assert "INCOMPLETE" in proc.stdout and "recovered" in proc.stdout and topics.UAV_STATE.name in proc.stdout
+    assert read_bag_metadata(run_dir)["relative_file_paths"] == ["run.recovered.mcap"]
+    recovered = read_run(run_dir)
+    assert recovered.complete and recovered.path == run_dir / "run.recovered.mcap"
+    assert raw(run_dir) == raw(run_dir / "run.mcap")                   # the source is left as it was
+    check_bag(run_dir)
 
 
 # --------------------------------------------------------------------------------------------- foreign files
 
-def test_foreign_files_are_refused_clearly_by_every_tool(foreign, tmp_path):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain("replay_misc")))
+def test_foreign_files_are_refused_clearly_by_every_tool(foreign, tmp_path, domain_id):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     commands = {}
     for kind, path in foreign.items():
         commands[("report", kind)] = [sys.executable, "-m", "acls_control.report", str(path),
@@ -410,9 +407,10 @@ def test_foreign_files_are_refused_clearly_by_every_tool(foreign, tmp_path):
         assert proc.returncode == 2, (tool, kind, out, err)
         assert "Traceback" not in err and "Traceback" not in out, (tool, kind, err)
         assert "error:" in err and str(foreign[kind]) in err, (tool, kind, err)
-        expected = "not an MCAP file" if kind == "text" else "not an acls run recording"
+        expected = {"text": "not an MCAP file", "other": "not an acls run recording",
+                    "directory": "no .mcap file"}[kind]
         assert expected in err, (tool, kind, err)
-    assert not (tmp_path / "other.mcap").exists() and not (tmp_path / "text.mcap").exists()
+    assert not any((tmp_path / f"{kind}.mcap").exists() for kind in foreign)
     for path in foreign.values():
         with pytest.raises(RunFileError):
             report.write_report([path], tmp_path / "direct")

@@ -1,10 +1,11 @@
-"""python -m acls_sim.recover BROKEN.mcap [-o FIXED.mcap]
+"""python -m acls_sim.recover RUN [-o FIXED.mcap]
 
 Rewrite what is readable of a run recording (typically one whose recorder was killed before it
 finished the file: no summary, no footer, refused by indexed readers) as a valid, finished
-MCAP file: `acls_graph.recording.recover`. The default output is BROKEN.recovered.mcap beside
-the input. Prints what was recovered per topic; exit code 0, or 2 (one line on stderr) for a
-file that is not one of our runs.
+MCAP file with rosbag2's metadata.yaml beside it: `acls_graph.recording.recover`. RUN is the
+run's directory or its .mcap file; the default output is <file>.recovered.mcap beside the
+input's file, so that the run directory becomes a bag of the recovered file. Prints what was
+recovered per topic; exit code 0, or 2 (one line on stderr) for what is not one of our runs.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from acls_graph.recording import RunFileError, read_run, recover
+from acls_graph.recording import RunFileError, read_run, recover, resolve_run
 
 
 def default_output(path: Path) -> Path:
@@ -21,30 +22,29 @@ def default_output(path: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m acls_sim.recover",
-                                     description="Rewrite the readable part of a run recording as a finished MCAP.")
-    parser.add_argument("input", type=Path, help="the (truncated) run .mcap file")
-    parser.add_argument("-o", "--output", type=Path, help="recovered file (default: INPUT.recovered.mcap)")
+                                     description="Rewrite the readable part of a run recording as a finished bag.")
+    parser.add_argument("input", type=Path, help="the (truncated) run: its directory or .mcap file")
+    parser.add_argument("-o", "--output", type=Path,
+                        help="recovered .mcap file, metadata.yaml written beside it (default: INPUT.recovered.mcap)")
     args = parser.parse_args(argv)
-    output = args.output or default_output(args.input)
     try:
-        written = recover(args.input, output)
+        source = resolve_run(args.input)
+        output = args.output or default_output(source)
+        written = recover(source, output)
         run = read_run(output)
     except RunFileError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except OSError as error:
-        print(f"error: {output}: {error.strerror}", file=sys.stderr)
+        print(f"error: {error.filename or args.input}: {error.strerror}", file=sys.stderr)
         return 2
     info = run.metadata.get("recovered", {})
     state = "complete" if info.get("source_complete") == "true" else f"INCOMPLETE ({info.get('problem', '')})"
-    print(f"source: {args.input}: {state}")
-    print(f"recovered {written} messages to {output}")
+    print(f"source: {source}: {state}")
+    print(f"recovered {written} messages to {output} (bag: {output.parent})")
     for topic in sorted(run.messages):
         msgs = run.messages[topic]
-        if msgs:
-            span = f"{msgs[0][0] / 1e9:.3f} .. {msgs[-1][0] / 1e9:.3f} s"
-        else:
-            span = "-"
+        span = f"{msgs[0][0] / 1e9:.3f} .. {msgs[-1][0] / 1e9:.3f} s" if msgs else "-"
         print(f"  {topic:28s} {len(msgs):6d}  {span}")
     records = sorted(name for name in run.metadata if name != "recovered")
     print(f"metadata records: {', '.join(records) if records else 'none (written at finish: lost)'}")

@@ -1,8 +1,8 @@
-"""python -m acls_sim.replay RUN.mcap [--rate R] [--topics T ...] [--start S] [--end E] [--min-subscribers N]
+"""python -m acls_sim.replay RUN [--rate R] [--topics T ...] [--start S] [--end E] [--min-subscribers N]
 
 The replay node's command line (see acls_sim.nodes.replay_node): republish a recorded run onto
-its topics. Exit code 0 when everything was published, 2 for a file that is not one of our runs
-or a bad option, 130 when interrupted.
+its topics. RUN is the run's directory or its .mcap file. Exit code 0 when everything was
+published, 2 for what is not one of our runs or a bad option, 130 when interrupted.
 """
 import sys
 

@@ -1,7 +1,7 @@
-"""The run recorder: every run topic into one MCAP file, deterministic in sim time.
+"""The run recorder: every run topic into one MCAP file, deterministic in sim time, in a rosbag2 bag directory.
 
-Subscribes raw (CDR bytes, no deserialisation) to every topic of
-`graph.RUN_TOPICS` with the topic's own QoS and hands the bytes to
+Subscribes raw (CDR bytes, no deserialisation) to every topic of the topic table
+(`acls_graph.topics.RUN_TOPICS`) with the topic's own QoS and hands the bytes to
 `acls_graph.recording.RunWriter`. The scenario and each node's parameters are
 also stored as metadata records (`scenario`, `parameters:<node>`), next to a
 `run` record. When the supervisor's /acls/touchdown result has arrived, the
@@ -9,8 +9,9 @@ controllers' answers to states after the result's step are dropped at
 finish, so that repeated runs record the same messages however long the
 graph kept running after the end.
 
-The file is finished (summary, footer) on `destroy_node()`, and by `main` on
-Ctrl-C (SIGINT) and SIGTERM, so it is readable after either.
+The file is finished (summary, footer) and rosbag2's metadata.yaml written beside
+it on `destroy_node()`, and by `main` on Ctrl-C (SIGINT) and SIGTERM, so the
+directory is a readable bag after either (`ros2 bag info DIR`).
 """
 from __future__ import annotations
 
@@ -21,15 +22,14 @@ import rclpy
 import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from acls_graph.recording import RunWriter, end_of_run_filter
 from acls_graph import topics as graph
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, topic_qos
+from acls_graph.recording import RunWriter, end_of_run_filter, write_bag_metadata
 from acls_graph.spec import Setting
 
 RECORDER_SETTINGS = (
@@ -39,53 +39,10 @@ RECORDER_SETTINGS = (
 SETTINGS = RECORDER_SETTINGS
 DEFAULT_TIME_STEP = 0.02
 # the controllers' answers to the states: dropped after the run's last step
-CONTROLLER_TOPICS = (graph.GUIDANCE.name, graph.LQTI_COMMAND.name, graph.MPC_COMMAND.name,
-                     graph.MPC_DIAGNOSTICS.name, graph.COMMAND.name)
+CONTROLLER_TOPICS = tuple(t.name for t in graph.CONTROLLER_TOPICS)
 # lock-step topics whose message for the end step must be in before the run counts as completely recorded
 END_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name,
               graph.COMMAND.name, graph.SUPERVISOR_STATUS.name)
-_INFINITE_NS = 2**63 - 1        # RMW_DURATION_INFINITE: {sec: 9223372036, nsec: 854775807}
-
-
-def _policy_name(policy, enum) -> str:
-    return enum(policy).name.lower()
-
-
-def _duration(nanoseconds: int, indent: str) -> str:
-    if nanoseconds <= 0:          # unspecified: DDS offers "infinite" and the graph reports it so
-        nanoseconds = _INFINITE_NS
-    sec, nsec = divmod(int(nanoseconds), 1_000_000_000)
-    return f"\n{indent}  sec: {sec}\n{indent}  nsec: {nsec}"
-
-
-def offered_qos_profiles(*profiles: QoSProfile) -> str:
-    """The rosbag2 `offered_qos_profiles` YAML (storage format 9: policy names) of publisher profiles.
-
-    As the graph reports an offer (`get_publishers_info_by_topic`): unspecified
-    durations become infinite and system-default liveliness becomes automatic;
-    history and depth are the declared ones (the graph reports them unknown/0).
-    """
-    items = []
-    for qos in profiles:
-        liveliness = qos.liveliness
-        if LivelinessPolicy(liveliness) == LivelinessPolicy.SYSTEM_DEFAULT:
-            liveliness = LivelinessPolicy.AUTOMATIC
-        items.append(
-            f"- history: {_policy_name(qos.history, HistoryPolicy)}\n"
-            f"  depth: {int(qos.depth)}\n"
-            f"  reliability: {_policy_name(qos.reliability, ReliabilityPolicy)}\n"
-            f"  durability: {_policy_name(qos.durability, DurabilityPolicy)}\n"
-            f"  deadline:{_duration(qos.deadline.nanoseconds, '  ')}\n"
-            f"  lifespan:{_duration(qos.lifespan.nanoseconds, '  ')}\n"
-            f"  liveliness: {_policy_name(liveliness, LivelinessPolicy)}\n"
-            f"  liveliness_lease_duration:{_duration(qos.liveliness_lease_duration.nanoseconds, '  ')}\n"
-            f"  avoid_ros_namespace_conventions: {'true' if qos.avoid_ros_namespace_conventions else 'false'}")
-    return "\n".join(items)
-
-
-def run_topic_specs(topics=graph.RUN_TOPICS) -> list[tuple[str, str, str]]:
-    """(name, type_name, offered_qos_profiles YAML) of graph topics, as RunWriter takes them."""
-    return [(t.name, t.type_name, offered_qos_profiles(topic_qos(t))) for t in topics]
 
 
 def _time_step(scenario_yaml: str | None) -> float:
@@ -107,7 +64,7 @@ class RecorderNode(Node):
         self.settings = declare_settings(self, RECORDER_SETTINGS)
         self.output = Path(self.settings["output"]).expanduser().resolve()
         self._topics = {t.name: t for t in graph.RUN_TOPICS}
-        self.writer = RunWriter(self.output, run_topic_specs(graph.RUN_TOPICS), held_topics=(graph.PARAMETERS.name,))
+        self.writer = RunWriter(self.output, graph.RUN_TOPICS, held_topics=(graph.PARAMETERS.name,))
         self.scenario_yaml: str | None = None
         self.result = None             # acls_msgs/TouchdownResult once it has arrived
         # done (True) once the result and, on each END_TOPICS topic that carried messages, the message for
@@ -186,7 +143,7 @@ class RecorderNode(Node):
         return end_of_run_filter(int(self.result.step), _time_step(self.scenario_yaml), CONTROLLER_TOPICS)
 
     def finish(self) -> None:
-        """Write the rest, the metadata and the summary; close the file. Idempotent."""
+        """Write the rest, the metadata and the summary; close the file; write metadata.yaml. Idempotent."""
         if self.writer.finished:
             return
         run = {"recorder": "acls", "profile": "ros2", "format": "1",
@@ -207,6 +164,10 @@ class RecorderNode(Node):
         dropped = sum(self.writer.dropped.values())
         self.get_logger().info(f"wrote {total} messages to {self.output}"
                                + (f" ({dropped} controller messages after the end step dropped)" if dropped else ""))
+        try:
+            write_bag_metadata(self.output)
+        except OSError as error:     # the MCAP file stands on its own; only `ros2 bag` on the directory is lost
+            self.get_logger().warning(f"{self.output.parent}: cannot write the bag's metadata.yaml: {error}")
 
     def destroy_node(self):
         try:

@@ -1,17 +1,16 @@
-"""replay: republish a recorded run (its MCAP file) onto the original topics, types and QoS.
+"""replay: republish a recorded run (its directory or MCAP file) onto the original topics, types and QoS.
 
-    ros2 run acls_sim replay RUN.mcap [--rate R] [--topics T ...] [--start S] [--end E] [--min-subscribers N]
-    ros2 run acls_sim replay --ros-args -p input:=RUN.mcap -p rate:=0.0 -p "topics:=['/acls/uav_state']"
-    python -m acls_sim.replay RUN.mcap ...          (the same command line)
+    ros2 run acls_sim replay RUN [--rate R] [--topics T ...] [--start S] [--end E] [--min-subscribers N]
+    ros2 run acls_sim replay --ros-args -p input:=RUN -p rate:=0.0 -p "topics:=['/acls/uav_state']"
+    python -m acls_sim.replay RUN ...          (the same command line)
 
-Every selected message is published as its recorded CDR bytes (`Publisher.publish(bytes)`
-publishes raw, no deserialisation) on its recorded topic, with the message type named by
-the channel's schema and the QoS parsed from the channel's `offered_qos_profiles` (the
-graph's QoS for our topics where that is missing or unreadable). The recorded /clock
-messages are republished with the rest (also when `topics` does not name /clock, unless
-`clock` is false), so `use_sim_time` subscribers follow the recorded sim time. Messages go
-out in log-time order; at equal log times /clock goes first, so a recorder receiving the
-replay gives stampless messages (scenario, parameters) the same sim time as the original.
+What goes out, in which order and with which QoS is decided ROS-free by
+`acls_graph.recording.plan_replay` (see there): the selected topics plus the recorded
+/clock (unless `clock` is false), so `use_sim_time` subscribers follow the recorded sim
+time, in log-time order with /clock first at a tie, so a recorder receiving the replay
+gives stampless messages (scenario, parameters) the same sim time as the original. Every
+message is published as its recorded CDR bytes (`Publisher.publish(bytes)` publishes raw,
+no deserialisation) with the type named by its channel's schema.
 
 Pacing (`rate`):
   * rate > 0: a message logged at sim time t is published at wall time
@@ -34,9 +33,9 @@ Pacing (`rate`):
     another process must see the exact interleaving. An acknowledgement that takes longer
     than `ack_timeout` is given up with a warning.
 
-`start_time`/`end_time` (s of sim time, -1 open) bound the log times replayed; the one-shot
-data recorded before `start_time` (/acls/scenario, /acls/parameters) is still published
-first, so that nodes configured by the scenario work on a window. `min_subscribers` waits
+`start_time`/`end_time` (s of sim time, -1 open) bound the log times replayed; the stampless
+one-shot data (/acls/scenario, /acls/parameters) is still published first, so that nodes
+configured by the scenario work on a window. `min_subscribers` waits
 (up to `wait_timeout` s, then starts with a warning) until every replayed topic has that
 many matched subscribers. `main` keeps the node alive for `linger` s after the end: Fast DDS
 drops the samples a reader has not taken yet when their writer leaves. The node publishes
@@ -53,32 +52,27 @@ messages published, once the last message was published and acknowledged (or
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
-
-from acls_graph.recording import RunFileError, read_run
-from acls_graph.spec import Setting
 
 from acls_graph import topics as graph
 from acls_graph.node.parameters import ParameterError, declare_settings
-from acls_graph.node.qos import topic_qos
+from acls_graph.node.qos import message_class, profile
 from acls_graph.node.runtime import spin_until
+from acls_graph.recording import RawMessage, RunFileError, UnknownTopicError, plan_replay
+from acls_graph.spec import Setting
 
 REPLAY_SETTINGS = (
-    Setting("input", str, "", doc="path of the run's .mcap file"),
+    Setting("input", str, "", doc="path of the run's directory or .mcap file"),
     Setting("rate", float, 1.0, 0.0, 10000.0,
             doc="1 real speed, 0.5 half, 10 ten times; 0 as fast as subscribers acknowledge"),
     Setting("start_time", float, -1.0, -1.0, 1e9, unit="s", doc="first sim time replayed (-1: from the start)"),
@@ -94,134 +88,13 @@ REPLAY_SETTINGS = (
                 "that left before they took them)"),
 )
 TOPICS_PARAMETER = "topics"
-# latched one-shot data: what was recorded before start_time is still published (first)
-ONE_SHOT_TOPICS = (graph.SCENARIO.name, graph.PARAMETERS.name)
-STAMPLESS_TYPES = frozenset({"std_msgs/msg/String"})
 TICK_PERIOD = 0.002            # s, wall, the timer of rate > 0
-_GRAPH_TOPICS = {t.name: t for t in graph.RUN_TOPICS}
+KEEP_ALL_WINDOW = 1000         # rate 0: unacknowledged messages allowed on a KEEP_ALL writer
 _NS = 1_000_000_000
 
 
 class ReplayError(RunFileError):
     """The run cannot be replayed (a type that is not installed, nothing selected, ...)."""
-
-
-# --------------------------------------------------------------------------------------------- reading
-
-@dataclass(frozen=True)
-class RawMessage:
-    topic: str
-    log_time: int        # ns
-    data: bytes
-
-
-def read_raw(path: Path) -> tuple[list[RawMessage], dict[str, tuple[str, str]]]:
-    """Every readable message of an MCAP file as CDR bytes, in file order, and {topic: (type, qos yaml)}.
-
-    Reads with the stream reader, so a truncated file gives what precedes the damage.
-    """
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
-
-    schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str, str]] = {}
-    messages: list[RawMessage] = []
-    with open(path, "rb") as stream:
-        try:
-            for record in StreamReader(stream, validate_crcs=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""),
-                                           record.metadata.get("offered_qos_profiles", ""))
-                elif isinstance(record, Message):
-                    channel = channels.get(record.channel_id)
-                    if channel is not None:
-                        messages.append(RawMessage(channel[0], record.log_time, bytes(record.data)))
-        except Exception:        # truncated: read_run has already said why; keep what came before
-            pass
-    return messages, {topic: (type_name, qos) for topic, type_name, qos in channels.values()}
-
-
-# --------------------------------------------------------------------------------------------- QoS
-
-_DEFAULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-
-
-def _finite_duration(value) -> Duration | None:
-    """A rosbag2 {sec, nsec} duration; None for unspecified (0) or infinite."""
-    if not isinstance(value, dict):
-        return None
-    try:
-        ns = int(value.get("sec", 0)) * _NS + int(value.get("nsec", 0))
-    except (TypeError, ValueError):
-        return None
-    if ns <= 0 or ns >= 2**63 - 1 or int(value.get("sec", 0)) >= 9223372036:
-        return None
-    return Duration(nanoseconds=ns)
-
-
-def qos_from_offered(text: str, topic: str) -> QoSProfile:
-    """A publisher QoS from rosbag2's offered_qos_profiles YAML (several offers: the one all can match).
-
-    Falls back to the graph's QoS of one of our topics (or RELIABLE, VOLATILE, KEEP_LAST 10)
-    where the text is empty or unreadable; history `unknown` / depth 0 (as rosbag2 records
-    the graph's report) take the fallback's history and depth.
-    """
-    fallback = topic_qos(_GRAPH_TOPICS[topic]) if topic in _GRAPH_TOPICS else _DEFAULT_QOS
-    try:
-        offers = yaml.safe_load(text) if text else None
-    except yaml.YAMLError:
-        offers = None
-    if isinstance(offers, dict):
-        offers = [offers]
-    if not isinstance(offers, list) or not offers or not all(isinstance(o, dict) for o in offers):
-        return fallback
-
-    def words(key):
-        return {str(o.get(key, "")).lower() for o in offers}
-
-    reliability = (ReliabilityPolicy.RELIABLE if words("reliability") == {"reliable"}
-                   else ReliabilityPolicy.BEST_EFFORT if "best_effort" in words("reliability")
-                   else fallback.reliability)
-    durability = (DurabilityPolicy.TRANSIENT_LOCAL if words("durability") == {"transient_local"}
-                  else DurabilityPolicy.VOLATILE if "volatile" in words("durability")
-                  else fallback.durability)
-    histories = words("history")
-    try:
-        depth = max(int(o.get("depth", 0) or 0) for o in offers)
-    except (TypeError, ValueError):
-        depth = 0
-    if histories == {"keep_all"}:
-        history = HistoryPolicy.KEEP_ALL
-    elif histories <= {"keep_last", "keep_all"} and depth > 0:
-        history = HistoryPolicy.KEEP_LAST
-    else:
-        history, depth = fallback.history, fallback.depth
-    qos = QoSProfile(history=history, depth=max(depth, 1), reliability=reliability, durability=durability)
-    offer = offers[0]
-    for key in ("deadline", "lifespan", "liveliness_lease_duration"):
-        duration = _finite_duration(offer.get(key))
-        if duration is not None:
-            setattr(qos, key, duration)
-    if str(offer.get("liveliness", "")).lower() == "manual_by_topic":
-        qos.liveliness = LivelinessPolicy.MANUAL_BY_TOPIC
-    return qos
-
-
-def message_class(type_name: str):
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        parts = [parts[0], "msg", parts[1]]
-    if len(parts) != 3:
-        raise ReplayError(f"message type {type_name!r}: expected 'pkg/msg/Type'")
-    package, namespace, name = parts
-    try:
-        return getattr(importlib.import_module(f"{package}.{namespace}"), name)
-    except (ImportError, AttributeError):
-        raise ReplayError(f"message type {type_name!r} is not installed (cannot import {package}.{namespace}."
-                          f"{name}); source the workspace (scripts/run.sh)") from None
 
 
 # --------------------------------------------------------------------------------------------- node
@@ -255,7 +128,8 @@ class ReplayNode(Node):
         self.selected_topics = _topics_value(self.get_parameter(TOPICS_PARAMETER).value)
         s = self.settings
         if not s["input"]:
-            raise ParameterError("replay: parameter input: missing; allowed: the path of a run's .mcap file")
+            raise ParameterError("replay: parameter input: missing; allowed: the path of a run's directory or "
+                                 ".mcap file")
         if s["start_time"] >= 0 and s["end_time"] >= 0 and s["end_time"] < s["start_time"]:
             raise ParameterError(f"replay: parameter end_time: {s['end_time']:g} s is before start_time "
                                  f"{s['start_time']:g} s")
@@ -263,32 +137,38 @@ class ReplayNode(Node):
         self.rate = s["rate"]
         self.finished = Future()
         self.published = 0
-        self.run = read_run(self.input)          # RunFileError for what is not one of our runs
-        self.complete = self.run.complete
+        start, end = (None if s[key] < 0 else round(s[key] * _NS) for key in ("start_time", "end_time"))
+        try:       # RunFileError for what is not one of our runs
+            plan = plan_replay(self.input, self.selected_topics, start, end, s["clock"])
+        except UnknownTopicError as error:
+            raise ParameterError(f"replay: parameter topics: {error}") from None
+        self.complete = plan.complete
         if not self.complete:
             self.get_logger().warning(
-                f"{self.input} is an INCOMPLETE recording ({self.run.problem}); replaying what is readable")
-        raw, channels = read_raw(self.input)
-        self.queue = self._select(raw, channels)
+                f"{plan.path} is an INCOMPLETE recording ({plan.problem}); replaying what is readable")
+        self.queue = plan.queue
         self.total = len(self.queue)
         if not self.queue:
             raise ReplayError(f"{self.input}: no message selected (topics {list(self.selected_topics) or 'all'}, "
                               f"start {s['start_time']:g} s, end {s['end_time']:g} s)")
         self.publishers_by_topic = {}
-        for topic in sorted({m.topic for _, m in self.queue}):
-            type_name, qos_text = channels[topic]
-            self.publishers_by_topic[topic] = self.create_publisher(
-                message_class(type_name), topic, qos_from_offered(qos_text, topic))
-        self._stamped = {topic: channels[topic][0] not in STAMPLESS_TYPES for topic in self.publishers_by_topic}
+        for name in sorted({m.topic for _, m in self.queue}):
+            topic = plan.topics[name]
+            try:
+                message_type = message_class(topic.type_name)
+            except ImportError as error:
+                raise ReplayError(str(error)) from None
+            self.publishers_by_topic[name] = self.create_publisher(message_type, name, profile(topic.qos))
+        self._stamped = {name: plan.topics[name].stamped for name in self.publishers_by_topic}
         self._index = 0
         self._started_at: float | None = None        # wall (monotonic) of the first message
         self._first_ns = self.queue[0][0]
         self._wait_started = time.monotonic()
         # rate 0 flow control: at most half a writer's history unacknowledged (a KEEP_LAST writer would
         # otherwise overwrite samples a reader has not acknowledged yet)
-        self._window = {topic: max(1, (p.qos_profile.depth or 1) // 2)
-                        if p.qos_profile.history != HistoryPolicy.KEEP_ALL else 1000
-                        for topic, p in self.publishers_by_topic.items()}
+        self._window = {name: max(1, plan.topics[name].qos.depth // 2)
+                        if plan.topics[name].qos.history == "keep_last" else KEEP_ALL_WINDOW
+                        for name in self.publishers_by_topic}
         self._unacked = {topic: 0 for topic in self.publishers_by_topic}
         self._blocked_since: float | None = None
         self._draining_since: float | None = None
@@ -302,37 +182,6 @@ class ReplayNode(Node):
         pace = "as fast as subscribers acknowledge" if self.rate == 0 else f"at rate {self.rate:g}"
         self.get_logger().info(f"replaying {self.total} messages on {len(counts)} topics ({span:.2f} s of sim "
                                f"time) from {self.input} {pace}")
-
-    # ---------------------------------------------------------------- selection
-
-    def _select(self, raw: list[RawMessage], channels: dict) -> list[tuple[int, RawMessage]]:
-        """(effective log time, message), in replay order: log time, /clock first at a tie, file order."""
-        s = self.settings
-        start = None if s["start_time"] < 0 else round(s["start_time"] * _NS)
-        end = None if s["end_time"] < 0 else round(s["end_time"] * _NS)
-        known = set(channels)
-        wanted = set(self.selected_topics) if self.selected_topics else set(known)
-        unknown = sorted(wanted - known)
-        if unknown:
-            raise ParameterError(f"replay: parameter topics: {', '.join(unknown)} not in the recording "
-                                 f"(recorded: {', '.join(sorted(known))})")
-        if s["clock"] and graph.CLOCK.name in known:
-            wanted.add(graph.CLOCK.name)
-        selected = []
-        for order, message in enumerate(raw):
-            if message.topic not in wanted:
-                continue
-            t = message.log_time
-            if end is not None and t > end:
-                continue
-            if start is not None and t < start:
-                if message.topic not in ONE_SHOT_TOPICS:
-                    continue
-                t = start
-            clock_last = 0 if message.topic == graph.CLOCK.name else 1
-            selected.append(((t, clock_last, order), message))
-        selected.sort(key=lambda item: item[0])
-        return [(key[0], message) for key, message in selected]
 
     # ---------------------------------------------------------------- publishing
 
@@ -446,10 +295,10 @@ class ReplayNode(Node):
 
 def _parse_arguments(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="replay", description="Republish a recorded acls run (MCAP) onto its topics.",
+        prog="replay", description="Republish a recorded acls run (bag directory or MCAP) onto its topics.",
         epilog="ROS arguments (--ros-args -p input:=... -p rate:=...) are accepted as well; "
                "options given here override them.")
-    parser.add_argument("input", nargs="?", help="the run's .mcap file")
+    parser.add_argument("input", nargs="?", help="the run's directory or .mcap file")
     parser.add_argument("--rate", type=float, help="1 real speed (default), 0.5 half, 0 as fast as acknowledged")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to replay (default: all)")
     parser.add_argument("--start", type=float, help="first sim time replayed, s")

@@ -1,0 +1,84 @@
+"""A topic's offered QoS as rosbag2 records it: the one writer and the one reader of that text.
+
+rosbag2 stores, per topic, the QoS profiles its publishers offered as YAML
+(`offered_qos_profiles`: a list of profiles with history, depth, reliability, durability,
+deadline, lifespan, liveliness, liveliness lease duration and namespace convention; format 9
+writes the policies by name). The text is rosbags' (`dump_qos_v9`, `parse_qos`), the values are
+the ROS-free `acls_graph.topics.Qos`; `acls_graph.node.qos.profile` maps those to rclpy.
+
+Our publishers leave deadline, lifespan and liveliness unspecified, which the graph reports as
+infinite durations and automatic liveliness (`ros2 topic info -v`), so that is what is written;
+`Qos` does not carry them, and reading ignores them (a replay offers the defaults, which every
+subscriber of ours accepts).
+"""
+from __future__ import annotations
+
+import yaml
+from rosbags.interfaces import Qos as BagQos
+from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
+
+from acls_graph.topics import Qos
+
+# RMW_DURATION_INFINITE, as the graph reports an unspecified duration
+INFINITE = QosTime(sec=9223372036, nsec=854775807)
+# rclcpp's default publisher offer (KEEP_LAST 10, RELIABLE, VOLATILE): a replayed topic we know nothing of
+DEFAULT_OFFER = Qos(10)
+
+
+def _bag_qos(qos: Qos) -> BagQos:
+    return BagQos(history=QosHistory[qos.history.upper()], depth=int(qos.depth),
+                  reliability=QosReliability[qos.reliability.upper()],
+                  durability=QosDurability[qos.durability.upper()], deadline=INFINITE, lifespan=INFINITE,
+                  liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=INFINITE,
+                  avoid_ros_namespace_conventions=False)
+
+
+def offered_qos_profiles(*profiles: Qos) -> str:
+    """The `offered_qos_profiles` YAML text of publisher profiles (what an MCAP channel's metadata holds)."""
+    offers = dump_qos_v9([_bag_qos(qos) for qos in profiles])
+    return yaml.safe_dump(offers, sort_keys=False, default_flow_style=False).strip()
+
+
+def format9_offers(text: str) -> list[dict]:
+    """A channel's `offered_qos_profiles` text (any format version) as format-9 mappings, for metadata.yaml;
+    [] where it is empty or unreadable."""
+    try:
+        return dump_qos_v9(parse_qos(text))
+    except Exception:          # rosbags raises for bad YAML and KeyError/TypeError for missing or odd keys
+        return []
+
+
+def parse_offered_qos(offers: str | list, fallback: Qos = DEFAULT_OFFER) -> Qos:
+    """The QoS to publish a recorded topic with: the one offer every recorded publisher's subscribers accept.
+
+    `offers`: rosbag2's `offered_qos_profiles` (YAML text of any format version, or the parsed list).
+    RELIABLE / TRANSIENT_LOCAL only when every offer was; KEEP_LAST with the deepest offer's depth.
+    Where the text is empty or unreadable, `fallback` (for one of our topics: the table's QoS);
+    history `unknown` or depth 0 (rosbag2 recording what the graph reports) take the fallback's
+    history and depth.
+    """
+    try:
+        parsed = parse_qos(offers)
+    except Exception:          # rosbags raises for bad YAML and KeyError/TypeError for missing or odd keys
+        return fallback
+    if not parsed:
+        return fallback
+    reliability = {o.reliability for o in parsed}
+    durability = {o.durability for o in parsed}
+    histories = {o.history for o in parsed}
+    depth = max(int(o.depth or 0) for o in parsed)
+    if histories == {QosHistory.KEEP_ALL}:
+        history = "keep_all"
+    elif histories <= {QosHistory.KEEP_LAST, QosHistory.KEEP_ALL} and depth > 0:
+        history = "keep_last"
+    else:
+        history, depth = fallback.history, fallback.depth
+    return Qos(depth=max(depth, 1),
+               reliability=("reliable" if reliability == {QosReliability.RELIABLE}
+                            else "best_effort" if QosReliability.BEST_EFFORT in reliability
+                            else fallback.reliability),
+               durability=("transient_local" if durability == {QosDurability.TRANSIENT_LOCAL}
+                           else "volatile" if QosDurability.VOLATILE in durability
+                           else fallback.durability),
+               history=history)

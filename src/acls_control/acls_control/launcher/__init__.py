@@ -18,9 +18,5 @@ from .options import LandingRun, LaunchOptions
 from .processes import executable, ros_args
 from .run import launch, run_landing
 
-# the names tests/test_across_hosts.py starts nodes with
-_executable = executable
-_ros_args = ros_args
-
 __all__ = ["GUIDANCE", "LQTI", "MPC", "RECORDER", "SIM", "SUPERVISOR", "LandingRun", "LaunchError", "LaunchOptions",
            "NodeSpec", "executable", "graph_nodes", "launch", "main", "node_overrides", "ros_args", "run_landing"]

@@ -1,4 +1,4 @@
-"""Glide-slope guidance on hand-computed geometry."""
+"""Glide-slope guidance on hand-computed geometry and flown paths."""
 from __future__ import annotations
 
 import math
@@ -34,10 +34,18 @@ def test_the_slope_heaves_with_the_deck():
     assert b.horizontal_range == pytest.approx(400.0)
 
 
-def test_time_to_go_is_eq_32():
+def test_time_to_go_is_when_uav_and_ship_meet_at_their_speeds():
+    # 1000 m behind the touchdown point, closing at 51.44 - 15.43 m/s.
     g = glide_slope_guidance(1000.0, 80.0, 51.44, 0.0, 5.0, 15.43, GR)
-    assert g.time_to_go == pytest.approx(g.range * math.cos(g.line_of_sight_angle) / (51.44 - 15.43))
     assert g.time_to_go == pytest.approx(1000.0 / 36.01)
+
+
+def test_time_to_go_counts_down_one_second_per_second_flown():
+    def after(t):
+        return glide_slope_guidance(1000.0 - 51.44 * t, 80.0 - 2.0 * t, 51.44, -15.43 * t, 5.0 + 0.5 * t, 15.43, GR)
+
+    for t in (1.0, 5.0, 20.0):
+        assert after(0.0).time_to_go - after(t).time_to_go == pytest.approx(t)
 
 
 def test_time_to_go_is_infinite_when_not_closing():

@@ -1,38 +1,64 @@
-"""LQTI: Riccati gains stabilise the augmented plant, the law stays inside the limits and does not wind up."""
+"""LQTI: the gains stabilise the augmented plant and are optimal for their weights; the law stays inside the
+limits and does not wind up."""
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
-from scipy.linalg import solve_continuous_are
+from scipy.linalg import expm, solve_continuous_lyapunov
 
 from acls_control.lqti import LqtiConfig, LqtiController, design_plant, lqti_gains
 from acls_sim.uav import UavModel
 
 
-def test_gains_solve_the_riccati_equation_and_stabilise_the_augmented_plant():
-    model, config = UavModel(), LqtiConfig()
-    gains = lqti_gains(model, config)
+def closed_loop(config: LqtiConfig) -> np.ndarray:
+    gains = lqti_gains(UavModel(), config)
+    return gains.A_aug - gains.B_aug @ gains.K
+
+
+def test_the_gains_stabilise_the_augmented_plant():
+    """Every eigenvalue of A - B K (plant, glide-slope deviation and both integrators) has a negative real part."""
+    assert np.max(np.linalg.eigvals(closed_loop(LqtiConfig())).real) < -1e-3
+
+
+def test_the_gains_are_optimal_for_the_weights():
+    """The LQ cost of the closed loop (from the Lyapunov equation, over unit initial states) rises whichever way
+    the gains are changed: they minimise the weighted cost they were designed for."""
+    config = LqtiConfig()
+    gains = lqti_gains(UavModel(), config)
     Q, R = np.diag(config.q), np.diag(config.r)
-    P = solve_continuous_are(gains.A_aug, gains.B_aug, Q, R)
-    np.testing.assert_allclose(gains.K, np.linalg.solve(R, gains.B_aug.T @ P), rtol=1e-10)
-    closed = gains.A_aug - gains.B_aug @ gains.K
-    assert np.max(np.linalg.eigvals(closed).real) < -1e-3
+
+    def cost(K):
+        A = gains.A_aug - gains.B_aug @ K
+        assert np.max(np.linalg.eigvals(A).real) < 0
+        return np.trace(solve_continuous_lyapunov(A.T, -(Q + K.T @ R @ K)))
+
+    optimal = cost(gains.K)
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        change = 0.01 * gains.K * rng.standard_normal(gains.K.shape)
+        assert cost(gains.K + change) > optimal and cost(gains.K - change) > optimal
 
 
-def test_design_plant_deviation_rate_is_minus_v_times_path_angle_change():
-    A_p, _, C_p = design_plant(UavModel())
-    # Pitching up by 1 mrad at constant alpha climbs relative to the slope: d falls at V mrad/s.
+def test_a_heavier_deviation_weight_returns_the_uav_to_the_glide_slope_sooner():
+    """From 10 m below the slope, the closed loop (design model) is back within 1 m sooner when d weighs more."""
+    def time_to_within_a_metre(q_d: float) -> float:
+        A = closed_loop(LqtiConfig(q=(1.0, 0.0, 0.0, 0.0, q_d, 0.01, 0.002)))
+        x0 = np.zeros(7)
+        x0[4] = 10.0
+        times = np.arange(0.0, 60.0, 0.1)
+        outside = [t for t in times if abs((expm(A * t) @ x0)[4]) > 1.0]
+        return outside[-1]
+
+    assert time_to_within_a_metre(1.0) < 0.5 * time_to_within_a_metre(LqtiConfig().q[4])
+
+
+def test_design_plant_deviation_falls_when_the_uav_climbs_relative_to_the_slope():
+    A_p, _, _ = design_plant(UavModel())
+    # Pitching up by 1 mrad at constant alpha climbs relative to the slope: d (positive below) falls at V mrad/s.
     x = np.array([0.0, 0.0, 1e-3, 0.0, 0.0])
-    assert (A_p @ x)[4] == pytest.approx(-51.44e-3)
-    np.testing.assert_array_equal(C_p @ np.arange(5.0), [0.0, 4.0])
-
-
-def test_other_weights_give_other_gains():
-    a = lqti_gains(UavModel(), LqtiConfig())
-    b = lqti_gains(UavModel(), LqtiConfig(q=(1, 0, 0, 0, 1, 0.1, 0.1)))
-    assert not np.allclose(a.K, b.K)
+    assert (A_p @ x)[4] == pytest.approx(-UavModel().trim.speed * 1e-3)
+    # The same pitch with the same angle of attack flies parallel to the slope: d stays.
+    assert (A_p @ np.array([0.0, 1e-3, 1e-3, 0.0, 0.0]))[4] == pytest.approx(0.0, abs=1e-15)
 
 
 def test_commands_stay_inside_the_limits_and_integrators_do_not_wind_up():

@@ -9,6 +9,7 @@ import pytest
 
 from acls_control.reproduce import limits_held
 from acls_control.runner import fly
+from acls_control.supervisor import Mode
 
 
 def test_lqti_alone_misses_the_heaving_deck_by_metres(paper_flights):
@@ -38,7 +39,7 @@ def test_inputs_never_leave_their_limits(paper_flights):
     for flight in paper_flights.values():
         assert limits_held(flight)
     s = paper_flights["lqti+mpc"].series
-    final = s["mode"] == 1
+    final = s["mode"] == Mode.FINAL
     assert np.all(s["throttle"][final] >= 0.7)     # bolter margin in the final phase
     assert np.all(s["mpc_status"][final] == 1)
 

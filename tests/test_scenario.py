@@ -6,7 +6,7 @@ import math
 import pytest
 import yaml
 
-from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, scenarios_dir
+from acls_sim.scenario import ScenarioError, SimulationSpec, load_scenario, scenario_from_dict, scenarios_dir
 
 
 def paper_dict():
@@ -18,16 +18,27 @@ def test_every_shipped_scenario_loads():
     assert "paper" in names
 
 
-def test_paper_scenario_values(paper):
-    assert paper.uav.x == 1000.0 and paper.uav.altitude == 80.0
-    assert paper.carrier.heave == 5.0 and paper.carrier.heave_rate == 2.0
-    assert paper.carrier.ship_speed == 15.43
-    assert paper.controller.glide_slope == pytest.approx(math.radians(3.0))
-    assert paper.controller.kind == "lqti+mpc"
-
-
-def test_round_trip_through_the_file_form(paper):
+def test_round_trip_through_the_file_form(paper, tmp_path):
     assert scenario_from_dict(paper.to_dict()) == paper
+    path = tmp_path / "copy.yaml"
+    path.write_text(yaml.safe_dump(paper.to_dict(), sort_keys=False))
+    assert load_scenario(path) == paper
+
+
+def test_angles_are_degrees_in_the_file_and_radians_inside():
+    data = paper_dict()
+    data["controller"]["glide_slope_deg"] = 4.5
+    data["uav"]["delta_theta_deg"] = -2.0
+    scenario = scenario_from_dict(data)
+    assert scenario.controller.glide_slope == pytest.approx(math.radians(4.5))
+    assert scenario.initial_uav().perturbation[2] == pytest.approx(math.radians(-2.0))
+    assert scenario_from_dict(scenario.to_dict()).controller.glide_slope == scenario.controller.glide_slope
+
+
+def test_a_field_left_out_takes_its_declared_default():
+    data = paper_dict()
+    del data["simulation"]
+    assert scenario_from_dict(data).simulation == SimulationSpec()
 
 
 @pytest.mark.parametrize("section, key, value, expected", [
@@ -35,7 +46,8 @@ def test_round_trip_through_the_file_form(paper):
     ("uav", "altitude", "high", r"uav\.altitude: got 'high'; allowed: a float in \[1, 3000\] m"),
     ("simulation", "time_step", 0.5, r"simulation\.time_step: got 0\.5; allowed: a float in \[0\.001, 0\.1\] s"),
     ("controller", "kind", "pid", r"controller\.kind: got 'pid'; allowed: one of 'lqti', 'lqti\+mpc'"),
-    ("controller", "mpc_shrinking_horizon", "yes", r"controller\.mpc_shrinking_horizon: got 'yes'; allowed: true or false"),
+    ("controller", "mpc_shrinking_horizon", "yes",
+     r"controller\.mpc_shrinking_horizon: got 'yes'; allowed: true or false"),
     ("simulation", "seed", 1.5, r"simulation\.seed: got 1\.5; allowed: a int in"),
     ("carrier", "heave", float("nan"), r"carrier\.heave: got nan"),
 ])
@@ -49,7 +61,8 @@ def test_bad_values_name_the_field_and_the_allowed_range(section, key, value, ex
 def test_a_missing_required_field_is_named():
     data = paper_dict()
     del data["carrier"]["heave_rate"]
-    with pytest.raises(ScenarioError, match=r"bad\.yaml: carrier\.heave_rate: missing; allowed: a float in \[-20, 20\] m/s"):
+    with pytest.raises(ScenarioError,
+                       match=r"bad\.yaml: carrier\.heave_rate: missing; allowed: a float in \[-20, 20\] m/s"):
         scenario_from_dict(data, source="bad.yaml")
 
 

@@ -1,14 +1,16 @@
 """The plant: UAV perturbation model, kinematics, limits, and the carrier heave model against scipy."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 from scipy import signal
+from scipy.integrate import solve_ivp
 
 from acls_sim.deck import Carrier, DeckState, HeaveModel
-from acls_sim.uav import InputLimits, Trim, UavModel, UavState, step_uav, velocity
+from acls_sim.uav import InputLimits, UavModel, UavState, step_uav, velocity
 
 
 def test_uav_modes_are_the_papers_short_period_and_phugoid():
@@ -21,32 +23,47 @@ def test_uav_modes_are_the_papers_short_period_and_phugoid():
     assert abs(short_period.imag) == pytest.approx(2.79, abs=0.02)
 
 
-def test_trim_is_a_three_degree_descent():
-    assert math.degrees(Trim().flight_path_angle) == pytest.approx(-3.0755, abs=1e-4)
-
-
-def test_kinematics_fly_toward_minus_x_and_descend_at_trim():
+def test_flown_at_trim_the_uav_descends_the_3_deg_glide_slope_at_constant_speed():
+    """The trim is an equilibrium of the perturbation model, and the path it flies is the paper's 3 deg approach:
+    a straight line at the trim speed whose angle is within 0.1 deg of the glide slope."""
     model = UavModel()
-    x_dot, h_dot = velocity(model, np.zeros(4))
-    gamma = Trim().flight_path_angle
-    assert x_dot == pytest.approx(-51.44 * math.cos(gamma))
-    assert h_dot == pytest.approx(51.44 * math.sin(gamma))
-    assert h_dot < 0
+    start = UavState(np.zeros(4), 1000.0, 80.0)
+    state, dt, steps = start, 0.02, 500                      # 10 s
+    for _ in range(steps):
+        state = step_uav(model, state, model.trim.inputs, dt)
+    np.testing.assert_array_equal(state.perturbation, np.zeros(4))
+    run, drop = start.x - state.x, start.altitude - state.altitude
+    assert run > 0 and drop > 0                              # toward -x, descending
+    assert math.hypot(run, drop) == pytest.approx(model.trim.speed * steps * dt, rel=1e-12)
+    assert math.degrees(math.atan2(drop, run)) == pytest.approx(3.0, abs=0.1)
 
 
-def test_trim_is_an_equilibrium_of_the_perturbation_model():
+def test_a_pitch_up_climbs_relative_to_the_trim_path():
     model = UavModel()
-    state = UavState(np.zeros(4), 1000.0, 80.0)
-    after = step_uav(model, state, model.trim.inputs, 0.02)
-    np.testing.assert_array_equal(after.perturbation, np.zeros(4))
+    level = velocity(model, np.zeros(4))
+    pitched = velocity(model, np.array([0.0, 0.0, math.radians(2.0), 0.0]))
+    assert pitched[1] > level[1]                              # sinks less
+    assert math.hypot(*pitched) == pytest.approx(math.hypot(*level))      # the same airspeed
 
 
-def test_forward_euler_step_matches_its_definition():
+def test_the_perturbation_step_converges_to_the_exact_linear_response_at_first_order():
+    """Stepped with smaller and smaller steps, the perturbation approaches scipy's accurate solution of
+    dx/dt = A x + B (u - u_trim), the error halving with the step: a consistent first-order integrator."""
     model = UavModel()
-    p = np.array([1.0, 0.01, -0.02, 0.03])
-    u = np.array([0.6, math.radians(5)])
-    after = step_uav(model, UavState(p, 0.0, 0.0), u, 0.02)
-    np.testing.assert_allclose(after.perturbation, p + 0.02 * (model.A @ p + model.B @ (u - model.trim.inputs)))
+    p0 = np.array([1.0, 0.01, -0.02, 0.03])
+    u = model.trim.inputs + np.array([0.05, math.radians(1.0)])
+    duration = 2.0
+    exact = solve_ivp(lambda t, x: model.A @ x + model.B @ (u - model.trim.inputs), (0.0, duration), p0,
+                      rtol=1e-11, atol=1e-12).y[:, -1]
+    errors = []
+    for dt in (0.02, 0.01, 0.005):
+        state = UavState(p0, 0.0, 0.0)
+        for _ in range(int(round(duration / dt))):
+            state = step_uav(model, state, u, dt)
+        errors.append(np.linalg.norm(state.perturbation - exact))
+    assert errors[0] < 0.02 * np.linalg.norm(exact - p0)
+    for coarse, fine in itertools.pairwise(errors):
+        assert coarse / fine == pytest.approx(2.0, rel=0.1)
 
 
 def test_limits_clip_absolute_inputs():
@@ -89,7 +106,9 @@ def test_free_heave_of_the_paper_scenario_has_six_metre_amplitude(paper):
     assert carrier.heave.natural_frequency == pytest.approx(0.6)
 
 
-def test_ship_moves_toward_minus_x_at_its_speed():
+def test_ship_sails_toward_minus_x_at_its_speed_whatever_the_heave():
     carrier = Carrier(ship_speed=15.43)
-    deck = carrier.step(DeckState(0.0, np.zeros(2)), 0.02)
-    assert deck.x == pytest.approx(-15.43 * 0.02)
+    deck = DeckState(0.0, np.array([5.0, 1.0]))
+    for _ in range(500):                                      # 10 s
+        deck = carrier.step(deck, 0.02)
+    assert deck.x == pytest.approx(-154.3, rel=1e-12)

@@ -54,7 +54,7 @@ from acls_graph.recording import (
     typestore,
 )
 from acls_sim.nodes.recorder_node import RecorderNode
-from harness import ROOT, Probe, ros_graph, wait_until
+from harness import ROOT, Probe, ros_graph
 
 pytestmark = pytest.mark.ros
 
@@ -522,7 +522,7 @@ def test_recorder_process_leaves_a_complete_bag_on_signal(ros, tmp_path, signum)
             proc.wait()
     assert proc.returncode == 0, output
     assert "recording" in output and "wrote" in output, output
-    wait_until((tmp_path / METADATA_FILE).is_file, 1.0, "metadata.yaml")
+    assert (tmp_path / METADATA_FILE).is_file()       # written before the process exited
     run = read_run(tmp_path)
     assert run.complete, run.problem
     assert [m.step for _, m in run.messages[topics.UAV_STATE.name]] == list(range(STEPS))

@@ -16,7 +16,7 @@ Every reader takes the run's MCAP file or its directory.
 from .bag import METADATA_FILE, bag_metadata, read_bag_metadata, resolve_run, write_bag_metadata
 from .errors import RunFileError
 from .qos import offered_qos_profiles, parse_offered_qos
-from .reader import Run, deserialize, file_typestore, read_run
+from .reader import Run, file_typestore, read_run
 from .recover import recover
 from .replay import RawMessage, ReplayPlan, ReplayTopic, UnknownTopicError, plan_replay
 from .scan import ChannelInfo, Scan, scan
@@ -25,7 +25,7 @@ from .writer import DEFAULT_CHUNK_SIZE, RunWriter, end_of_run_filter, stamp_ns
 
 __all__ = [
     "METADATA_FILE", "DEFAULT_CHUNK_SIZE", "ChannelInfo", "RawMessage", "ReplayPlan", "ReplayTopic", "Run",
-    "RunFileError", "RunWriter", "Scan", "bag_metadata", "deserialize", "end_of_run_filter", "file_typestore",
+    "RunFileError", "RunWriter", "Scan", "bag_metadata", "end_of_run_filter", "file_typestore",
     "is_stamped", "offered_qos_profiles", "parse_offered_qos", "plan_replay", "read_bag_metadata", "read_run",
     "recover", "resolve_run", "scan", "schema_text", "stamp_ns", "type_hash", "typestore", "UnknownTopicError",
     "write_bag_metadata",

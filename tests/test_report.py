@@ -115,3 +115,11 @@ def test_an_aborted_run_reads_back_with_its_result_and_no_final_phase(aborted):
     data = load_run(aborted[0])
     assert data.result is not None and data.switch_time is None          # the approach never reached the final phase
     assert np.all(np.diff(data.uav["t"]) > 0) and len(data.uav["t"]) == ABORTED_AT + 2
+
+
+def test_the_report_of_a_run_directory_goes_inside_it(aborted, capsys):
+    run_dir = aborted[0].parent
+    assert main([str(run_dir)]) == 0
+    assert f"report: {run_dir.resolve() / 'report' / 'index.html'}" in capsys.readouterr().out
+    (row,) = strict_json((run_dir / "report" / "touchdown.json").read_text())
+    assert row["file"] == str(aborted[0]) and row["outcome"] == "aborted"

@@ -1,8 +1,9 @@
 """The report folder of one or more runs: figures, touchdown.json and index.html, from the run files alone.
 
-`build_report(paths, out_dir)` reads the runs, labels them, and writes the
-folder (default: `report/` beside the first run's file); `write_report` is the
-launcher's entry point and returns the page's path.
+`build_report(paths, out_dir)` reads the runs (MCAP files or run directories),
+labels them, and writes the folder (default: `report/` beside the first run's
+file, inside its run directory); `write_report` is the launcher's entry point
+and returns the page's path.
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ def build_report(paths: Sequence[str | Path], out_dir: str | Path | None = None)
         raise ValueError("no run file given")
     runs = [load_run(p) for p in paths]
     label_runs(runs)
-    out = Path(out_dir) if out_dir is not None else paths[0].resolve().parent / "report"
+    out = Path(out_dir) if out_dir is not None else runs[0].path.resolve().parent / "report"
     out.mkdir(parents=True, exist_ok=True)
     figures, notes = draw_figures(runs, out)
     rows = [table_row(run) for run in runs]

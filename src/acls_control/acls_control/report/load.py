@@ -124,10 +124,10 @@ def _predictions(diagnostics) -> list[dict]:
 
 
 def load_run(path: str | Path) -> RunData:
-    """A run file's report data; RunFileError for what is not one of our runs."""
+    """A run's report data, from its MCAP file or its run (bag) directory; RunFileError for what is not one of ours."""
     run = read_run(path)
     msgs = run.messages
-    data = RunData(path=Path(path), complete=run.complete, problem=run.problem,
+    data = RunData(path=Path(run.path), complete=run.complete, problem=run.problem,
                    recovered=dict(run.metadata.get("recovered", {})))
     data.counts = {topic: len(items) for topic, items in sorted(msgs.items())}
     data.scenario_yaml, data.scenario = _scenario(run)

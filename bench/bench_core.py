@@ -13,7 +13,6 @@ each landing's touchdown error, side by side from one run.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -21,9 +20,9 @@ import time
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from acls_control.configuration import mpc_config
 from acls_control.mpc import MpcController, MpcInput, MpcResult
 from acls_control.runner import fly
-from acls_control.configuration import mpc_config
 from acls_sim.scenario import shipped_scenario
 from acls_sim.uav import UavModel
 

@@ -1,6 +1,6 @@
 """ament_python package acls_sim (build it with colcon; plain `pip install .` ignores setup.cfg)."""
-from glob import glob
 import os
+from glob import glob
 
 from setuptools import find_packages, setup
 

@@ -1,1 +1,2 @@
-"""acls_control: guidance, the LQTI and MPC landing controllers, the supervisor and the closed-loop runner, free of ROS."""
+"""acls_control: guidance, the LQTI and MPC landing controllers, the supervisor and the closed-loop runner,
+free of ROS."""

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from acls_sim.outcome import RunResult, Touchdown
 from acls_sim.plant import Plant
 from acls_sim.scenario import Scenario
-from acls_sim.outcome import RunResult, Touchdown
 from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
 
 from .configuration import lqti_config, mpc_config, supervisor_config
@@ -100,7 +100,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
                   guidance.time_to_go, plant.applied[0], plant.applied[1], int(decision.mode),
                   result.status if result else 0, result.iterations if result else 0,
                   result.solve_time if result else math.nan, result.step_time if result else math.nan)
-        for name, value in zip(SERIES, values):
+        for name, value in zip(SERIES, values, strict=True):
             rows[name].append(value)
     series = {name: np.asarray(values) for name, values in rows.items()}
     return Flight(scenario, series, run.result, run.touchdown, mpc_results=results)

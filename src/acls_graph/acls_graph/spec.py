@@ -8,8 +8,9 @@ value, and what is allowed.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 REQUIRED = object()
 

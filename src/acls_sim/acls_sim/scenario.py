@@ -8,15 +8,17 @@ is reported by name with what is allowed, before anything starts.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
 
-from .deck import Carrier, DeckState, HeaveModel
 from acls_graph.spec import Setting, SpecError, check_section
+
+from .deck import Carrier, DeckState, HeaveModel
 from .uav import UavState
 
 CONTROLLERS = ("lqti", "lqti+mpc")
@@ -171,7 +173,7 @@ class Scenario:
         return DeckState(x=self.carrier.x, heave_state=self.carrier_model().initial_heave_state(
             self.carrier.heave, self.carrier.heave_rate))
 
-    def with_controller(self, kind: str) -> "Scenario":
+    def with_controller(self, kind: str) -> Scenario:
         if kind not in CONTROLLERS:
             raise ScenarioError(f"controller.kind: got {kind!r}; allowed: one of {', '.join(CONTROLLERS)}")
         return replace(self, controller=replace(self.controller, kind=kind))

@@ -8,7 +8,7 @@ then treats it as missing.
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 # (low, high) per field; SI units, radians. Generous: they catch corruption, not bad flying.
 UAV_STATE_RANGES = {

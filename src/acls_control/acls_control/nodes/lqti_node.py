@@ -22,7 +22,8 @@ _Q, _R = LqtiConfig().q, LqtiConfig().r
 Q_NAMES = ("q_speed", "q_alpha", "q_theta", "q_pitch_rate", "q_deviation", "q_speed_integral",
            "q_deviation_integral")
 SETTINGS = (
-    *(Setting(name, float, default, 0.0, 1e6, doc="LQR state weight") for name, default in zip(Q_NAMES, _Q)),
+    *(Setting(name, float, default, 0.0, 1e6, doc="LQR state weight")
+      for name, default in zip(Q_NAMES, _Q, strict=True)),
     Setting("r_throttle", float, _R[0], 1e-6, 1e6, doc="LQR input weight, per throttle fraction^2"),
     Setting("r_elevator", float, _R[1], 1e-6, 1e6, doc="LQR input weight, per rad^2"),
     Setting("anti_windup_time", float, LqtiConfig().anti_windup_time, 0.01, 100.0, unit="s",

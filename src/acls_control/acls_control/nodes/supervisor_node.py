@@ -28,8 +28,18 @@ from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import guarded_subscription, run_node, stamp_of_time, subscribe_once
 from acls_graph.spec import Setting
-from acls_graph.topics import (COMMAND, DECK_STATE, GUIDANCE, LQTI_COMMAND, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO,
-                               SUPERVISOR_STATUS, TOUCHDOWN, UAV_STATE)
+from acls_graph.topics import (
+    COMMAND,
+    DECK_STATE,
+    GUIDANCE,
+    LQTI_COMMAND,
+    MPC_COMMAND,
+    MPC_DIAGNOSTICS,
+    SCENARIO,
+    SUPERVISOR_STATUS,
+    TOUCHDOWN,
+    UAV_STATE,
+)
 from acls_sim.nodes.convert import result_msg, scenario_from_msg, uav_from_msg
 from acls_sim.outcome import RunResult
 from acls_sim.validation import command_problem, deck_state_problem, guidance_problem, uav_state_problem

@@ -10,7 +10,8 @@ the run's file.
 """
 from __future__ import annotations
 
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import yaml
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult

@@ -1,7 +1,7 @@
 """The topic table's QoS values as rclpy profiles (the only place that maps them)."""
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -12,7 +12,7 @@ _DURABILITY = {"volatile": DurabilityPolicy.VOLATILE, "transient_local": Durabil
 _HISTORY = {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP_ALL}
 
 
-@lru_cache(maxsize=None)
+@cache
 def profile(qos: Qos) -> QoSProfile:
     return QoSProfile(history=_HISTORY[qos.history], depth=qos.depth, reliability=_RELIABILITY[qos.reliability],
                       durability=_DURABILITY[qos.durability])

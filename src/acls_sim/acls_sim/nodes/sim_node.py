@@ -9,6 +9,7 @@ supervisor publishes the run's result.
 from __future__ import annotations
 
 import numpy as np
+from acls_msgs.msg import ControlCommand
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg

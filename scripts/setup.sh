@@ -3,7 +3,10 @@
 # install), wheel path fix-up, colcon build of ros2_ws/. Runnable from any cwd.
 # A re-run with nothing changed only checks two stamps (a few seconds).
 #
-#   scripts/setup.sh            set up / bring up to date
+#   scripts/setup.sh            set up / bring up to date (what flying needs)
+#   scripts/setup.sh --test     ... with the test extras too (requirements-test.txt:
+#                               pytest, ruff); scripts/test.sh and CI do this.
+#                               Same as ACLS_SETUP_TEST=1.
 #   ACLS_SETUP_FORCE=1 ...      ignore the stamps (reinstall + rebuild)
 set -euo pipefail
 
@@ -11,6 +14,14 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 WS="$ROOT/ros2_ws"
 FORCE="${ACLS_SETUP_FORCE:-0}"
+WITH_TEST="${ACLS_SETUP_TEST:-0}"
+for arg in "$@"; do
+  case "$arg" in
+    --test) WITH_TEST=1 ;;
+    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "setup: unknown argument '$arg' (see --help)" >&2; exit 2 ;;
+  esac
+done
 cd "$ROOT"
 
 # one set-up at a time per checkout (test.sh and fly.sh may start together)
@@ -69,9 +80,24 @@ if [[ "$MODE" == ros ]]; then
 else
   reqs="requirements.txt -c constraints.txt"
 fi
+[[ "$WITH_TEST" == 1 ]] && reqs="$reqs + requirements-test.txt"
+# The stamp says what is installed: the runtime deps ("base"), and the test extras with their hash
+# ("base test HASH"). A run without --test is satisfied by either; a run with --test only by the latter,
+# so adding (or changing) the test extras installs them, and a set-up without them never undoes them.
 pip_stamp_file="$VENV/.acls-pip-stamp"
-pip_stamp="$MODE $("$VPY" -c 'import sys; print(sys.version.split()[0])') $(hash_files requirements.txt requirements-core.txt constraints.txt scripts/fix_ros_wheels.py)"
-if [[ "$FORCE" != 1 && -f "$pip_stamp_file" && "$(cat "$pip_stamp_file")" == "$pip_stamp" ]]; then
+base_stamp="$MODE $("$VPY" -c 'import sys; print(sys.version.split()[0])') $(hash_files requirements.txt requirements-core.txt constraints.txt scripts/fix_ros_wheels.py)"
+test_stamp="$base_stamp test $(hash_files requirements-test.txt)"
+if [[ "$WITH_TEST" == 1 ]]; then pip_stamp="$test_stamp"; else pip_stamp="$base_stamp"; fi
+installed="$(cat "$pip_stamp_file" 2>/dev/null || true)"
+pip_current=0
+if [[ "$FORCE" != 1 ]]; then
+  if [[ "$installed" == "$test_stamp" ]]; then
+    pip_current=1; pip_stamp="$test_stamp"
+  elif [[ "$WITH_TEST" != 1 && ( "$installed" == "$base_stamp" || "$installed" == "$base_stamp test "* ) ]]; then
+    pip_current=1; pip_stamp="$installed"
+  fi
+fi
+if [[ "$pip_current" == 1 ]]; then
   echo "venv: up to date ($MODE, $VENV)"
 else
   rm -f "$pip_stamp_file"
@@ -86,12 +112,14 @@ else
     [[ -n "$sys_np" ]] && echo "numpy==$sys_np" >> "$extra_c"
     grep -v '^numpy==' requirements-core.txt > "$VENV/.acls-requirements-core.txt"
     pip_cmd+=(-r "$VENV/.acls-requirements-core.txt" -c "$extra_c")
+    [[ "$WITH_TEST" == 1 ]] && pip_cmd+=(-r requirements-test.txt)
     # colcon from the ROS install if it has one, else from PyPI
     if ! "$VPY" -c 'import colcon_core' >/dev/null 2>&1; then
       pip_cmd+=("$(grep -i '^colcon-common-extensions==' requirements.txt)")
     fi
   else
     pip_cmd+=(-r requirements.txt -c constraints.txt)
+    [[ "$WITH_TEST" == 1 ]] && pip_cmd+=(-r requirements-test.txt)
   fi
   if ! "${pip_cmd[@]}" >"$pip_log" 2>&1; then
     show_tail "$pip_log" 40
@@ -122,8 +150,9 @@ mapfile -t build_inputs < <(
       -o -path '*/msg/*.msg' -o -path '*/resource/*' -o -path '*/config/*' -o -path '*/scenarios/*' \) -print |
     LC_ALL=C sort)
 build_stamp_file="$WS/install/.acls-build-stamp"
+# the runtime deps only: installing the test extras does not rebuild the workspace
 build_stamp="$(
-  { printf '%s\n' "$pip_stamp" "${build_inputs[@]}"; cat /dev/null "${build_inputs[@]}"; } | sha256sum | cut -d' ' -f1)"
+  { printf '%s\n' "$base_stamp" "${build_inputs[@]}"; cat /dev/null "${build_inputs[@]}"; } | sha256sum | cut -d' ' -f1)"
 if [[ "$FORCE" != 1 && -d "$WS/install" && -f "$build_stamp_file" && "$(cat "$build_stamp_file")" == "$build_stamp" ]]; then
   echo "colcon: up to date ($WS/install)"
 else

@@ -9,15 +9,17 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>acls_msgs</exec_depend>
   <exec_depend>acls_graph</exec_depend>
   <exec_depend>acls_sim</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <!-- also needs osqp (pip; see requirements-core.txt), no rosdep key used -->
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- the landing report's figures -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- the MPC's QP solver: osqp, pip only (no rosdep key used; pinned in requirements-core.txt) -->
 
   <test_depend>python3-pytest</test_depend>
 

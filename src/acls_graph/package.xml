@@ -7,12 +7,19 @@
   <maintainer email="maintainers@acls-project.org">ACLS maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- acls_graph.node (the rclpy node framework); the rest of the package is ROS-free -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <!-- the topic table's message types (node.qos.message_class), and the .msg files the recorder stores -->
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>acls_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- pip only (no rosdep key used; pinned in requirements-core.txt): mcap, rosbags -->
+  <!-- recording: pip only (no rosdep key used; pinned in requirements-core.txt): mcap, rosbags -->
+
+  <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

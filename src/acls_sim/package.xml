@@ -8,14 +8,15 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>acls_msgs</exec_depend>
   <exec_depend>acls_graph</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- recorder also needs mcap and mcap-ros2-support (pip; see requirements-core.txt) -->
+  <!-- the recorder and replay nodes write and read MCAP through acls_graph.recording (mcap, rosbags: pip) -->
 
   <test_depend>python3-pytest</test_depend>
 

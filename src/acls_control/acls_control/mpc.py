@@ -1,20 +1,29 @@
-"""Model predictive landing controller: predict the UAV and the heaving deck, meet the deck (paper eqs. 27-31).
+"""Model predictive landing controller: predict the UAV and the deck, meet the deck (paper eqs. 27-31).
 
-Prediction state xi = [V_e, alpha, theta, q, r, h, z_C, w] (UAV perturbation,
-horizontal range to the touchdown point, UAV altitude, deck heave state) with
-absolute inputs u = [throttle, elevator]. The UAV and heave models are linear;
-the point-mass kinematics are linearised about the current flight condition,
-so over one step of length tau the prediction is the exact (matrix-exponential,
-zero-order-hold) discretisation of the affine system
+The UAV perturbation x_U = [V_e, alpha, theta, q] follows its linear model
+under absolute inputs u = [throttle, elevator] held over each of the
+M = N - 1 prediction intervals of length tau. The range r to the touchdown
+point and the altitude h follow the point-mass kinematics linearised about the
+current flight condition, [r', h'] = K x_U + c, so they are linear in the
+integral y of x_U. The prediction state s = [x_U, y, z_C, w] (with the deck's
+heave state) is then the linear system
 
-    d xi/dt = A_c xi + B_c u + c.
+    s' = A s + B u + E [u_s, 1],
 
-With the input held over each of the M = N - 1 prediction intervals, every
-output at the nodes is its free response plus a lower block-Toeplitz map of
-the stacked inputs U (condensed form). The
-glide-slope deviation is linear in xi:
+whose exact (matrix-exponential, zero-order-hold) response at the nodes
+depends on tau alone: it is computed once for the fixed grid and once per step
+only while the horizon shrinks to the predicted touchdown. A step itself
+applies K and c to the stacked responses (condensed form: every output at
+the nodes is its free response plus a lower block-Toeplitz map of the
+stacked inputs U).
 
-    d = R sin(gamma_R - gamma) = sin(gamma_R) r - cos(gamma_R) (h - z_C).
+The deck height z_deck at the node times comes from the heave model (the
+paper's assumption, the "oracle" mode) unless the input carries a
+`DeckForecast`, which is then read at the nodes' sim times, down to the
+predicted touchdown instant when the horizon ends there. The glide-slope
+deviation is linear in r, h and z_deck:
+
+    d = R sin(gamma_R - gamma) = sin(gamma_R) r - cos(gamma_R) (h - z_deck).
 
 The paper's cost J = p_d d_N + sum d_s + sum(delta_t_s + delta_e_s) is read
 as the well-posed quadratic
@@ -23,9 +32,10 @@ as the well-posed quadratic
 
 with e_N the deviation at the end of the horizon, or, once the predicted
 touchdown lies inside the horizon and the horizon shrinks to end there, the
-vertical error h - z_C at the touchdown instant; du_j are the input increments
-(the first from the command applied last step). Input limits are box
-constraints on U. OSQP is set up once; each step updates only P's values and q.
+vertical error h - z_deck at the touchdown instant; du_j are the input
+increments (the first from the command applied last step). Input limits are
+box constraints on U. OSQP is set up once; each step updates only P's values
+and q.
 """
 from __future__ import annotations
 
@@ -41,7 +51,12 @@ from scipy.linalg import expm
 from acls_sim.deck import HeaveModel
 from acls_sim.uav import UavModel
 
+from .deck_forecast import DeckForecast
+
 OSQP_SOLVED = 1
+STATES = 10           # s = [x_U (4), y = integral of x_U (4), z_C, w]
+INTEGRAL = slice(4, 8)
+DECK = 8
 
 
 @dataclass(frozen=True)
@@ -69,7 +84,12 @@ class MpcConfig:
 
 @dataclass(frozen=True)
 class MpcInput:
-    """What the MPC sees of the world at one step (all from the UAV and deck states)."""
+    """What the MPC sees of the world at one step (all from the UAV and deck states).
+
+    With `deck_forecast` the deck in the prediction is the forecast read at the
+    nodes' sim times `time + t_j`; without it, the heave model propagates
+    `heave_state`. Which forecast to trust (converged or not) is the caller's choice.
+    """
 
     perturbation: np.ndarray   # UAV x_U
     uav_x: float               # m
@@ -79,16 +99,18 @@ class MpcInput:
     ship_speed: float          # m/s toward -x
     heave_input: float         # u_s
     last_command: np.ndarray   # absolute [throttle, elevator] applied over the previous step
+    time: float = 0.0          # s, sim time of this step (where the forecast is read from)
+    deck_forecast: DeckForecast | None = None
 
 
 @dataclass(frozen=True)
 class Prediction:
     """Predicted trajectory at the prediction nodes; index 0 is the current state."""
 
-    time: np.ndarray
+    time: np.ndarray           # s from this step
     altitude: np.ndarray
     horizontal_range: np.ndarray
-    deck_heave: np.ndarray
+    deck_heave: np.ndarray     # deck height the plan aims at (heave model or forecast)
     deviation: np.ndarray
     throttle: np.ndarray       # input held from node j to j+1 (length M)
     elevator: np.ndarray
@@ -104,6 +126,7 @@ class MpcResult:
     iterations: int
     solve_time: float          # s, as reported by the solver
     step_time: float           # s, prediction build + solve
+    build_time: float          # s, prediction build alone
     cost: float
     horizon: float             # s
     touchdown_in_horizon: bool
@@ -111,10 +134,70 @@ class MpcResult:
 
 
 @dataclass(frozen=True)
+class NodeResponse:
+    """Exact response of the prediction state at nodes j = 0..M of a grid of step tau, inputs held per interval:
+
+        s_j = free[j] s_0 + exogenous[j] [u_s, 1] + forced[j] U,
+
+    of which only the integral rows of `forced` are kept (the deck does not respond to U, and range and
+    altitude follow from the integral).
+    """
+
+    times: np.ndarray             # (M+1,) s, t_j = j tau
+    free: np.ndarray              # (M+1, 10, 10)
+    exogenous: np.ndarray         # (M+1, 10, 2)
+    forced_integral: np.ndarray   # (M+1, 4, 2M)
+
+
+def prediction_system(model: UavModel, heave: HeaveModel) -> np.ndarray:
+    """[[A, B, E], [0, 0, 0]] of s' = A s + B u + E [u_s, 1], the matrix whose exponential is one interval."""
+    n, m = STATES, 2
+    system = np.zeros((n + m + 2, n + m + 2))
+    system[:4, :4] = model.A
+    system[INTEGRAL, :4] = np.eye(4)
+    system[DECK:n, DECK:n] = heave.A
+    system[:4, n:n + m] = model.B
+    system[DECK:n, n + m] = heave.B
+    system[:4, n + m + 1] = -model.B @ model.trim.inputs       # the model sees inputs relative to trim
+    return system
+
+
+class NodeGrid:
+    """Stacks the exact one-interval map over M intervals of any length tau (held inputs, zero-order hold)."""
+
+    def __init__(self, system: np.ndarray, intervals: int):
+        self.system = system
+        self.M = M = intervals
+        m = 2
+        # Node j responds to input i through the Markov parameter of lag j-1-i, none when i >= j (index M,
+        # a zero block): flat indices into markov (M+1, 4, m), laid out as forced (M+1, 4, M m).
+        lag = np.arange(M + 1)[:, None] - 1 - np.arange(M)[None, :]
+        lag = np.where(lag >= 0, lag, M)
+        j_lag, row, col = lag[:, None, :, None], np.arange(4)[None, :, None, None], np.arange(m)[None, None, None, :]
+        self._toeplitz = np.ravel_multi_index(np.broadcast_arrays(j_lag, row, col), (M + 1, 4, m)).reshape(
+            M + 1, 4, M * m)
+
+    def response(self, tau: float) -> NodeResponse:
+        n, m, M = STATES, 2, self.M
+        step = expm(self.system * tau)
+        # Powers of the one-interval map: every node with the inputs held from t = 0, [[free, held, exogenous]].
+        nodes = np.empty((M + 1,) + step.shape)
+        nodes[0] = np.eye(len(step))
+        for j in range(M):
+            np.matmul(nodes[j], step, out=nodes[j + 1])
+        held = nodes[:, INTEGRAL, n:n + m]
+        # Markov parameter of lag k: one input applied over one interval, k intervals ago.
+        markov = np.concatenate([np.diff(held, axis=0), np.zeros((1, 4, m))])
+        return NodeResponse(tau * np.arange(M + 1), nodes[:, :n, :n], nodes[:, :n, n + m:],
+                            markov.take(self._toeplitz))
+
+
+@dataclass(frozen=True)
 class LandingQp:
     """The condensed QP of one step: minimise 0.5 U'PU + q'U + constant, lower <= U <= upper.
 
     Also in least-squares form, J = |M U - b|^2, for solvers that take that.
+    Range and altitude at the nodes are range_altitude + range_altitude_forced @ U.
     """
 
     P: np.ndarray
@@ -124,11 +207,10 @@ class LandingQp:
     upper: np.ndarray
     lsq_matrix: np.ndarray
     lsq_vector: np.ndarray
-    free: np.ndarray           # (M+1, 8) free response at the nodes
-    Phi: np.ndarray            # one prediction interval: xi+ = Phi xi + Gamma u + offset
-    Gamma: np.ndarray
-    offset: np.ndarray
-    node_times: np.ndarray
+    node_times: np.ndarray     # s from this step
+    range_altitude: np.ndarray          # (M+1, 2) free response
+    range_altitude_forced: np.ndarray   # (M+1, 2, 2M)
+    deck_height: np.ndarray             # (M+1,) heave model or forecast
     touchdown_in_horizon: bool
 
     def cost(self, U: np.ndarray) -> float:
@@ -143,42 +225,30 @@ class LandingPredictor:
         self.model = model
         self.heave = heave
         self.config = config
-        self.M = config.intervals
-        n, m = 8, 2
-        A_c = np.zeros((n, n))
-        A_c[:4, :4] = model.A
-        A_c[6:8, 6:8] = heave.A
-        B_c = np.zeros((n, m))
-        B_c[:4, :] = model.B
-        # [[A_c, B_c, c], [0, 0, 0]]: the kinematic rows and c change each step, the rest is fixed.
-        self._augmented = np.zeros((n + m + 1, n + m + 1))
-        self._augmented[:n, :n] = A_c
-        self._augmented[:n, n:n + m] = B_c
-        self._augmented[:4, n + m] = -model.B @ model.trim.inputs
+        self.M = M = config.intervals
         self._trim_inputs = model.trim.inputs
         self._gamma_trim = model.trim.flight_path_angle
-        M = self.M
-        index = np.arange(M)[:, None] - np.arange(M)[None, :]     # j-1-i for output j = 1..M, input i
-        self._toeplitz = np.where(index >= 0, index, M)            # row M of the Markov arrays is zero
+        self._grid = NodeGrid(prediction_system(model, heave), M)
+        self._fixed_grid = self._grid.response(config.prediction_step)
         weights = np.full(M, config.deviation_weight)
         weights[-1] = config.terminal_weight
         self._output_sqrt_weights = np.sqrt(weights)
-        self._last = np.zeros(2 * M)
         gr = config.glide_slope
-        self._deviation_row = np.array([0, 0, 0, 0, math.sin(gr), -math.cos(gr), math.cos(gr), 0.0])
-        self._vertical_row = np.array([0, 0, 0, 0, 0, 1.0, -1.0, 0.0])
-        # [stage; terminal] output rows: far from touchdown both are the deviation, once the touchdown is
-        # inside the horizon the terminal one is the vertical error.
-        self._output_rows = (np.vstack([self._deviation_row, self._deviation_row]),
-                             np.vstack([self._deviation_row, self._vertical_row]))
+        # Outputs at nodes 1..M as (coefficients on [r, h], coefficient on z_deck): the deviation, or at the
+        # last node, once the touchdown is inside the horizon, the vertical error h - z_deck.
+        deviation = (np.tile([math.sin(gr), -math.cos(gr)], (M, 1)), np.full(M, math.cos(gr)))
+        vertical = (deviation[0].copy(), deviation[1].copy())
+        vertical[0][-1], vertical[1][-1] = (0.0, 1.0), -1.0
+        self._outputs = {False: deviation, True: vertical}
         lower = np.array([config.throttle_min, model.limits.elevator_min])
         upper = model.limits.upper
-        self.lower = np.tile(lower, self.M)
-        self.upper = np.tile(upper, self.M)
+        self.lower = np.tile(lower, M)
+        self.upper = np.tile(upper, M)
         # Increment operator: du_0 = u_0 - u_last, du_j = u_j - u_{j-1}.
-        D = np.eye(2 * self.M) - np.eye(2 * self.M, k=-2)
-        w = np.sqrt(np.tile([config.throttle_increment_weight, config.elevator_increment_weight], self.M))
+        D = np.eye(2 * M) - np.eye(2 * M, k=-2)
+        w = np.sqrt(np.tile([config.throttle_increment_weight, config.elevator_increment_weight], M))
         self._increment_matrix = w[:, None] * D
+        self._increment_vector = np.zeros(2 * M)
         self._increment_weights = w
 
     def touchdown_time(self, x: MpcInput) -> float:
@@ -197,64 +267,58 @@ class LandingPredictor:
             return r / closing
         return 2.0 * r / (closing + math.sqrt(disc))
 
-    def build(self, x: MpcInput) -> LandingQp:
-        config, M, n = self.config, self.M, 8
-        t_td = self.touchdown_time(x)
-        touchdown_in_horizon = config.shrinking_horizon and t_td <= config.horizon
-        tau = max(t_td, 1e-6) / M if touchdown_in_horizon else config.prediction_step
-
-        # Linearise the kinematics about the current speed and path angle.
+    def kinematics(self, x: MpcInput) -> tuple[np.ndarray, np.ndarray]:
+        """[r', h'] = K x_U + c: r' = -V cos(gamma) + V_ship, h' = V sin(gamma), linearised about x_U now."""
         p = x.perturbation
         speed = self.model.trim.speed + p[0]
         gamma = self._gamma_trim + p[2] - p[1]
         cg, sg = math.cos(gamma), math.sin(gamma)
-        aug = self._augmented
-        aug[4, 0], aug[4, 1], aug[4, 2] = -cg, -speed * sg, speed * sg      # r' = -V cos(gamma) + V_s
-        aug[5, 0], aug[5, 1], aug[5, 2] = sg, -speed * cg, speed * cg       # h' = V sin(gamma)
-        aug[4, n + 2] = -speed * cg + x.ship_speed - (aug[4, :3] @ p[:3])
-        aug[5, n + 2] = speed * sg - (aug[5, :3] @ p[:3])
-        aug[6:8, n + 2] = self.heave.B * x.heave_input
-        E = expm(aug * tau)
-        Phi, Gamma, offset = E[:n, :n], E[:n, n:n + 2], E[:n, n + 2]
+        K = np.array([[-cg, -speed * sg, speed * sg, 0.0],
+                      [sg, -speed * cg, speed * cg, 0.0]])
+        c = np.array([-speed * cg + x.ship_speed, speed * sg]) - K @ p
+        return K, c
 
-        xi0 = np.concatenate([p, [x.uav_x - x.deck_x, x.altitude], x.heave_state])
-        free = np.empty((M + 1, n))
-        free[0] = xi0
-        # Markov parameters of the stage and terminal outputs (rows of `outputs`): row Phi^m Gamma.
-        markov = np.zeros((2, M + 1, 2))
-        outputs = self._output_rows[1] if touchdown_in_horizon else self._output_rows[0]
-        for j in range(1, M + 1):
-            free[j] = Phi @ free[j - 1] + offset
-            markov[:, j - 1] = outputs @ Gamma
-            outputs = outputs @ Phi
-        stage_markov, terminal_markov = markov[0], markov[1]
-        # Output j (j = 1..M) responds to input i < j through Markov parameter j-1-i (lower block Toeplitz).
-        rows = stage_markov[self._toeplitz].reshape(M, 2 * M)
-        rows[-1] = terminal_markov[self._toeplitz[-1]].reshape(2 * M)
-        vec = -(free[1:] @ self._deviation_row)
-        vec[-1] = -(free[M] @ (self._vertical_row if touchdown_in_horizon else self._deviation_row))
-        self._last[:2] = x.last_command
+    def build(self, x: MpcInput) -> LandingQp:
+        config, M = self.config, self.M
+        t_td = self.touchdown_time(x)
+        touchdown_in_horizon = config.shrinking_horizon and t_td <= config.horizon
+        nodes = self._grid.response(max(t_td, 1e-6) / M) if touchdown_in_horizon else self._fixed_grid
+
+        s0 = np.concatenate([x.perturbation, np.zeros(4), x.heave_state])
+        free = nodes.free @ s0 + nodes.exogenous @ np.array([x.heave_input, 1.0])
+        K, c = self.kinematics(x)
+        range_altitude = (np.array([x.uav_x - x.deck_x, x.altitude]) + free[:, INTEGRAL] @ K.T
+                          + nodes.times[:, None] * c)
+        range_altitude_forced = K @ nodes.forced_integral
+        if x.deck_forecast is None:
+            deck = free[:, DECK]
+        else:
+            deck = x.deck_forecast.height_at(x.time + nodes.times)
+
+        on_range_altitude, on_deck = self._outputs[touchdown_in_horizon]
+        rows = np.einsum("jk,jkl->jl", on_range_altitude, range_altitude_forced[1:])
+        vec = -(np.einsum("jk,jk->j", on_range_altitude, range_altitude[1:]) + on_deck * deck[1:])
+        self._increment_vector[:2] = x.last_command
         lsq_matrix = np.vstack([self._output_sqrt_weights[:, None] * rows, self._increment_matrix])
-        lsq_vector = np.concatenate([self._output_sqrt_weights * vec, self._increment_weights * self._last])
+        lsq_vector = np.concatenate([self._output_sqrt_weights * vec,
+                                     self._increment_weights * self._increment_vector])
         P = 2.0 * lsq_matrix.T @ lsq_matrix
         q = -2.0 * lsq_matrix.T @ lsq_vector
         return LandingQp(
             P=P, q=q, constant=float(lsq_vector @ lsq_vector), lower=self.lower, upper=self.upper,
-            lsq_matrix=lsq_matrix, lsq_vector=lsq_vector, free=free, Phi=Phi, Gamma=Gamma, offset=offset,
-            node_times=tau * np.arange(M + 1), touchdown_in_horizon=touchdown_in_horizon,
+            lsq_matrix=lsq_matrix, lsq_vector=lsq_vector, node_times=nodes.times, range_altitude=range_altitude,
+            range_altitude_forced=range_altitude_forced, deck_height=deck, touchdown_in_horizon=touchdown_in_horizon,
         )
 
     def prediction(self, qp: LandingQp, U: np.ndarray) -> Prediction:
-        states = np.empty_like(qp.free)
-        states[0] = qp.free[0]
-        for j in range(self.M):
-            states[j + 1] = qp.Phi @ states[j] + qp.Gamma @ U[2 * j:2 * j + 2] + qp.offset
+        horizontal_range, altitude = (qp.range_altitude + qp.range_altitude_forced @ U).T
+        gr = self.config.glide_slope
         return Prediction(
             time=qp.node_times,
-            altitude=states[:, 5],
-            horizontal_range=states[:, 4],
-            deck_heave=states[:, 6],
-            deviation=states @ self._deviation_row,
+            altitude=altitude,
+            horizontal_range=horizontal_range,
+            deck_heave=qp.deck_height,
+            deviation=math.sin(gr) * horizontal_range - math.cos(gr) * (altitude - qp.deck_height),
             throttle=U[0::2].copy(),
             elevator=U[1::2].copy(),
         )
@@ -267,12 +331,12 @@ class MpcController:
         self.config = config
         self.predictor = LandingPredictor(model, heave, config)
         nu = 2 * self.predictor.M
-        self._triu = np.triu_indices(nu)
-        # CSC order of a dense upper triangle: column by column, rows 0..j.
-        order = np.lexsort((self._triu[0], self._triu[1]))
-        self._rows, self._cols = self._triu[0][order], self._triu[1][order]
+        rows, cols = np.triu_indices(nu)
+        # CSC order of a dense upper triangle: column by column, rows 0..j (flat indices into P).
+        order = np.lexsort((rows, cols))
+        self._upper_csc = np.ravel_multi_index((rows[order], cols[order]), (nu, nu))
         indptr = np.concatenate([[0], np.cumsum(np.arange(1, nu + 1))])
-        P0 = sparse.csc_matrix((np.ones(len(self._rows)), self._rows, indptr), shape=(nu, nu))
+        P0 = sparse.csc_matrix((np.ones(len(order)), rows[order], indptr), shape=(nu, nu))
         self._solver = osqp.OSQP()
         self._solver.setup(
             P0, np.zeros(nu), sparse.identity(nu, format="csc"), self.predictor.lower, self.predictor.upper,
@@ -283,7 +347,8 @@ class MpcController:
     def solve(self, x: MpcInput) -> MpcResult:
         start = time.perf_counter()
         qp = self.predictor.build(x)
-        self._solver.update(Px=qp.P[self._rows, self._cols], q=qp.q)
+        built = time.perf_counter()
+        self._solver.update(Px=qp.P.take(self._upper_csc), q=qp.q)
         result = self._solver.solve(raise_error=False)
         step_time = time.perf_counter() - start
         info = result.info
@@ -298,6 +363,7 @@ class MpcController:
             iterations=int(info.iter),
             solve_time=float(info.solve_time),
             step_time=step_time,
+            build_time=built - start,
             cost=qp.cost(U) if solved else math.nan,
             horizon=float(qp.node_times[-1]),
             touchdown_in_horizon=qp.touchdown_in_horizon,

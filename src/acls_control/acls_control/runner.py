@@ -8,6 +8,7 @@ with it; touchdown is looked for inside the step.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,6 +18,7 @@ from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 from .configuration import lqti_config, mpc_config, supervisor_config
+from .deck_forecast import DeckForecast
 from .guidance import glide_slope_guidance
 from .lqti import LqtiController
 from .mpc import MpcController, MpcInput, MpcResult
@@ -27,6 +29,12 @@ SERIES = (
     "x", "altitude", "deck_x", "deck_heave", "deck_heave_rate", "deviation", "range", "time_to_go",
     "throttle", "elevator", "mode", "mpc_status", "mpc_iterations", "mpc_solve_time", "mpc_step_time",
 )
+
+
+# (sim time of the step, the plant at that step) -> the deck forecast the MPC lands on, or None for the heave
+# model (the paper's exact-model assumption, the "oracle" mode). Called every step, so that a predictor sees
+# the whole deck history; whether an unconverged forecast is handed on is the forecaster's choice.
+DeckForecaster = Callable[[float, Plant], DeckForecast | None]
 
 
 @dataclass
@@ -48,17 +56,21 @@ class Flight:
         return self.mode_switch_step * self.scenario.simulation.time_step
 
 
-def mpc_input(uav: UavState, deck, carrier, last_command: np.ndarray) -> MpcInput:
+def mpc_input(uav: UavState, deck, carrier, last_command: np.ndarray, time: float = 0.0,
+              deck_forecast: DeckForecast | None = None) -> MpcInput:
     return MpcInput(
         perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=deck.x,
         heave_state=deck.heave_state, ship_speed=carrier.ship_speed, heave_input=carrier.heave_input,
-        last_command=last_command,
+        last_command=last_command, time=time, deck_forecast=deck_forecast,
     )
 
 
 def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | None = None,
-        keep_mpc_results: bool = False) -> Flight:
-    """Fly the scenario with its controller ("lqti" or "lqti+mpc") until touchdown or max_time."""
+        keep_mpc_results: bool = False, deck_forecaster: DeckForecaster | None = None) -> Flight:
+    """Fly the scenario with its controller ("lqti" or "lqti+mpc") until touchdown or max_time.
+
+    With `deck_forecaster` the MPC lands on its forecast of the deck whenever it gives one.
+    """
     model = model or UavModel()
     dt = scenario.simulation.time_step
     carrier = scenario.carrier_model()
@@ -80,9 +92,10 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         guidance = glide_slope_guidance(uav.x, uav.altitude, speed, deck.x, deck.heave,
                                         carrier.ship_speed, gamma_r)
         lqti_command = lqti.command(uav.perturbation, guidance.deviation)
+        forecast = deck_forecaster(k * dt, plant) if deck_forecaster is not None else None
         result = None
         if supervisor_cfg.uses_mpc and in_final_phase(guidance.time_to_go, supervisor_cfg):
-            result = mpc.solve(mpc_input(uav, deck, carrier, plant.applied))
+            result = mpc.solve(mpc_input(uav, deck, carrier, plant.applied, k * dt, forecast))
             if keep_mpc_results:
                 results.append(result)
         decision = supervisor.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
@@ -99,7 +112,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
                   guidance.time_to_go, plant.applied[0], plant.applied[1], int(decision.mode),
                   result.status if result else 0, result.iterations if result else 0,
                   result.solve_time if result else math.nan, result.step_time if result else math.nan)
-        for name, value in zip(SERIES, values):
+        for name, value in zip(SERIES, values, strict=True):
             rows[name].append(value)
 
         touchdown = detect_touchdown(k, dt, (uav.x, uav.altitude), (deck.x, deck.heave),
@@ -113,3 +126,24 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
             break
     series = {name: np.asarray(values) for name, values in rows.items()}
     return Flight(scenario, series, touchdown, switch_step, outcome, mpc_results=results, reason=supervisor.reason)
+
+
+def true_deck_forecaster(scenario: Scenario, offset: float = 0.0) -> DeckForecaster:
+    """The deck's true future over the MPC horizon as a forecast (std 0), raised by `offset` m.
+
+    The deck's motion does not depend on the UAV, so it is flown once, ahead, with the plant's own carrier.
+    """
+    carrier, dt = scenario.carrier_model(), scenario.simulation.time_step
+    ahead = math.ceil(scenario.controller.mpc_horizon / dt) + 1
+    steps = round(scenario.simulation.max_time / dt) + ahead + 1
+    deck, height, rate = scenario.initial_deck(), np.empty(steps), np.empty(steps)
+    for k in range(steps):
+        height[k], rate[k] = deck.heave, carrier.heave_rate(deck)
+        deck = carrier.step(deck, dt)
+    time = dt * np.arange(steps)
+
+    def forecast(step_time: float, plant: Plant) -> DeckForecast:
+        window = slice(plant.step, plant.step + ahead + 1)
+        return DeckForecast(time[window], height[window] + offset, rate[window], np.zeros(ahead + 1), True)
+
+    return forecast

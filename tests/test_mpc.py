@@ -1,4 +1,5 @@
-"""MPC: the OSQP solution against an independent solve of the same QP, constraints, prediction, status handling."""
+"""MPC: the OSQP solution against an independent solve of the same QP, constraints, prediction, status handling,
+and landing on a deck forecast instead of the heave model."""
 from __future__ import annotations
 
 import dataclasses
@@ -7,10 +8,14 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 from scipy.optimize import minimize
 
+from acls_control.deck_forecast import DeckForecast
 from acls_control.mpc import MpcConfig, MpcController, MpcInput
+from acls_control.runner import fly, true_deck_forecaster
 from acls_sim.deck import HeaveModel
+from acls_sim.scenario import shipped_scenario
 from acls_sim.uav import UavModel
 
 MODEL, HEAVE = UavModel(), HeaveModel()
@@ -34,7 +39,7 @@ def test_osqp_solution_matches_an_independent_solve_of_the_same_qp(x):
     assert result.status == 1 and result.command is not None
     qp = mpc.predictor.build(x)
     independent = minimize(lambda U: qp.cost(U), x0=(qp.lower + qp.upper) / 2,
-                           jac=lambda U: qp.P @ U + qp.q, bounds=list(zip(qp.lower, qp.upper)),
+                           jac=lambda U: qp.P @ U + qp.q, bounds=list(zip(qp.lower, qp.upper, strict=True)),
                            method="L-BFGS-B", options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 10000})
     assert result.cost == pytest.approx(independent.fun, rel=1e-4, abs=1e-6)
     np.testing.assert_allclose(result.command, independent.x[:2], atol=2e-3)
@@ -98,3 +103,92 @@ def test_an_unsolved_problem_hands_on_no_command():
     assert result.status != 1
     assert result.command is None and result.prediction is None
     assert math.isnan(result.cost)
+
+
+def heave_model_forecast(heave_state: np.ndarray, origin: float, span: float = 2.5, step: float = 1e-3):
+    """The heave model's own future (u_s = 0) on a fine grid, as a forecast with std 0."""
+    t = np.arange(0.0, span + step / 2, step)
+    sol = solve_ivp(lambda _, z: HEAVE.A @ z, (0.0, span), heave_state, t_eval=t, rtol=1e-11, atol=1e-11)
+    return DeckForecast(origin + t, sol.y[0], sol.y[1], np.zeros_like(t), True)
+
+
+def raised(forecast: DeckForecast, by: float, from_time: float, ramp: float = 0.0) -> DeckForecast:
+    """The forecast raised by `by` m from `from_time` on, ramping in over `ramp` s."""
+    rise = np.clip((forecast.time - from_time) / ramp, 0.0, 1.0) if ramp > 0 else forecast.time >= from_time
+    return dataclasses.replace(forecast, height=forecast.height + by * rise)
+
+
+# On the glide slope 1.8 s before touchdown (a state of the paper landing), the deck sinking through -1.9 m.
+ON_FINAL = dataclasses.replace(
+    state(68.7, 3.7, heave=-1.95, heave_rate=-1.4), perturbation=np.array([1.5, 0.035, 0.0235, 0.02]),
+    last_command=np.array([1.0, 0.298]), time=100.0)
+
+
+@pytest.mark.parametrize("x", CASES)
+def test_a_forecast_of_the_heave_models_deck_poses_the_heave_models_qp(x):
+    """The deck is the only thing a forecast changes, and it is read at the nodes' absolute sim times."""
+    predictor = MpcController(MODEL, HEAVE).predictor
+    at_50s = dataclasses.replace(x, time=50.0, deck_forecast=heave_model_forecast(x.heave_state, origin=50.0))
+    oracle, forecast = predictor.build(x), predictor.build(at_50s)
+    np.testing.assert_array_equal(forecast.lsq_matrix, oracle.lsq_matrix)
+    np.testing.assert_allclose(forecast.lsq_vector, oracle.lsq_vector, atol=1e-6)
+    np.testing.assert_allclose(forecast.deck_height, oracle.deck_height, atol=1e-6)
+
+
+def test_the_shrunk_horizon_lands_on_the_forecast_at_the_predicted_touchdown():
+    x = ON_FINAL
+    t_td = MpcController(MODEL, HEAVE).predictor.touchdown_time(x)
+    forecast = heave_model_forecast(x.heave_state, origin=x.time)
+
+    def plan(deck_forecast):
+        result = MpcController(MODEL, HEAVE).solve(dataclasses.replace(x, deck_forecast=deck_forecast))
+        assert result.status == 1 and result.touchdown_in_horizon
+        return result.prediction
+
+    base = plan(forecast)
+    assert base.time[-1] == pytest.approx(t_td)
+    np.testing.assert_allclose(base.deck_heave, forecast.height_at(x.time + base.time), atol=1e-12)
+    assert base.altitude[-1] - base.deck_heave[-1] == pytest.approx(0.0, abs=0.01)
+    # What the forecast says after the predicted touchdown does not matter ...
+    later = plan(raised(forecast, 5.0, x.time + t_td + 0.01))
+    np.testing.assert_allclose(later.altitude, base.altitude, atol=1e-9)
+    # ... but a deck 0.3 m higher at the touchdown instant alone (not at the nodes before it) is met there.
+    tau = t_td / MpcConfig().intervals
+    bumped = plan(raised(forecast, 0.3, x.time + t_td - tau / 2, ramp=tau / 2))
+    np.testing.assert_allclose(bumped.deck_heave[:-1], base.deck_heave[:-1], atol=1e-12)
+    assert bumped.deck_heave[-1] == pytest.approx(base.deck_heave[-1] + 0.3, abs=0.005)   # on the 1 ms grid
+    assert bumped.altitude[-1] - bumped.deck_heave[-1] == pytest.approx(0.0, abs=0.03)
+
+
+PAPER = shipped_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def oracle_landing():
+    return fly(PAPER)
+
+
+def test_forecasts_of_the_deck_land_the_paper_scenario_like_the_heave_model(oracle_landing):
+    grid = np.arange(0.0, 2.5, 1e-3)
+    heave_maps = expm(HEAVE.A[None] * grid[:, None, None])       # the heave model's future, u_s = 0
+
+    def heave_model(time, plant):
+        z = heave_maps @ plant.deck.heave_state
+        return DeckForecast(time + grid, z[:, 0], z[:, 1], np.zeros_like(grid), True)
+
+    oracle = oracle_landing.touchdown.vertical_error
+    from_model = fly(PAPER, deck_forecaster=heave_model)
+    from_truth = fly(PAPER, deck_forecaster=true_deck_forecaster(PAPER))
+    assert from_model.outcome == from_truth.outcome == "touchdown"
+    assert from_model.touchdown.vertical_error == pytest.approx(oracle, abs=5e-5)
+    # The plant's deck is forward Euler, the heave model exact: the truth differs from the model by centimetres
+    # over the horizon, and the landing by millimetres.
+    assert from_truth.touchdown.vertical_error == pytest.approx(oracle, abs=5e-3)
+    assert abs(from_truth.touchdown.vertical_error) < 5e-3
+
+
+def test_the_mpc_lands_on_the_deck_it_is_told_of():
+    truth = fly(PAPER, deck_forecaster=true_deck_forecaster(PAPER)).touchdown.vertical_error
+    high = fly(PAPER, deck_forecaster=true_deck_forecaster(PAPER, offset=0.5))
+    assert high.outcome == "touchdown"
+    assert high.touchdown.vertical_error - truth == pytest.approx(0.5, abs=2e-3)

@@ -168,14 +168,10 @@ class NodeGrid:
     def __init__(self, system: np.ndarray, intervals: int):
         self.system = system
         self.M = M = intervals
-        m = 2
-        # Node j responds to input i through the Markov parameter of lag j-1-i, none when i >= j (index M,
-        # a zero block): flat indices into markov (M+1, 4, m), laid out as forced (M+1, 4, M m).
+        # Node j responds to input i through the Markov parameter of lag j-1-i; lag M is a zero block, for
+        # inputs not yet applied at node j (lower block-Toeplitz).
         lag = np.arange(M + 1)[:, None] - 1 - np.arange(M)[None, :]
-        lag = np.where(lag >= 0, lag, M)
-        j_lag, row, col = lag[:, None, :, None], np.arange(4)[None, :, None, None], np.arange(m)[None, None, None, :]
-        self._toeplitz = np.ravel_multi_index(np.broadcast_arrays(j_lag, row, col), (M + 1, 4, m)).reshape(
-            M + 1, 4, M * m)
+        self._lag = np.where(lag >= 0, lag, M)
 
     def response(self, tau: float) -> NodeResponse:
         n, m, M = STATES, 2, self.M
@@ -188,8 +184,8 @@ class NodeGrid:
         held = nodes[:, INTEGRAL, n:n + m]
         # Markov parameter of lag k: one input applied over one interval, k intervals ago.
         markov = np.concatenate([np.diff(held, axis=0), np.zeros((1, 4, m))])
-        return NodeResponse(tau * np.arange(M + 1), nodes[:, :n, :n], nodes[:, :n, n + m:],
-                            markov.take(self._toeplitz))
+        forced = markov[self._lag].transpose(0, 2, 1, 3).reshape(M + 1, 4, M * m)    # [node, row, input]
+        return NodeResponse(tau * np.arange(M + 1), nodes[:, :n, :n], nodes[:, :n, n + m:], forced)
 
 
 @dataclass(frozen=True)
@@ -234,12 +230,13 @@ class LandingPredictor:
         weights[-1] = config.terminal_weight
         self._output_sqrt_weights = np.sqrt(weights)
         gr = config.glide_slope
-        # Outputs at nodes 1..M as (coefficients on [r, h], coefficient on z_deck): the deviation, or at the
-        # last node, once the touchdown is inside the horizon, the vertical error h - z_deck.
-        deviation = (np.tile([math.sin(gr), -math.cos(gr)], (M, 1)), np.full(M, math.cos(gr)))
-        vertical = (deviation[0].copy(), deviation[1].copy())
-        vertical[0][-1], vertical[1][-1] = (0.0, 1.0), -1.0
-        self._outputs = {False: deviation, True: vertical}
+        # d = sin(gR) r - cos(gR) h + cos(gR) z_deck: (coefficients on [r, h], coefficient on z_deck).
+        self._deviation = (np.array([math.sin(gr), -math.cos(gr)]), math.cos(gr))
+        # Outputs at nodes 1..M: the deviation, but at the last node, once the touchdown is inside the
+        # horizon, the vertical error h - z_deck.
+        on_range_altitude, on_deck = np.tile(self._deviation[0], (M, 1)), np.full(M, self._deviation[1])
+        self._outputs = {False: (on_range_altitude, on_deck),
+                         True: (np.vstack([on_range_altitude[:-1], [0.0, 1.0]]), np.append(on_deck[:-1], -1.0))}
         lower = np.array([config.throttle_min, model.limits.elevator_min])
         upper = model.limits.upper
         self.lower = np.tile(lower, M)
@@ -279,6 +276,8 @@ class LandingPredictor:
         return K, c
 
     def build(self, x: MpcInput) -> LandingQp:
+        """The QP of this step, on the fixed grid or, once the touchdown is inside the horizon, on M equal
+        intervals ending at it; the deck from the input's forecast if it has one, else from the heave model."""
         config, M = self.config, self.M
         t_td = self.touchdown_time(x)
         touchdown_in_horizon = config.shrinking_horizon and t_td <= config.horizon
@@ -311,14 +310,14 @@ class LandingPredictor:
         )
 
     def prediction(self, qp: LandingQp, U: np.ndarray) -> Prediction:
-        horizontal_range, altitude = (qp.range_altitude + qp.range_altitude_forced @ U).T
-        gr = self.config.glide_slope
+        range_altitude = qp.range_altitude + qp.range_altitude_forced @ U
+        on_range_altitude, on_deck = self._deviation
         return Prediction(
             time=qp.node_times,
-            altitude=altitude,
-            horizontal_range=horizontal_range,
+            altitude=range_altitude[:, 1],
+            horizontal_range=range_altitude[:, 0],
             deck_heave=qp.deck_height,
-            deviation=math.sin(gr) * horizontal_range - math.cos(gr) * (altitude - qp.deck_height),
+            deviation=range_altitude @ on_range_altitude + on_deck * qp.deck_height,
             throttle=U[0::2].copy(),
             elevator=U[1::2].copy(),
         )

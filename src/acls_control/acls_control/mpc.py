@@ -168,24 +168,28 @@ class NodeGrid:
     def __init__(self, system: np.ndarray, intervals: int):
         self.system = system
         self.M = M = intervals
+        m = 2
         # Node j responds to input i through the Markov parameter of lag j-1-i; lag M is a zero block, for
-        # inputs not yet applied at node j (lower block-Toeplitz).
+        # inputs not yet applied at node j (lower block-Toeplitz). Kept as flat indices into the Markov
+        # parameters of the integral rows, markov[lag, row, input], laid out [node, row, stacked input].
         lag = np.arange(M + 1)[:, None] - 1 - np.arange(M)[None, :]
-        self._lag = np.where(lag >= 0, lag, M)
+        flat = np.arange((M + 1) * 4 * m).reshape(M + 1, 4, m)
+        self._toeplitz = flat[np.where(lag >= 0, lag, M)].transpose(0, 2, 1, 3).reshape(M + 1, 4, M * m)
 
     def response(self, tau: float) -> NodeResponse:
         n, m, M = STATES, 2, self.M
         step = expm(self.system * tau)
-        # Powers of the one-interval map: every node with the inputs held from t = 0, [[free, held, exogenous]].
-        nodes = np.empty((M + 1,) + step.shape)
-        nodes[0] = np.eye(len(step))
+        Phi, held = step[:n, :n], step[:n, n:]     # s+ = Phi s + held [u, u_s, 1] over one interval
+        free = np.empty((M + 1, n, n))
+        free[0] = np.eye(n)
         for j in range(M):
-            np.matmul(nodes[j], step, out=nodes[j + 1])
-        held = nodes[:, INTEGRAL, n:n + m]
-        # Markov parameter of lag k: one input applied over one interval, k intervals ago.
-        markov = np.concatenate([np.diff(held, axis=0), np.zeros((1, 4, m))])
-        forced = markov[self._lag].transpose(0, 2, 1, 3).reshape(M + 1, 4, M * m)    # [node, row, input]
-        return NodeResponse(tau * np.arange(M + 1), nodes[:, :n, :n], nodes[:, :n, n + m:], forced)
+            np.matmul(Phi, free[j], out=free[j + 1])
+        later = free[:M] @ held                     # k intervals after one interval's input: Phi^k held
+        exogenous = np.zeros((M + 1, n, 2))
+        np.cumsum(later[:, :, m:], axis=0, out=exogenous[1:])
+        markov = np.zeros((M + 1, 4, m))
+        markov[:M] = later[:, INTEGRAL, :m]
+        return NodeResponse(tau * np.arange(M + 1), free, exogenous, markov.take(self._toeplitz))
 
 
 @dataclass(frozen=True)

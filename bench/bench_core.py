@@ -76,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         rows[name] = {"build+solve": np.array([r.step_time for r in results]),
                       "build": np.array([r.build_time for r in results]),
                       "solve": np.array([r.step_time - r.build_time for r in results]),
+                      "solver": np.array([r.solve_time for r in results]),
                       "iterations": np.array([r.iterations for r in results]), "errors": errors}
 
     print(f"MPC per control step on the paper landing ({len(rows['OSQP']['build']) // args.repeats} steps, "
@@ -83,8 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in rows.items():
         print(f"  {name:<15} build+solve {stats_us(row['build+solve'])}")
         print(f"  {'':<15} build       {stats_us(row['build'])}")
-        print(f"  {'':<15} solve       {stats_us(row['solve'])}   iterations median "
-              f"{np.median(row['iterations']):.0f} max {row['iterations'].max()}   "
+        print(f"  {'':<15} solve       {stats_us(row['solve'])}   as the solver reports it median "
+              f"{np.median(row['solver']) * 1e6:6.1f} us")
+        print(f"  {'':<15} iterations median {np.median(row['iterations']):.0f} max {row['iterations'].max()}   "
               f"touchdown vertical error {row['errors'][0] * 1e3:+.3f} mm")
     o, t = rows["OSQP"], rows["scipy TRF"]
     print(f"  ratio TRF/OSQP  build+solve median {np.median(t['build+solve']) / np.median(o['build+solve']):5.1f}x   "

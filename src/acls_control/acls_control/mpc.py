@@ -177,6 +177,7 @@ class NodeGrid:
         self._toeplitz = flat[np.where(lag >= 0, lag, M)].transpose(0, 2, 1, 3).reshape(M + 1, 4, M * m)
 
     def response(self, tau: float) -> NodeResponse:
+        """The grid of step tau: one matrix exponential for one interval, its powers for the nodes."""
         n, m, M = STATES, 2, self.M
         step = expm(self.system * tau)
         Phi, held = step[:n, :n], step[:n, n:]     # s+ = Phi s + held [u, u_s, 1] over one interval

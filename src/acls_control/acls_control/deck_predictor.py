@@ -1,0 +1,267 @@
+"""Deck-motion predictor: the touchdown point's future height and rate from its noisy, late measurement alone.
+
+Method (chosen by measurement, bench/bench_deck.py): an autoregressive model of the
+deck height, AR(40) at 2 Hz (20 s of lags), fitted online by recursive least
+squares with forgetting 0.999 (a memory of about 500 samples, 4 min). The raw
+measurements (20 Hz) are averaged in blocks of 0.5 s, which takes the noise down
+by sqrt(10) before the model sees it; the deck's energy (encounter periods 5-12 s)
+passes the average untouched. The h-step forecast iterates the model
+(scipy.signal.lfilter), and its standard deviation follows from the one-step
+residual variance through the model's impulse response (psi-weights):
+var(h) = sigma^2 sum_{j<h} psi_j^2.
+
+Latency: the forecast is for sim time t onwards although the newest measurement is
+older. The model is fitted on a fixed 2 Hz grid, but each forecast starts from a
+lag vector re-averaged to end at the newest measurement (the model is time
+invariant, so any 2 Hz spacing serves), so the forecast is recomputed on each
+new measurement and read from its cubic spline in between. That halves the age
+of the newest information (0.3 s instead of 0.3-0.8 s) and took the SS5 error at
+4 s from 0.30 to 0.25 of the deck's standard deviation. Measured on a frigate in
+SS5 head seas, 5 cm noise: AR(20) reached 0.27 at 4 s, AR(40) 0.25 (AR(60) no
+better); 4 Hz with the same 20 s of lags did no better than 2 Hz, and forgetting
+0.995 (100 s memory) was worse (noisier coefficients).
+A Kalman filter on a few modes was not needed: a 40-lag linear predictor already
+reaches the targets, without choosing mode frequencies for each sea.
+
+Mean deck height (`status().mean_height`): a 60 s exponential average of the block
+means, the reference for heave-stabilised guidance (a glide slope anchored at the
+deck's mean height, not at each wave).
+
+Bad input: a measurement with a non-finite field, or one not newer than the last
+accepted, is rejected and counted, never used. Until the model has `min_history`
+s of samples, or when the newest measurement is older than `max_age`, the
+forecast says it has not converged (and why, in `status().reason`) and holds the
+last measured height with the deck's measured spread as its standard deviation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import hankel
+from scipy.signal import lfilter
+
+from .deck_forecast import DeckForecast
+
+
+@dataclass(frozen=True)
+class PredictorConfig:
+    measurement_rate_hz: float = 20.0    # the measurement's sample grid (sample i taken at i / rate)
+    sample_rate_hz: float = 2.0          # the AR model's rate; divides the measurement rate
+    order: int = 40                      # AR lags (20 s at 2 Hz)
+    forgetting: float = 0.999            # RLS forgetting factor per model sample
+    grid_step: float = 0.2               # s, forecast spacing (the MPC's prediction step)
+    horizon: float = 6.0                 # s, forecast span (>= the MPC horizon; 6 s covers the final phase)
+    min_history: float = 90.0            # s of model samples before the forecast is trusted
+    max_age: float = 1.0                 # s: an older newest measurement makes the forecast stale
+    mean_time_constant: float = 60.0     # s, of the mean deck height
+    prior_std: float = 1.0               # m, forecast std before any measurement
+
+    def __post_init__(self) -> None:
+        ratio = self.measurement_rate_hz / self.sample_rate_hz
+        if not (ratio >= 1.0 and abs(ratio - round(ratio)) < 1e-9):
+            raise ValueError("deck predictor: sample_rate_hz must divide measurement_rate_hz")
+        if self.order < 1 or not 0.9 < self.forgetting <= 1.0 or not 0.0 < self.grid_step <= self.horizon:
+            raise ValueError("deck predictor: order >= 1, forgetting in (0.9, 1], 0 < grid_step <= horizon")
+
+    @property
+    def block(self) -> int:
+        """Measurements averaged into one model sample."""
+        return round(self.measurement_rate_hz / self.sample_rate_hz)
+
+
+@dataclass(frozen=True)
+class PredictorStatus:
+    converged: bool
+    reason: str              # why not converged ("" when converged)
+    accepted: int            # measurements used
+    rejected: int            # measurements refused (non-finite, or not newer than the last)
+    history: float           # s of model samples since the start
+    mean_height: float       # m, slow mean of the deck height (nan before any measurement)
+    residual_std: float      # m, one-step residual of the model (nan before it is fitted)
+
+
+class DeckPredictor:
+    def __init__(self, config: PredictorConfig = PredictorConfig()):
+        self.config = c = config
+        k, p = c.block, c.order
+        self._raw_len = (p + 2) * k
+        self._raw = np.full(self._raw_len, np.nan)     # height by measurement index modulo _raw_len
+        self._newest: int | None = None                 # index of the newest accepted measurement
+        self._processed = 0                             # model samples made up to this block
+        self._y = np.full(p + 1, np.nan)                # newest model samples, oldest first
+        self._theta = np.zeros(p)
+        self._offset = 0.0                              # intercept c of y_j = c + sum a_i y_{j-i}
+        self._P = np.eye(p + 1) * 1e3
+        self._residual_var = math.nan
+        self._signal = (math.nan, math.nan)              # slow mean and variance of the model samples
+        self._blocks = 0
+        self._updates = 0
+        self.accepted = 0
+        self.rejected = 0
+        self._cache: tuple[int, np.ndarray, np.ndarray, float] | None = None
+        self._model_cache: tuple | None = None
+        self._last = (math.nan, math.nan)                 # newest measured (height, rate)
+
+    # -- input -------------------------------------------------------------------------------------------
+    def add(self, time: float, height: float, rate: float = 0.0, pitch: float = 0.0) -> bool:
+        """One measurement taken at sim `time`; False (and counted) if refused."""
+        try:
+            values = [float(v) for v in (time, height, rate, pitch)]
+        except (TypeError, ValueError):
+            values = [math.nan]
+        if not all(math.isfinite(v) for v in values):
+            self.rejected += 1
+            return False
+        index = round(values[0] * self.config.measurement_rate_hz)
+        if self._newest is not None and index <= self._newest:
+            self.rejected += 1
+            return False
+        k = self.config.block
+        if self._newest is None:
+            self._processed = index // k - 1        # a first, partial block still counts
+        else:
+            for missing in range(max(self._newest + 1, index - self._raw_len), index):
+                self._raw[missing % self._raw_len] = np.nan
+        self._raw[index % self._raw_len] = values[1]
+        self._newest = index
+        self._last = (values[1], values[2])
+        self.accepted += 1
+        done = (index + 1) // k - 1                 # the newest block whose last measurement is due
+        oldest_held = (index - self._raw_len) // k + 1
+        for block in range(self._processed + 1, done + 1):
+            self._model_sample(block if block >= oldest_held else None)
+        self._processed = max(self._processed, done)
+        return True
+
+    def _block_mean(self, last_index: int, count: int) -> np.ndarray:
+        """Means of `count` consecutive blocks of measurements ending at `last_index`, oldest first (nan: empty)."""
+        k = self.config.block
+        idx = np.arange(last_index - count * k + 1, last_index + 1)
+        values = self._raw[idx % self._raw_len].reshape(count, k)
+        valid = np.isfinite(values)
+        n = valid.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(n > 0, np.where(valid, values, 0.0).sum(axis=1) / n, np.nan)
+
+    def _model_sample(self, block: int | None) -> None:
+        """The block's mean becomes the newest model sample (None: a block lost in an outage longer than the
+        buffer); the RLS takes it when its regressors are all there."""
+        c = self.config
+        y = math.nan if block is None else float(self._block_mean((block + 1) * c.block - 1, 1)[0])
+        self._y = np.roll(self._y, -1)
+        self._y[-1] = y
+        if not math.isfinite(y):
+            return
+        self._blocks += 1
+        alpha = 1.0 / (c.mean_time_constant * c.sample_rate_hz)
+        mean, var = self._signal
+        if math.isnan(mean):
+            mean, var = y, 0.0
+        else:
+            mean += alpha * (y - mean)
+            var += alpha * ((y - mean) ** 2 - var)
+        self._signal = (mean, var)
+        phi = np.append(self._y[-2::-1], 1.0)          # newest lag first, then the intercept's regressor
+        if not np.all(np.isfinite(phi)):
+            return
+        coefficients = np.append(self._theta, self._offset)
+        error = y - phi @ coefficients
+        p_phi = self._P @ phi
+        gain = p_phi / (c.forgetting + phi @ p_phi)
+        coefficients = coefficients + gain * error
+        self._theta, self._offset = coefficients[:-1], float(coefficients[-1])
+        self._P = (self._P - np.outer(gain, p_phi)) / c.forgetting
+        self._P = 0.5 * (self._P + self._P.T)
+        self._updates += 1
+        # One-step residual variance from a priori errors (honest), over the mean's time constant: the
+        # coefficients' longer memory would keep the errors of the first, unfitted samples for minutes.
+        self._residual_var = error * error if math.isnan(self._residual_var) else (
+            self._residual_var + alpha * (error * error - self._residual_var))
+
+    # -- output ------------------------------------------------------------------------------------------
+    def status(self, t: float) -> PredictorStatus:
+        c = self.config
+        history = self._blocks / c.sample_rate_hz
+        reason = ""
+        if self._newest is None:
+            reason = "no deck measurement yet"
+        elif history < c.min_history or self._updates < 2 * c.order:
+            reason = f"warming up: {history:.1f} of {c.min_history:g} s of deck history"
+        elif t - self._newest / c.measurement_rate_hz > c.max_age:
+            reason = f"stale: newest deck measurement {t - self._newest / c.measurement_rate_hz:.2f} s old"
+        return PredictorStatus(reason == "", reason, self.accepted, self.rejected, history, self._signal[0],
+                               math.sqrt(self._residual_var) if math.isfinite(self._residual_var) else math.nan)
+
+    def forecast(self, t: float) -> DeckForecast:
+        """The deck on the grid t, t + grid_step, ... t + horizon (sim time)."""
+        c = self.config
+        grid = t + c.grid_step * np.arange(round(c.horizon / c.grid_step) + 1)
+        status = self.status(t)
+        if not status.converged:
+            return self._hold(grid)
+        path, variance, origin = self._path()
+        lead = (grid - origin) * c.sample_rate_hz
+        height, slope = _cubic(path, lead + _PAST)
+        std = np.sqrt(np.interp(lead, np.arange(len(variance)), variance))
+        return DeckForecast(grid, height, slope * c.sample_rate_hz, std, True)
+
+    def _hold(self, grid: np.ndarray) -> DeckForecast:
+        height = self._last[0] if self._newest is not None else 0.0
+        _, var = self._signal
+        std = math.sqrt(var) if math.isfinite(var) and var > 0.0 else self.config.prior_std
+        n = len(grid)
+        return DeckForecast(grid, np.full(n, height), np.zeros(n), np.full(n, std), False)
+
+    def _path(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The forecast from the newest measurement: model-rate samples from _PAST steps before the origin,
+        variance per model step of lead, origin time (the centre of the newest block)."""
+        if self._cache is not None and self._cache[0] == self._newest:
+            return self._cache[1:]
+        c = self.config
+        lags = self._block_mean(self._newest, c.order)
+        if not np.all(np.isfinite(lags)):               # a gap: bridge the empty blocks
+            ok = np.isfinite(lags)
+            lags = np.interp(np.arange(c.order), np.flatnonzero(ok), lags[ok])
+        origin = (self._newest - (c.block - 1) / 2.0) / c.measurement_rate_hz
+        a, continuation, variance = self._model()
+        future = lfilter([1.0], a, np.full(len(variance), self._offset), zi=continuation @ lags[::-1])[0]
+        path = np.concatenate([lags[-_PAST - 1:], future])
+        self._cache = (self._newest, path, variance, origin)
+        return path, variance, origin
+
+    def _model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per model update: the AR polynomial, the map from lags to the filter state that continues them
+        (what lfiltic computes), and the forecast variance per step of lead."""
+        if self._model_cache is not None and self._model_cache[0] == self._updates:
+            return self._model_cache[1:]
+        c = self.config
+        steps = math.ceil((c.horizon + c.max_age + 0.5) * c.sample_rate_hz) + 3
+        a = np.concatenate([[1.0], -self._theta])
+        impulse = np.zeros(steps)
+        impulse[0] = 1.0
+        psi = lfilter([1.0], a, impulse)
+        variance = self._residual_var * np.concatenate([[0.0], np.cumsum(psi * psi)])
+        self._model_cache = (self._updates, a, hankel(self._theta), variance)
+        return self._model_cache[1:]
+
+
+_PAST = 2      # model samples kept before the origin, so that the interpolation starts centred
+
+
+def _cubic(values: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Four-point (Lagrange) cubic through equally spaced values, and its slope, at positions x (in samples).
+
+    Built per query rather than as a scipy spline: a spline's construction (70-200 us) would be paid
+    at every measurement, 20 times a second; this costs a few us and errs by (w dt)^4 / 40, about
+    0.1 % of the deck's amplitude at 2 Hz.
+    """
+    i = np.clip(np.floor(x).astype(int), 1, len(values) - 3)
+    u = x - i
+    y0, y1, y2, y3 = values[i - 1], values[i], values[i + 1], values[i + 2]
+    um, u1, u2 = u + 1.0, u - 1.0, u - 2.0
+    value = (-u * u1 * u2 * y0 / 6.0 + um * u1 * u2 * y1 / 2.0 - um * u * u2 * y2 / 2.0 + um * u * u1 * y3 / 6.0)
+    slope = (-(3.0 * u * u - 6.0 * u + 2.0) * y0 / 6.0 + (3.0 * u * u - 4.0 * u - 1.0) * y1 / 2.0
+             - (3.0 * u * u - 2.0 * u - 2.0) * y2 / 2.0 + (3.0 * u * u - 1.0) * y3 / 6.0)
+    return value, slope

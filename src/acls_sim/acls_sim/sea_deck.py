@@ -1,0 +1,128 @@
+"""The deck on a real sea, and the deck as a ship's motion sensor measures it.
+
+`SeaDeck`: the touchdown point's height, vertical rate and the ship's pitch,
+as closed-form sums of wave components (frequency jittered in each bin, seeded
+phase) seen at the encounter frequency and passed through the ship's RAOs. Any
+time t can be asked, in any order, at any step size: the deck at t is the same.
+
+`DeckMeasurement`: what the ship sends the aircraft. Samples taken on a fixed
+grid (rate_hz), each with white noise drawn from the sample's index alone, each
+arriving `latency` s after it was taken. `arrivals(t_start, t_end)` gives the
+samples that arrived in (t_start, t_end], so a runner and a sim node asking for
+the same steps get the same samples, whoever asks and however often.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .sea import HarmonicSum, WaveSpectrum, encounter_frequency, synthesise
+from .ship import Ship
+
+MIN_COMPONENTS = 300
+
+
+class DeckTruth(Protocol):
+    def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(height m, vertical rate m/s, pitch rad) of the touchdown point at sim time(s) t."""
+
+
+class SeaDeck:
+    """Touchdown point of a ship under way in a long-crested random sea (z up, pitch bow-up, SI units)."""
+
+    def __init__(self, spectrum: WaveSpectrum, ship: Ship, ship_speed: float, heading: float, lever_arm: float,
+                 seed: int, components: int = 400):
+        if components < MIN_COMPONENTS:
+            raise ValueError(f"sea deck: {components} components; at least {MIN_COMPONENTS} (fewer repeat or "
+                             "miss the spectrum's shape)")
+        self.spectrum, self.ship = spectrum, ship
+        self.ship_speed, self.heading, self.lever_arm = ship_speed, heading, lever_arm
+        omega, wave = synthesise(spectrum, components, seed)
+        heave, pitch = ship.raos(omega, ship_speed, heading)
+        self.wave_frequency = omega
+        self.encounter = encounter_frequency(omega, ship_speed, heading)
+        self._wave = HarmonicSum(omega, wave[np.newaxis, :])
+        # Heave and pitch combined per component before summing: one sum gives the point's height.
+        self._deck = HarmonicSum(self.encounter, np.stack([wave * (heave + lever_arm * pitch), wave * pitch]))
+
+    def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(height m, vertical rate m/s, pitch rad) at sim time(s) t; arrays take the shape of t."""
+        value, rate = self._deck.evaluate(t)
+        return value[0], rate[0], value[1]
+
+    def height(self, t: np.ndarray | float) -> np.ndarray:
+        return self.evaluate(t)[0]
+
+    def rate(self, t: np.ndarray | float) -> np.ndarray:
+        return self.evaluate(t)[1]
+
+    def pitch(self, t: np.ndarray | float) -> np.ndarray:
+        return self.evaluate(t)[2]
+
+    def elevation(self, t: np.ndarray | float) -> np.ndarray:
+        """m: the undisturbed wave at a fixed point (where the centre of gravity is at t = 0)."""
+        return self._wave.evaluate(t)[0][0]
+
+
+@dataclass(frozen=True)
+class DeckSample:
+    """One measurement of the touchdown point: taken at `time`, received at `arrival` (sim time, s)."""
+
+    index: int          # sample number on the measurement grid (time = index / rate_hz)
+    time: float         # s
+    arrival: float      # s
+    height: float       # m
+    rate: float         # m/s
+    pitch: float        # rad
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    height: float = 0.05     # m, standard deviation
+    rate: float = 0.05       # m/s
+    pitch: float = math.radians(0.1)   # rad
+
+
+class DeckMeasurement:
+    """The ship's deck-motion sensor and data link: sampled, noisy, late; deterministic per sample index."""
+
+    BLOCK = 512       # samples measured together (one vectorised truth evaluation, one noise draw)
+
+    def __init__(self, truth: DeckTruth, rate_hz: float, noise: MeasurementNoise, latency: float, seed: int):
+        if rate_hz <= 0.0 or latency < 0.0:
+            raise ValueError("deck measurement: rate_hz > 0 and latency >= 0")
+        self.truth, self.rate_hz, self.noise, self.latency, self.seed = truth, rate_hz, noise, latency, seed
+        self._scale = np.array([noise.height, noise.rate, noise.pitch])
+        self._blocks: dict[int, np.ndarray] = {}
+
+    def _block(self, b: int) -> np.ndarray:
+        """Measured [height, rate, pitch] (BLOCK, 3) of samples b*BLOCK...; noise from the block's own stream."""
+        if b not in self._blocks:
+            if len(self._blocks) > 8:
+                self._blocks.clear()
+            time = (b * self.BLOCK + np.arange(self.BLOCK)) / self.rate_hz
+            stream = np.random.SeedSequence(self.seed, spawn_key=(b + 2**31,))
+            noise = np.random.default_rng(stream).standard_normal((self.BLOCK, 3))
+            self._blocks[b] = np.stack(self.truth.evaluate(time), axis=-1) + noise * self._scale
+        return self._blocks[b]
+
+    def _index_before(self, t: float) -> int:
+        """Largest sample index that has arrived by sim time t (the 1e-9 absorbs the grid's rounding)."""
+        return math.floor((t - self.latency) * self.rate_hz + 1e-9)
+
+    def samples(self, first: int, last: int) -> list[DeckSample]:
+        """Samples first..last (inclusive) of the measurement grid, oldest first."""
+        out = []
+        for i in range(first, last + 1):
+            b = i // self.BLOCK
+            height, rate, pitch = self._block(b)[i - b * self.BLOCK]
+            time = i / self.rate_hz
+            out.append(DeckSample(i, time, time + self.latency, float(height), float(rate), float(pitch)))
+        return out
+
+    def arrivals(self, t_start: float, t_end: float) -> list[DeckSample]:
+        """The samples that arrived in (t_start, t_end] of sim time, oldest first."""
+        return self.samples(self._index_before(t_start) + 1, self._index_before(t_end))

@@ -155,7 +155,9 @@ class DeckPredictor:
         if not math.isfinite(y):
             return
         self._blocks += 1
-        alpha = 1.0 / (c.mean_time_constant * c.sample_rate_hz)
+        window = c.mean_time_constant * c.sample_rate_hz
+        # A plain average until the window is full, then exponential: the first samples do not linger.
+        alpha = 1.0 / min(self._blocks, window)
         mean, var = self._signal
         if math.isnan(mean):
             mean, var = y, 0.0
@@ -175,10 +177,13 @@ class DeckPredictor:
         self._P = (self._P - np.outer(gain, p_phi)) / c.forgetting
         self._P = 0.5 * (self._P + self._P.T)
         self._updates += 1
-        # One-step residual variance from a priori errors (honest), over the mean's time constant: the
-        # coefficients' longer memory would keep the errors of the first, unfitted samples for minutes.
-        self._residual_var = error * error if math.isnan(self._residual_var) else (
-            self._residual_var + alpha * (error * error - self._residual_var))
+        # One-step residual variance from a priori errors (honest), once the coefficients have settled
+        # (2 x order updates), averaged over the mean's time constant.
+        settled = self._updates - 2 * c.order
+        if settled > 0:
+            weight = 1.0 / min(settled, window)
+            self._residual_var = error * error if settled == 1 else (
+                self._residual_var + weight * (error * error - self._residual_var))
 
     # -- output ------------------------------------------------------------------------------------------
     def status(self, t: float) -> PredictorStatus:
@@ -187,7 +192,7 @@ class DeckPredictor:
         reason = ""
         if self._newest is None:
             reason = "no deck measurement yet"
-        elif history < c.min_history or self._updates < 2 * c.order:
+        elif history < c.min_history or not math.isfinite(self._residual_var):
             reason = f"warming up: {history:.1f} of {c.min_history:g} s of deck history"
         elif t - self._newest / c.measurement_rate_hz > c.max_age:
             reason = f"stale: newest deck measurement {t - self._newest / c.measurement_rate_hz:.2f} s old"

@@ -43,10 +43,15 @@ class HeaveModel:
 
 @dataclass(frozen=True)
 class DeckState:
-    """Touchdown point of the carrier: horizontal position and heave state [z_C, w]."""
+    """Touchdown point of the carrier: horizontal position, heave state [z_C, w] and the ship's pitch.
+
+    On a sea (scenario sea.kind "spectrum") z_C is the touchdown point's height and w its rate
+    (the heave input is 0 there), so code reading [z_C, w] sees the deck the same way.
+    """
 
     x: float                  # m
     heave_state: np.ndarray   # [z_C m, w m/s]
+    pitch: float = 0.0        # rad, bow up (0 with the paper's heave model)
 
     @property
     def heave(self) -> float:
@@ -68,7 +73,11 @@ class Carrier:
     def heave_rate(self, deck: DeckState) -> float:
         return self.heave.heave_rate(deck.heave_state, self.heave_input)
 
+    def sailed(self, x: float, dt: float) -> float:
+        """x of the touchdown point dt later: the ship moves toward -x at constant speed."""
+        return x - self.ship_speed * dt
+
     def step(self, deck: DeckState, dt: float) -> DeckState:
         """One forward-Euler step of ship motion and heave."""
         heave_dot = self.heave.A @ deck.heave_state + self.heave.B * self.heave_input
-        return DeckState(x=deck.x - self.ship_speed * dt, heave_state=deck.heave_state + heave_dot * dt)
+        return DeckState(x=self.sailed(deck.x, dt), heave_state=deck.heave_state + heave_dot * dt)

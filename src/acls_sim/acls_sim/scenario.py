@@ -1,4 +1,4 @@
-"""Scenarios: initial conditions, ship and heave, simulation and controller options, from YAML.
+"""Scenarios: initial conditions, ship and heave or sea, simulation and controller options, from YAML.
 
 Files state angles in degrees (the edge); the `Scenario` keeps the file form and
 hands out radians through properties. Every
@@ -8,14 +8,24 @@ is reported by name with what is allowed, before anything starts.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
 
 from .deck import Carrier, DeckState, HeaveModel
+from .sea_deck import DeckMeasurement, SeaDeck
+from .sea_spec import (
+    DECK_MEASUREMENT_SETTINGS,
+    SEA_SETTINGS,
+    DeckMeasurementSpec,
+    SeaSpec,
+    check_deck_measurement,
+    check_sea,
+)
 from .spec import Setting, SpecError, check_section
 from .uav import UavState
 
@@ -71,7 +81,11 @@ SECTIONS = {
     "simulation": SIMULATION_SETTINGS,
     "controller": CONTROLLER_SETTINGS,
     "wave_off": WAVE_OFF_SETTINGS,
+    "sea": SEA_SETTINGS,
+    "deck_measurement": DECK_MEASUREMENT_SETTINGS,
 }
+# On a sea the deck's motion comes from the sea, so the paper heave's initial state and input must stay 0.
+SEA_MOVES_THE_DECK = ("heave", "heave_rate", "heave_input")
 
 
 class ScenarioError(ValueError):
@@ -155,6 +169,8 @@ class Scenario:
     simulation: SimulationSpec = SimulationSpec()
     controller: ControllerOptions = ControllerOptions()
     wave_off: WaveOffOptions = WaveOffOptions()
+    sea: SeaSpec = SeaSpec()
+    deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -167,11 +183,23 @@ class Scenario:
             heave_input=c.heave_input,
         )
 
+    def sea_deck(self) -> SeaDeck | None:
+        """The deck on the scenario's sea (None with the paper's heave model)."""
+        return self.sea.sea_deck(self.carrier.ship_speed) if self.sea.is_spectrum else None
+
+    def deck_measurement_model(self, truth: SeaDeck | None = None) -> DeckMeasurement | None:
+        """The deck's measurement (of `truth`, by default the scenario's sea deck); None without a sea."""
+        truth = truth or self.sea_deck()
+        return None if truth is None else self.deck_measurement.model(truth)
+
     def initial_deck(self) -> DeckState:
+        sea = self.sea_deck()
+        if sea is not None:
+            return sea.state(self.carrier.x, 0.0)
         return DeckState(x=self.carrier.x, heave_state=self.carrier_model().initial_heave_state(
             self.carrier.heave, self.carrier.heave_rate))
 
-    def with_controller(self, kind: str) -> "Scenario":
+    def with_controller(self, kind: str) -> Scenario:
         if kind not in CONTROLLERS:
             raise ScenarioError(f"controller.kind: got {kind!r}; allowed: one of {', '.join(CONTROLLERS)}")
         return replace(self, controller=replace(self.controller, kind=kind))
@@ -180,7 +208,8 @@ class Scenario:
         """The scenario in its file form, so that `scenario_from_dict` gives it back exactly."""
         return {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
                 "simulation": asdict(self.simulation), "controller": asdict(self.controller),
-                "wave_off": asdict(self.wave_off)}
+                "wave_off": asdict(self.wave_off), "sea": self.sea.to_dict(),
+                "deck_measurement": asdict(self.deck_measurement)}
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
@@ -195,8 +224,19 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         name = data.get("name", Path(source).stem)
         if not isinstance(name, str) or not name:
             raise SpecError("name", f"got {name!r}; allowed: a non-empty string")
-        sections = {key: check_section(settings, data.get(key), prefix=f"{key}.")
-                    for key, settings in SECTIONS.items()}
+        sea = check_sea(data.get("sea"))
+        carrier_settings = CARRIER_SETTINGS
+        if sea.is_spectrum:
+            carrier_settings = tuple(replace(s, default=0.0) if s.name in SEA_MOVES_THE_DECK else s
+                                     for s in CARRIER_SETTINGS)
+        sections = {key: check_section(carrier_settings if key == "carrier" else settings, data.get(key),
+                                       prefix=f"{key}.")
+                    for key, settings in SECTIONS.items() if key not in ("sea", "deck_measurement")}
+        for name in SEA_MOVES_THE_DECK if sea.is_spectrum else ():
+            if sections["carrier"][name] != 0.0:
+                raise SpecError(f"carrier.{name}", f"got {sections['carrier'][name]!r}; allowed: 0 (or leave it "
+                                                   "out) with sea.kind 'spectrum': the sea moves the deck")
+        measurement = check_deck_measurement(data.get("deck_measurement"))
     except SpecError as error:
         raise ScenarioError(f"{source}: {error}") from None
     return Scenario(
@@ -206,6 +246,8 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         simulation=SimulationSpec(**sections["simulation"]),
         controller=ControllerOptions(**sections["controller"]),
         wave_off=WaveOffOptions(**sections["wave_off"]),
+        sea=sea,
+        deck_measurement=measurement,
     )
 
 

@@ -19,6 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .deck import DeckState
 from .sea import HarmonicSum, WaveSpectrum, encounter_frequency, synthesise
 from .ship import Ship
 
@@ -53,6 +54,11 @@ class SeaDeck:
         value, rate = self._deck.evaluate(t)
         return value[0], rate[0], value[1]
 
+    def state(self, x: float, t: float) -> DeckState:
+        """The deck state at sim time t with the touchdown point at x: [z_C, w] is [height, rate]."""
+        height, rate, pitch = self.evaluate(t)
+        return DeckState(x=x, heave_state=np.array([float(height), float(rate)]), pitch=float(pitch))
+
     def height(self, t: np.ndarray | float) -> np.ndarray:
         return self.evaluate(t)[0]
 
@@ -81,9 +87,11 @@ class DeckSample:
 
 @dataclass(frozen=True)
 class MeasurementNoise:
-    height: float = 0.05     # m, standard deviation
-    rate: float = 0.05       # m/s
-    pitch: float = math.radians(0.1)   # rad
+    """Standard deviations of the white noise on each measured quantity."""
+
+    height: float     # m
+    rate: float       # m/s
+    pitch: float      # rad
 
 
 class DeckMeasurement:

@@ -47,7 +47,7 @@ class Ship:
     pitch_period: float      # s
     pitch_damping: float
 
-    def scaled(self, length: float) -> "Ship":
+    def scaled(self, length: float) -> Ship:
         """A geometrically similar ship of another length (Froude scaling: periods as sqrt(L))."""
         factor = math.sqrt(length / self.length)
         return Ship(length, self.heave_period * factor, self.heave_damping,

@@ -1,37 +1,44 @@
 """Deck-motion predictor: the touchdown point's future height and rate from its noisy, late measurement alone.
 
-Method (chosen by measurement, bench/bench_deck.py): an autoregressive model of the
-deck height, AR(40) at 2 Hz (20 s of lags), fitted online by recursive least
-squares with forgetting 0.999 (a memory of about 500 samples, 4 min). The raw
-measurements (20 Hz) are averaged in blocks of 0.5 s, which takes the noise down
-by sqrt(10) before the model sees it; the deck's energy (encounter periods 5-12 s)
-passes the average untouched. The h-step forecast iterates the model
-(scipy.signal.lfilter), and its standard deviation follows from the one-step
-residual variance through the model's impulse response (psi-weights):
-var(h) = sigma^2 sum_{j<h} psi_j^2.
+Method (chosen by measurement; figures: RMS error over the deck's std at 2 s / 4 s,
+frigate 70 m aft, SS5 head seas, 15 kn, 5 cm noise, 3 seeds x 20 min): an
+autoregressive model of the deck height with an intercept, AR(40) at 2 Hz (20 s
+of lags), fitted online by recursive least squares with forgetting 0.999 (a
+memory of about 500 samples, 4 min): 0.12 / 0.25. Against it: AR(20) (10 s of
+lags) 0.16 / 0.27; AR(60) 0.12 / 0.25 for twice the cost; 4 Hz with the same 20 s
+of lags (AR(80)) 0.12 / 0.24, with 10 s (AR(40)) 0.16 / 0.26; forgetting 0.995
+0.13 / 0.26, 0.9995 the same as 0.999. The raw measurements (20 Hz) are averaged
+in blocks of 0.5 s, which takes the noise down by sqrt(10) before the model sees
+it; the deck's energy (encounter periods 5-12 s) passes the average untouched.
+The intercept keeps a deck whose mean is not 0 (in a first trial,
+subtracting a 60 s running mean instead let its ripple into the fit: 0.20 against
+0.16 at 2 s). A Kalman filter on a few
+modes was not built: the 40-lag linear predictor already meets the targets
+without choosing mode frequencies for each sea and ship.
 
-Latency: the forecast is for sim time t onwards although the newest measurement is
-older. The model is fitted on a fixed 2 Hz grid, but each forecast starts from a
-lag vector re-averaged to end at the newest measurement (the model is time
-invariant, so any 2 Hz spacing serves), so the forecast is recomputed on each
-new measurement and read from its cubic spline in between. That halves the age
-of the newest information (0.3 s instead of 0.3-0.8 s) and took the SS5 error at
-4 s from 0.30 to 0.25 of the deck's standard deviation. Measured on a frigate in
-SS5 head seas, 5 cm noise: AR(20) reached 0.27 at 4 s, AR(40) 0.25 (AR(60) no
-better); 4 Hz with the same 20 s of lags did no better than 2 Hz, and forgetting
-0.995 (100 s memory) was worse (noisier coefficients).
-A Kalman filter on a few modes was not needed: a 40-lag linear predictor already
-reaches the targets, without choosing mode frequencies for each sea.
+The h-step forecast iterates the model (scipy.signal.lfilter) and its standard
+deviation follows from the one-step residual variance through the model's
+impulse response (psi-weights): var(h) = sigma^2 sum_{j<h} psi_j^2 (against the
+errors actually made it is within 10 %).
 
-Mean deck height (`status().mean_height`): a 60 s exponential average of the block
-means, the reference for heave-stabilised guidance (a glide slope anchored at the
-deck's mean height, not at each wave).
+Latency: the forecast is for sim time t onwards although the newest measurement
+is older. The model is fitted on a fixed 2 Hz grid, but each forecast starts
+from a lag vector re-averaged to end at the newest measurement (the model is time
+invariant, so any 2 Hz spacing serves). The forecast is therefore recomputed on
+each new measurement (20 Hz) and read from its piecewise cubic between them.
+That halves the age of the newest information (0.3 s instead of 0.3-0.8 s) and
+took the 4 s error from 0.30 to 0.25.
+
+Mean deck height (`status().mean_height`): a 60 s exponential average of the
+block means, the reference for heave-stabilised guidance (a glide slope anchored
+at the deck's mean height, not at each wave).
 
 Bad input: a measurement with a non-finite field, or one not newer than the last
 accepted, is rejected and counted, never used. Until the model has `min_history`
-s of samples, or when the newest measurement is older than `max_age`, the
-forecast says it has not converged (and why, in `status().reason`) and holds the
-last measured height with the deck's measured spread as its standard deviation.
+s of samples, when the newest measurement is older than `max_age`, or while a gap
+of more than a block lies inside the lags, the forecast says it has not converged
+(and why, in `status().reason`) and holds the last measured height with the
+deck's measured spread as its standard deviation.
 """
 from __future__ import annotations
 
@@ -39,6 +46,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy.interpolate import PPoly
 from scipy.linalg import hankel
 from scipy.signal import lfilter
 
@@ -100,9 +109,10 @@ class DeckPredictor:
         self._updates = 0
         self.accepted = 0
         self.rejected = 0
-        self._cache: tuple[int, np.ndarray, np.ndarray, float] | None = None
+        self._cache: tuple | None = None
         self._model_cache: tuple | None = None
-        self._last = (math.nan, math.nan)                 # newest measured (height, rate)
+        self._last_height = math.nan
+        self._gap_end: int | None = None                  # index ending the last outage longer than a block
 
     # -- input -------------------------------------------------------------------------------------------
     def add(self, time: float, height: float, rate: float = 0.0, pitch: float = 0.0) -> bool:
@@ -122,15 +132,17 @@ class DeckPredictor:
         if self._newest is None:
             self._processed = index // k - 1        # a first, partial block still counts
         else:
+            if index - self._newest > k:           # a block's worth lost: the lags bridge no such gap
+                self._gap_end = index
             for missing in range(max(self._newest + 1, index - self._raw_len), index):
                 self._raw[missing % self._raw_len] = np.nan
         self._raw[index % self._raw_len] = values[1]
         self._newest = index
-        self._last = (values[1], values[2])
+        self._last_height = values[1]
         self.accepted += 1
         done = (index + 1) // k - 1                 # the newest block whose last measurement is due
         oldest_held = (index - self._raw_len) // k + 1
-        for block in range(self._processed + 1, done + 1):
+        for block in range(max(self._processed + 1, done - self.config.order), done + 1):
             self._model_sample(block if block >= oldest_held else None)
         self._processed = max(self._processed, done)
         return True
@@ -196,6 +208,10 @@ class DeckPredictor:
             reason = f"warming up: {history:.1f} of {c.min_history:g} s of deck history"
         elif t - self._newest / c.measurement_rate_hz > c.max_age:
             reason = f"stale: newest deck measurement {t - self._newest / c.measurement_rate_hz:.2f} s old"
+        elif self._gap_end is not None and self._newest - self._gap_end < c.order * c.block:
+            since = (self._newest - self._gap_end) / c.measurement_rate_hz
+            reason = (f"recovering: a gap in the deck measurement {since:.1f} s ago, inside the model's "
+                      f"{c.order / c.sample_rate_hz:g} s of lags")
         return PredictorStatus(reason == "", reason, self.accepted, self.rejected, history, self._signal[0],
                                math.sqrt(self._residual_var) if math.isfinite(self._residual_var) else math.nan)
 
@@ -206,33 +222,29 @@ class DeckPredictor:
         status = self.status(t)
         if not status.converged:
             return self._hold(grid)
-        path, variance, origin = self._path()
+        (curve, slope), variance, origin = self._path()
         lead = (grid - origin) * c.sample_rate_hz
-        height, slope = _cubic(path, lead + _PAST)
         std = np.sqrt(np.interp(lead, np.arange(len(variance)), variance))
-        return DeckForecast(grid, height, slope * c.sample_rate_hz, std, True)
+        return DeckForecast(grid, curve(lead + _PAST), slope(lead + _PAST) * c.sample_rate_hz, std, True)
 
     def _hold(self, grid: np.ndarray) -> DeckForecast:
-        height = self._last[0] if self._newest is not None else 0.0
+        height = self._last_height if self._newest is not None else 0.0
         _, var = self._signal
         std = math.sqrt(var) if math.isfinite(var) and var > 0.0 else self.config.prior_std
         n = len(grid)
         return DeckForecast(grid, np.full(n, height), np.zeros(n), np.full(n, std), False)
 
-    def _path(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """The forecast from the newest measurement: model-rate samples from _PAST steps before the origin,
-        variance per model step of lead, origin time (the centre of the newest block)."""
+    def _path(self) -> tuple[tuple[PPoly, PPoly], np.ndarray, float]:
+        """The forecast from the newest measurement: its interpolant and slope over model samples counted from
+        _PAST before the origin, the variance per model step of lead, and the origin (newest block's centre)."""
         if self._cache is not None and self._cache[0] == self._newest:
             return self._cache[1:]
         c = self.config
-        lags = self._block_mean(self._newest, c.order)
-        if not np.all(np.isfinite(lags)):               # a gap: bridge the empty blocks
-            ok = np.isfinite(lags)
-            lags = np.interp(np.arange(c.order), np.flatnonzero(ok), lags[ok])
+        lags = self._block_mean(self._newest, c.order)    # never empty: a longer gap unconverges
         origin = (self._newest - (c.block - 1) / 2.0) / c.measurement_rate_hz
         a, continuation, variance = self._model()
         future = lfilter([1.0], a, np.full(len(variance), self._offset), zi=continuation @ lags[::-1])[0]
-        path = np.concatenate([lags[-_PAST - 1:], future])
+        path = _interpolant(np.concatenate([lags[-_PAST - 1:], future]))
         self._cache = (self._newest, path, variance, origin)
         return path, variance, origin
 
@@ -253,20 +265,19 @@ class DeckPredictor:
 
 
 _PAST = 2      # model samples kept before the origin, so that the interpolation starts centred
+# Four-point Lagrange cubic on each interval [i, i + 1] from the samples i - 1 ... i + 2, as coefficients of
+# u^3, u^2, u, 1 (u the position inside the interval, in samples).
+_LAGRANGE = np.array([[-1 / 6, 1 / 2, -1 / 2, 1 / 6], [1 / 2, -1.0, 1 / 2, 0.0], [-1 / 3, -1 / 2, 1.0, -1 / 6],
+                      [0.0, 1.0, 0.0, 0.0]])
 
 
-def _cubic(values: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Four-point (Lagrange) cubic through equally spaced values, and its slope, at positions x (in samples).
+def _interpolant(values: np.ndarray) -> tuple[PPoly, PPoly]:
+    """Piecewise cubic through equally spaced values (position in samples) and its slope.
 
-    Built per query rather than as a scipy spline: a spline's construction (70-200 us) would be paid
-    at every measurement, 20 times a second; this costs a few us and errs by (w dt)^4 / 40, about
+    Local four-point cubics rather than a scipy interpolating spline: the spline's solve (70-200 us) would
+    be paid at every measurement, 20 times a second; this costs a few us and errs by (w dt)^4 / 40, about
     0.1 % of the deck's amplitude at 2 Hz.
     """
-    i = np.clip(np.floor(x).astype(int), 1, len(values) - 3)
-    u = x - i
-    y0, y1, y2, y3 = values[i - 1], values[i], values[i + 1], values[i + 2]
-    um, u1, u2 = u + 1.0, u - 1.0, u - 2.0
-    value = (-u * u1 * u2 * y0 / 6.0 + um * u1 * u2 * y1 / 2.0 - um * u * u2 * y2 / 2.0 + um * u * u1 * y3 / 6.0)
-    slope = (-(3.0 * u * u - 6.0 * u + 2.0) * y0 / 6.0 + (3.0 * u * u - 4.0 * u - 1.0) * y1 / 2.0
-             - (3.0 * u * u - 2.0 * u - 2.0) * y2 / 2.0 + (3.0 * u * u - 1.0) * y3 / 6.0)
-    return value, slope
+    coefficients = _LAGRANGE @ sliding_window_view(values, 4).T
+    curve = PPoly(coefficients, np.arange(1.0, len(values) - 1.0))
+    return curve, curve.derivative()

@@ -21,9 +21,10 @@ import numpy as np
 
 from .deck import DeckState
 from .sea import HarmonicSum, WaveSpectrum, encounter_frequency, synthesise
-from .ship import Ship
+from .ship import Ship, touchdown_motion
 
 MIN_COMPONENTS = 300
+DEFAULT_COMPONENTS = 400     # a deck predictor's errors change by under 3 % from 400 to 3000
 
 
 class DeckTruth(Protocol):
@@ -35,7 +36,7 @@ class SeaDeck:
     """Touchdown point of a ship under way in a long-crested random sea (z up, pitch bow-up, SI units)."""
 
     def __init__(self, spectrum: WaveSpectrum, ship: Ship, ship_speed: float, heading: float, lever_arm: float,
-                 seed: int, components: int = 400):
+                 seed: int, components: int = DEFAULT_COMPONENTS):
         if components < MIN_COMPONENTS:
             raise ValueError(f"sea deck: {components} components; at least {MIN_COMPONENTS} (fewer repeat or "
                              "miss the spectrum's shape)")
@@ -47,7 +48,8 @@ class SeaDeck:
         self.encounter = encounter_frequency(omega, ship_speed, heading)
         self._wave = HarmonicSum(omega, wave[np.newaxis, :])
         # Heave and pitch combined per component before summing: one sum gives the point's height.
-        self._deck = HarmonicSum(self.encounter, np.stack([wave * (heave + lever_arm * pitch), wave * pitch]))
+        self._deck = HarmonicSum(self.encounter,
+                                 np.stack([wave * touchdown_motion(heave, pitch, lever_arm), wave * pitch]))
 
     def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(height m, vertical rate m/s, pitch rad) at sim time(s) t; arrays take the shape of t."""

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from .sea import MAX_PEAK_PERIOD, SEA_STATES, SPECTRA, WaveSpectrum, dnv_gamma, shortest_peak_period
-from .sea_deck import DeckMeasurement, MeasurementNoise, SeaDeck
+from .sea_deck import DEFAULT_COMPONENTS, MIN_COMPONENTS, DeckMeasurement, MeasurementNoise, SeaDeck
 from .ship import REFERENCE_HULL, SHIPS
 from .spec import Setting, SpecError, check_section
 
@@ -41,7 +41,7 @@ SEA_SETTINGS = (
     Setting("lever_arm", float, minimum=-250.0, maximum=250.0, unit="m",
             doc="touchdown point forward of the centre of gravity (negative aft); default: the ship's"),
     Setting("seed", int, 0, 0, 2**31 - 1, doc="wave frequencies and phases"),
-    Setting("components", int, 400, 300, 5000, doc="wave components summed"),
+    Setting("components", int, DEFAULT_COMPONENTS, MIN_COMPONENTS, 5000, doc="wave components summed"),
 )
 DECK_MEASUREMENT_SETTINGS = (
     Setting("rate_hz", float, 20.0, 1.0, 200.0, unit="Hz", doc="samples per second of the deck measurement"),

@@ -65,8 +65,13 @@ class Ship:
 
     def touchdown_rao(self, omega: np.ndarray, ship_speed: float, heading: float, lever_arm: float) -> np.ndarray:
         """Complex vertical RAO (m/m) of the point lever_arm m forward of the centre of gravity (negative aft)."""
-        heave, pitch = self.raos(omega, ship_speed, heading)
-        return heave + lever_arm * pitch
+        return touchdown_motion(*self.raos(omega, ship_speed, heading), lever_arm)
+
+
+def touchdown_motion(heave, pitch, lever_arm: float):
+    """Vertical motion of a point lever_arm m forward of the centre of gravity: z + x theta (small angles,
+    pitch bow-up), for motions or complex RAOs alike."""
+    return heave + lever_arm * pitch
 
 
 def _resonance(omega_e: np.ndarray, period: float, damping: float) -> np.ndarray:

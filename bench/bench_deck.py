@@ -43,7 +43,7 @@ def run(sea_state: str, seed: int, duration: float, dt: float):
     predictor = DeckPredictor()
     for s in measurement.arrivals(-scenario.deck_measurement.prior_history, 0.0):
         predictor.add(s.time, s.height, s.rate, s.pitch)
-    errors, held, cost, newest = [], [], [], None
+    errors, held, cost, fresh, newest = [], [], [], [], None
     steps_per_second = round(1.0 / dt)
     for k in range(1, round(duration / dt) + 1):
         t = k * dt
@@ -53,6 +53,7 @@ def run(sea_state: str, seed: int, duration: float, dt: float):
             predictor.add(s.time, s.height, s.rate, s.pitch)
         forecast = predictor.forecast(t)
         cost.append(time.perf_counter() - start)
+        fresh.append(bool(arrived))
         newest = arrived[-1] if arrived else newest
         if k % steps_per_second == 0:
             if not forecast.converged:
@@ -61,7 +62,7 @@ def run(sea_state: str, seed: int, duration: float, dt: float):
             errors.append(forecast.height_at(t + HORIZONS) - truth)
             held.append(newest.height - truth)
     deck_std = float(deck.height(np.arange(0.0, duration, 0.25)).std())
-    return np.array(errors) / deck_std, np.array(held) / deck_std, np.array(cost), deck_std
+    return np.array(errors) / deck_std, np.array(held) / deck_std, (np.array(cost), np.array(fresh)), deck_std
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,9 +90,13 @@ def main(argv: list[str] | None = None) -> int:
             rms = np.sqrt(np.mean(np.square(np.concatenate(values)), axis=0))
             print(f"  {sea_state} {label:<10}     " + "".join(f"{r:9.2f}" for r in rms)
                   + (f"   (deck std {np.mean(stds):.2f} m)" if label == "AR-RLS" else ""))
-    cost = np.concatenate(costs) * 1e6
-    print(f"Predictor per 50 Hz control step (add the arrived measurements + forecast), {len(cost)} steps: "
-          f"median {np.median(cost):.1f} us   p99 {np.percentile(cost, 99):.1f} us   max {cost.max():.1f} us")
+    cost = np.concatenate([c for c, _ in costs]) * 1e6
+    fresh = np.concatenate([f for _, f in costs])
+    print(f"Predictor per 50 Hz control step (add the arrived measurements + forecast), {len(cost)} steps:")
+    for label, chosen in (("all steps", slice(None)), ("with a new measurement", fresh), ("without", ~fresh)):
+        c = cost[chosen]
+        print(f"  {label:<24} median {np.median(c):7.1f} us   p99 {np.percentile(c, 99):7.1f} us   "
+              f"max {c.max():8.1f} us")
     return 0
 
 

@@ -7,6 +7,7 @@ value, and what is allowed.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -33,6 +34,10 @@ class Setting:
     choices: tuple[str, ...] | None = None
     unit: str = ""
     doc: str = ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
 
     def allowed(self) -> str:
         if self.choices is not None:
@@ -89,3 +94,14 @@ def check_section(settings: Iterable[Setting], values: Mapping[str, Any] | None,
         else:
             checked[setting.name] = setting.default
     return checked
+
+
+def settings_dataclass(name: str, settings: Iterable[Setting], doc: str = "", namespace: dict | None = None) -> type:
+    """A frozen dataclass with one field per declared setting (its default, if any), so a section's fields
+    and defaults are declared once; `namespace` adds properties and methods."""
+    settings = sorted(settings, key=lambda s: not s.required)      # fields without a default come first
+    fields = [(s.name, s.kind) if s.required else (s.name, s.kind, dataclasses.field(default=s.default))
+              for s in settings]
+    cls = dataclasses.make_dataclass(name, fields, frozen=True, namespace=dict(namespace or {}))
+    cls.__doc__ = doc or cls.__doc__
+    return cls

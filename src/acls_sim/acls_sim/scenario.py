@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from acls_graph.spec import Setting, SpecError, check_section
+from acls_graph.spec import Setting, SpecError, check_section, settings_dataclass
 
 from .deck import Carrier, DeckState, HeaveModel
 from .sea_deck import DeckMeasurement, SeaDeck
@@ -31,6 +31,8 @@ from .sea_spec import (
 from .uav import UavState
 
 CONTROLLERS = ("lqti", "lqti+mpc")
+DECK_MODES = ("oracle", "predicted")
+GLIDE_SLOPE_REFERENCES = ("heaving", "stabilised")
 
 UAV_SETTINGS = (
     Setting("x", float, minimum=100.0, maximum=20000.0, unit="m", doc="initial horizontal position"),
@@ -64,6 +66,12 @@ CONTROLLER_SETTINGS = (
     Setting("mpc_terminal_weight", float, 10.0, 0.0, 1e6, doc="p_d"),
     Setting("mpc_shrinking_horizon", bool, True, doc="end the horizon at the predicted touchdown"),
     Setting("mpc_throttle_min", float, 0.7, 0.0, 1.0, doc="throttle floor in the final phase"),
+    Setting("deck", str, "oracle", choices=DECK_MODES,
+            doc="what guidance and MPC know of the deck: its exact model and state (the paper) or its "
+                "prediction from the deck measurement alone (needs sea.kind 'spectrum')"),
+    Setting("glide_slope_reference", str, "heaving", choices=GLIDE_SLOPE_REFERENCES,
+            doc="glide slope anchored at the deck's height now (the paper) or at its slowly varying mean "
+                "(heave-stabilised: the approach does not chase each wave)"),
 )
 WAVE_OFF_SETTINGS = (
     Setting("window_enabled", bool, False, doc="wave off outside the vertical window (off for the paper runs)"),
@@ -93,73 +101,27 @@ class ScenarioError(ValueError):
     """A scenario that cannot be flown; the message names the file, the field and what is allowed."""
 
 
-@dataclass(frozen=True)
-class UavInitial:
-    """Initial UAV state as the file states it (angles in degrees: the file form is kept exactly, so a
-    scenario carried in a recording gives back bit-identical radians)."""
-
-    x: float
-    altitude: float
-    delta_speed: float = 0.0
-    delta_alpha_deg: float = 0.0
-    delta_theta_deg: float = 0.0
-    pitch_rate_deg_s: float = 0.0
-
-    @property
-    def perturbation(self) -> np.ndarray:
-        """[delta V m/s, delta alpha rad, delta theta rad, q rad/s]."""
-        return np.array([self.delta_speed, math.radians(self.delta_alpha_deg),
-                         math.radians(self.delta_theta_deg), math.radians(self.pitch_rate_deg_s)])
+def _perturbation(self) -> np.ndarray:
+    """[delta V m/s, delta alpha rad, delta theta rad, q rad/s]."""
+    return np.array([self.delta_speed, math.radians(self.delta_alpha_deg),
+                     math.radians(self.delta_theta_deg), math.radians(self.pitch_rate_deg_s)])
 
 
-@dataclass(frozen=True)
-class CarrierSpec:
-    heave: float
-    heave_rate: float
-    ship_speed: float
-    x: float = 0.0
-    heave_input: float = 0.0
-    heave_gain: float = 0.6
-    heave_damping: float = 0.06
-    heave_stiffness: float = 0.36
+def _glide_slope(self) -> float:
+    """gamma_R, rad."""
+    return math.radians(self.glide_slope_deg)
 
 
-@dataclass(frozen=True)
-class SimulationSpec:
-    time_step: float = 0.02
-    max_time: float = 120.0
-    seed: int = 0
-
-
-@dataclass(frozen=True)
-class ControllerOptions:
-    kind: str = "lqti+mpc"
-    glide_slope_deg: float = 3.0
-    final_phase_time_to_go: float = 6.0
-    mpc_horizon: float = 2.0
-    mpc_prediction_step: float = 0.2
-    mpc_terminal_weight: float = 10.0
-    mpc_shrinking_horizon: bool = True
-    mpc_throttle_min: float = 0.7
-
-    @property
-    def glide_slope(self) -> float:
-        """gamma_R, rad."""
-        return math.radians(self.glide_slope_deg)
-
-
-@dataclass(frozen=True)
-class WaveOffOptions:
-    """When the supervisor abandons the approach (field practice: ../shared/field-practice.md)."""
-
-    window_enabled: bool = False
-    window_start_time_to_go: float = 12.5
-    window_end_time_to_go: float = 1.5
-    vertical_window: float = 5.0
-    stale_wave_off_time: float = 2.0
-    max_mpc_failures: int = 10
-    wave_off_duration: float = 5.0
-    wave_off_pitch_deg: float = 10.0
+# The sections as the file states them (angles in degrees: the file form is kept exactly, so a scenario
+# carried in a recording gives back bit-identical radians); fields and defaults come from the tables above.
+UavInitial = settings_dataclass("UavInitial", UAV_SETTINGS, "Initial UAV state.",
+                                {"perturbation": property(_perturbation)})
+CarrierSpec = settings_dataclass("CarrierSpec", CARRIER_SETTINGS, "The ship and its paper heave model.")
+SimulationSpec = settings_dataclass("SimulationSpec", SIMULATION_SETTINGS)
+ControllerOptions = settings_dataclass("ControllerOptions", CONTROLLER_SETTINGS,
+                                       "Controller options of the scenario.", {"glide_slope": property(_glide_slope)})
+WaveOffOptions = settings_dataclass("WaveOffOptions", WAVE_OFF_SETTINGS,
+                                    "When the supervisor abandons the approach (field practice).")
 
 
 @dataclass(frozen=True)
@@ -167,9 +129,9 @@ class Scenario:
     name: str
     uav: UavInitial
     carrier: CarrierSpec
-    simulation: SimulationSpec = SimulationSpec()
-    controller: ControllerOptions = ControllerOptions()
-    wave_off: WaveOffOptions = WaveOffOptions()
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
+    controller: ControllerOptions = field(default_factory=ControllerOptions)
+    wave_off: WaveOffOptions = field(default_factory=WaveOffOptions)
     sea: SeaSpec = SeaSpec()
     deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
 
@@ -238,6 +200,9 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
                 raise SpecError(f"carrier.{name}", f"got {sections['carrier'][name]!r}; allowed: 0 (or leave it "
                                                    "out) with sea.kind 'spectrum': the sea moves the deck")
         measurement = check_deck_measurement(data.get("deck_measurement"))
+        if sections["controller"]["deck"] == "predicted" and not sea.is_spectrum:
+            raise SpecError("controller.deck", "got 'predicted'; allowed: 'oracle' with sea.kind 'paper_heave' "
+                                               "(the paper's heave has no measurement to predict from)")
     except SpecError as error:
         raise ScenarioError(f"{source}: {error}") from None
     return Scenario(

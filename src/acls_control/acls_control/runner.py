@@ -22,6 +22,7 @@ from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
 
 from .configuration import lqti_config, mpc_config, supervisor_config
 from .deck_forecast import DeckForecast
+from .deck_knowledge import DeckObserver, mpc_input_from_estimate
 from .guidance import glide_slope_guidance
 from .lqti import LqtiController
 from .mpc import MpcController, MpcResult, mpc_input
@@ -29,7 +30,8 @@ from .supervisor import RunSupervisor, StepInputs
 
 SERIES = (
     "time", "delta_speed", "delta_alpha", "delta_theta", "pitch_rate", "speed", "flight_path_angle",
-    "x", "altitude", "deck_x", "deck_heave", "deck_heave_rate", "deviation", "range", "time_to_go",
+    "x", "altitude", "deck_x", "deck_heave", "deck_heave_rate", "deck_pitch", "deck_reference", "deviation", "range",
+    "time_to_go",
     "throttle", "elevator", "mode", "mpc_status", "mpc_iterations", "mpc_solve_time", "mpc_step_time",
 )
 
@@ -85,6 +87,8 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         mpc = MpcController(model, carrier.heave, mpc_config(scenario))
 
     plant = Plant(scenario, model)
+    observer = DeckObserver(scenario)
+    oracle, reference = scenario.controller.deck == "oracle", scenario.controller.glide_slope_reference
     rows: dict[str, list[float]] = {name: [] for name in SERIES}
     results: list[MpcResult] = []
     for k in itertools.count():
@@ -92,23 +96,32 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
             break
         speed = absolute_speed(model, uav.perturbation)
-        guidance = glide_slope_guidance(uav.x, uav.altitude, speed, deck.x, deck.heave,
-                                        carrier.ship_speed, gamma_r)
+        estimate = observer.estimate(k, deck, carrier.ship_speed)
+        deck_reference = estimate.glide_slope_height(reference, deck.heave if oracle else None)
+        guidance = glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x, deck_reference,
+                                        estimate.ship_speed, gamma_r)
         lqti_command = lqti.command(uav.perturbation, guidance.deviation)
-        forecast = deck_forecaster(k * dt, plant) if deck_forecaster is not None else None
         result = None
         if run.expects_mpc(guidance.time_to_go):
-            result = mpc.solve(mpc_input(uav, deck, carrier, plant.applied, k * dt, forecast))
+            if deck_forecaster is not None:
+                inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
+            elif oracle:
+                inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast)
+            else:
+                inputs = mpc_input_from_estimate(uav, estimate, plant.applied, k * dt)
+            result = mpc.solve(inputs)
             if keep_mpc_results:
                 results.append(result)
         decision = run.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
-                                         None if result is None else result.command, uav.perturbation))
+                                         None if result is None else result.command, uav.perturbation,
+                                         estimate.status))
         if run.result is not None:          # the climb-out has been flown for its duration
             break
         plant.advance(decision.command)
 
         values = (k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
-                  uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), guidance.deviation, guidance.range,
+                  uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), deck.pitch, deck_reference,
+                  guidance.deviation, guidance.range,
                   guidance.time_to_go, plant.applied[0], plant.applied[1], int(decision.mode),
                   result.status if result else 0, result.iterations if result else 0,
                   result.solve_time if result else math.nan, result.step_time if result else math.nan)

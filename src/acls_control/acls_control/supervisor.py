@@ -94,6 +94,7 @@ class StepInputs:
     lqti_command: np.ndarray | None
     mpc_command: np.ndarray | None       # None: not solved, missing or not run
     perturbation: np.ndarray             # UAV state, for the wave-off hold
+    deck_unknown: str = ""               # why the deck prediction cannot be trusted yet ("": it can)
 
 
 class Supervisor:
@@ -136,6 +137,9 @@ class Supervisor:
                                    f"at time to go {t_go:.2f} s")
             return self._wave_off_decision(inputs)
         if self.mode is Mode.APPROACH and in_final_phase(t_go, c):
+            if inputs.deck_unknown:       # the MPC would land on a deck nobody can predict
+                self._wave_off(inputs, f"deck prediction not converged at the final phase ({inputs.deck_unknown})")
+                return self._wave_off_decision(inputs)
             self._transition(Mode.FINAL, inputs.step, f"time to go {t_go:.3f} s <= {c.final_phase_time_to_go:g} s")
         command, controller = inputs.lqti_command, "lqti"
         if self.mode is Mode.FINAL and c.uses_mpc:

@@ -1,0 +1,114 @@
+"""What the landing system knows of the deck, by the scenario's deck mode, for guidance, MPC and supervisor.
+
+- "oracle" (the paper's assumption): on the paper's heave the MPC predicts the deck with the exact heave
+  model from its true state (no forecast); on a sea it is handed the sea's true future at the touchdown
+  point (standard deviation zero). The guidance reads the true deck.
+- "predicted": the deck predictor, fed only by the deck measurement (samples that arrived by each step,
+  starting with the measured history before the approach), gives the forecast; the supervisor does not
+  enter the final phase until it has converged.
+
+The glide slope is anchored at the deck's height now ("heaving", the paper: the approach follows each
+wave) or at its slowly varying mean ("stabilised", as carrier systems fly it: the MPC alone meets the
+wave in the final phase). On a sea the true mean is zero by construction.
+
+The runner uses `DeckObserver` (measurement and predictor in one object); the graph splits the same calls
+between the sim (measurement), deck_predictor_node (predictor) and the guidance and MPC nodes (the rest),
+so both give the same numbers.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from acls_sim.scenario import Scenario
+from acls_sim.sea_deck import DeckSample, SeaDeck
+
+from .deck_forecast import DeckForecast
+from .deck_predictor import DeckPredictor, PredictorConfig
+from .mpc import MpcInput
+
+
+@dataclass(frozen=True)
+class DeckEstimate:
+    """The deck as the landing system knows it at one step."""
+
+    x: float                          # m, touchdown point (ship navigation: taken as exact)
+    ship_speed: float                 # m/s toward -x
+    forecast: DeckForecast | None     # None: the MPC's own heave model (the paper's oracle)
+    mean_height: float                # m, the deck's slowly varying mean height
+    converged: bool
+    status: str                       # why not converged ("" when it is)
+
+    def glide_slope_height(self, reference: str, height_now: float | None = None) -> float:
+        """The deck height the glide slope is anchored at (`height_now`: the true deck, oracle mode)."""
+        if reference == "stabilised":
+            return self.mean_height
+        if height_now is not None:
+            return height_now
+        return float(self.forecast.height[0])
+
+
+def predictor_config(scenario: Scenario) -> PredictorConfig:
+    """The predictor's grid is the MPC's prediction step, out to at least the final phase and the horizon."""
+    c = scenario.controller
+    return PredictorConfig(measurement_rate_hz=scenario.deck_measurement.rate_hz, grid_step=c.mpc_prediction_step,
+                           horizon=max(c.mpc_horizon, c.final_phase_time_to_go))
+
+
+def oracle_forecast(sea: SeaDeck, t: float, config: PredictorConfig) -> DeckForecast:
+    """The sea deck's true future on the predictor's grid."""
+    grid = t + config.grid_step * np.arange(round(config.horizon / config.grid_step) + 1)
+    height, rate, _ = sea.evaluate(grid)
+    return DeckForecast(grid, np.asarray(height), np.asarray(rate), np.zeros(len(grid)), True)
+
+
+def measurement_window(step: int, time_step: float, prior_history: float) -> tuple[float, float]:
+    """(t_start, t_end]: the sim times whose arrivals step k carries; step 0 also brings the prior history."""
+    t = step * time_step
+    return (-prior_history if step == 0 else (step - 1) * time_step), t
+
+
+def feed(predictor: DeckPredictor, samples) -> None:
+    """Every sample to the predictor, oldest first; it refuses (and counts) what is not finite or not newer."""
+    for s in samples:
+        predictor.add(s.time, s.height, s.rate, s.pitch)
+
+
+def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed: float) -> DeckEstimate:
+    status = predictor.status(t)
+    mean = status.mean_height if math.isfinite(status.mean_height) else 0.0
+    return DeckEstimate(x, ship_speed, predictor.forecast(t), mean, status.converged, status.reason)
+
+
+def mpc_input_from_estimate(uav, estimate: DeckEstimate, last_command: np.ndarray, time: float) -> MpcInput:
+    """The MPC's input from the estimated deck (its heave states are not used with a forecast)."""
+    f = estimate.forecast
+    return MpcInput(perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=estimate.x,
+                    heave_state=np.array([f.height[0], f.rate[0]]), ship_speed=estimate.ship_speed,
+                    heave_input=0.0, last_command=last_command, time=time, deck_forecast=f)
+
+
+class DeckObserver:
+    """The runner's deck knowledge: measurement and predictor (predicted), or the truth (oracle)."""
+
+    def __init__(self, scenario: Scenario):
+        self.mode = scenario.controller.deck
+        self.time_step = scenario.simulation.time_step
+        self.config = predictor_config(scenario)
+        self.sea = scenario.sea_deck()
+        self.measurement = scenario.deck_measurement_model() if self.mode == "predicted" else None
+        self.prior_history = scenario.deck_measurement.prior_history
+        self.predictor = DeckPredictor(self.config) if self.mode == "predicted" else None
+
+    def arrivals(self, step: int) -> list[DeckSample]:
+        return self.measurement.arrivals(*measurement_window(step, self.time_step, self.prior_history))
+
+    def estimate(self, step: int, deck, ship_speed: float) -> DeckEstimate:
+        t = step * self.time_step
+        if self.predictor is not None:
+            feed(self.predictor, self.arrivals(step))
+            return predicted_estimate(self.predictor, t, deck.x, ship_speed)
+        forecast = None if self.sea is None else oracle_forecast(self.sea, t, self.config)
+        return DeckEstimate(deck.x, ship_speed, forecast, 0.0, True, "")

@@ -33,6 +33,7 @@ setup(
             'guidance_node = acls_control.nodes.guidance_node:main',
             'lqti_node = acls_control.nodes.lqti_node:main',
             'mpc_node = acls_control.nodes.mpc_node:main',
+            'deck_predictor_node = acls_control.nodes.deck_predictor_node:main',
             'supervisor_node = acls_control.nodes.supervisor_node:main',
             'launch_landing = acls_control.launcher:main',
         ],

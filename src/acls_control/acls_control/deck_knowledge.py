@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acls_sim.scenario import Scenario
-from acls_sim.sea_deck import DeckSample, SeaDeck
+from acls_sim.sea_deck import DeckSample, SeaDeck, measurement_window
 
 from .deck_forecast import DeckForecast
 from .deck_predictor import DeckPredictor, PredictorConfig
@@ -62,12 +62,6 @@ def oracle_forecast(sea: SeaDeck, t: float, config: PredictorConfig) -> DeckFore
     grid = t + config.grid_step * np.arange(round(config.horizon / config.grid_step) + 1)
     height, rate, _ = sea.evaluate(grid)
     return DeckForecast(grid, np.asarray(height), np.asarray(rate), np.zeros(len(grid)), True)
-
-
-def measurement_window(step: int, time_step: float, prior_history: float) -> tuple[float, float]:
-    """(t_start, t_end]: the sim times whose arrivals step k carries; step 0 also brings the prior history."""
-    t = step * time_step
-    return (-prior_history if step == 0 else (step - 1) * time_step), t
 
 
 def feed(predictor: DeckPredictor, samples) -> None:

@@ -86,10 +86,12 @@ COMMAND = Topic("/acls/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS,
                 Role.LOCK_STEP)       # the supervisor's choice, flown by the sim
 SUPERVISOR_STATUS = Topic("/acls/supervisor/status", "acls_msgs/msg/SupervisorStatus", LOCK_STEP_QOS,
                           Role.LOCK_STEP)
+DECK_MEASUREMENT = Topic("/acls/deck/measurement", "acls_msgs/msg/DeckMeasurement", LOCK_STEP_QOS, Role.LOCK_STEP)
+DECK_PREDICTION = Topic("/acls/deck/prediction", "acls_msgs/msg/DeckPrediction", LOCK_STEP_QOS, Role.LOCK_STEP)
 TOUCHDOWN = Topic("/acls/touchdown", "acls_msgs/msg/TouchdownResult", LATCHED_QOS, Role.ONE_SHOT)
 
-RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, GUIDANCE, LQTI_COMMAND, MPC_COMMAND,
-              MPC_DIAGNOSTICS, COMMAND, SUPERVISOR_STATUS, TOUCHDOWN)
+RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, DECK_MEASUREMENT, DECK_PREDICTION, GUIDANCE,
+              LQTI_COMMAND, MPC_COMMAND, MPC_DIAGNOSTICS, COMMAND, SUPERVISOR_STATUS, TOUCHDOWN)
 BY_NAME = {t.name: t for t in RUN_TOPICS}
 # the controllers' answers to the states: a run's recording ends them at the result's step
-CONTROLLER_TOPICS = (GUIDANCE, LQTI_COMMAND, MPC_COMMAND, MPC_DIAGNOSTICS, COMMAND)
+CONTROLLER_TOPICS = (DECK_PREDICTION, GUIDANCE, LQTI_COMMAND, MPC_COMMAND, MPC_DIAGNOSTICS, COMMAND)

@@ -195,9 +195,10 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         sections = {key: check_section(carrier_settings if key == "carrier" else settings, data.get(key),
                                        prefix=f"{key}.")
                     for key, settings in SECTIONS.items() if key not in ("sea", "deck_measurement")}
-        for name in SEA_MOVES_THE_DECK if sea.is_spectrum else ():
-            if sections["carrier"][name] != 0.0:
-                raise SpecError(f"carrier.{name}", f"got {sections['carrier'][name]!r}; allowed: 0 (or leave it "
+        for field_name in SEA_MOVES_THE_DECK if sea.is_spectrum else ():
+            if sections["carrier"][field_name] != 0.0:
+                value = sections["carrier"][field_name]
+                raise SpecError(f"carrier.{field_name}", f"got {value!r}; allowed: 0 (or leave it "
                                                    "out) with sea.kind 'spectrum': the sea moves the deck")
         measurement = check_deck_measurement(data.get("deck_measurement"))
         if sections["controller"]["deck"] == "predicted" and not sea.is_spectrum:

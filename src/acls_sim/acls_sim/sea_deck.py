@@ -136,3 +136,9 @@ class DeckMeasurement:
     def arrivals(self, t_start: float, t_end: float) -> list[DeckSample]:
         """The samples that arrived in (t_start, t_end] of sim time, oldest first."""
         return self.samples(self._index_before(t_start) + 1, self._index_before(t_end))
+
+
+def measurement_window(step: int, time_step: float, prior_history: float) -> tuple[float, float]:
+    """(t_start, t_end]: the sim times whose arrivals step k carries; step 0 also brings the prior history."""
+    t = step * time_step
+    return (-prior_history if step == 0 else (step - 1) * time_step), t

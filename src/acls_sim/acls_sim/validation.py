@@ -18,8 +18,10 @@ UAV_STATE_RANGES = {
 }
 DECK_STATE_RANGES = {
     "x": (-1e6, 1e6), "heave": (-50.0, 50.0), "heave_state_w": (-50.0, 50.0), "heave_rate": (-50.0, 50.0),
-    "ship_speed": (0.0, 40.0),
+    "ship_speed": (0.0, 40.0), "pitch": (-0.5, 0.5),
 }
+DECK_POSITION_RANGES = {"x": (-1e6, 1e6), "ship_speed": (0.0, 40.0)}
+DECK_PREDICTION_RANGES = {**DECK_POSITION_RANGES, "mean_height": (-50.0, 50.0)}
 COMMAND_RANGES = {"throttle": (0.0, 1.0), "elevator": (math.radians(-20.0), math.radians(20.0))}
 GUIDANCE_FIELDS = ("deviation", "range", "line_of_sight_angle", "horizontal_range", "height_above_deck")
 
@@ -57,3 +59,22 @@ def guidance_problem(msg) -> str | None:
     if math.isnan(msg.time_to_go):
         return "time_to_go is nan"
     return None
+
+
+def deck_measurement_problem(msg) -> str | None:
+    """The ship's position and the sample arrays' shape; the samples' values are the predictor's to refuse
+    one by one (it counts them), so that one bad sample does not cost the step."""
+    n = len(msg.sample_time)
+    if not all(len(a) == n for a in (msg.height, msg.vertical_rate, msg.pitch)):
+        return "sample arrays of different lengths"
+    return range_problem(fields(msg, DECK_POSITION_RANGES), DECK_POSITION_RANGES)
+
+
+def deck_prediction_problem(msg) -> str | None:
+    n = len(msg.time)
+    if n < 2 or not all(len(a) == n for a in (msg.height, msg.vertical_rate, msg.height_std)):
+        return "forecast arrays of different lengths, or fewer than 2 points"
+    for name in ("time", "height", "vertical_rate", "height_std"):
+        if not all(math.isfinite(v) for v in getattr(msg, name)):
+            return f"{name} is not finite"
+    return range_problem(fields(msg, DECK_PREDICTION_RANGES), DECK_PREDICTION_RANGES)

@@ -17,6 +17,8 @@ controller:
   final_phase_time_to_go: 6.0
   mpc_horizon: 2.0
   mpc_prediction_step: 0.2
+  deck: predicted                  # guidance and MPC know the deck from its measurement alone
+  glide_slope_reference: stabilised   # the approach does not chase each wave; the MPC meets it
 wave_off:
   window_enabled: false
 sea:

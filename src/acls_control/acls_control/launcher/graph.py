@@ -33,6 +33,7 @@ class NodeSpec:
     module: str          # Python module of the node class; its SETTINGS declare the parameters
     class_name: str
     config: str          # params file in the package's share/<package>/config/
+    reads_uav_state: bool = True     # the sim's lock-step start waits for every such subscriber
 
     def node_class(self):
         return getattr(importlib.import_module(self.module), self.class_name)
@@ -41,7 +42,11 @@ class NodeSpec:
         return {s.name: s for s in importlib.import_module(self.module).SETTINGS}
 
 
-SIM = NodeSpec("sim_node", "acls_sim", "sim_node", "acls_sim.nodes.sim_node", "SimNode", "sim.yaml")
+SIM = NodeSpec("sim_node", "acls_sim", "sim_node", "acls_sim.nodes.sim_node", "SimNode", "sim.yaml",
+               reads_uav_state=False)
+DECK_PREDICTOR = NodeSpec("deck_predictor_node", "acls_control", "deck_predictor_node",
+                          "acls_control.nodes.deck_predictor_node", "DeckPredictorNode", "deck_predictor.yaml",
+                          reads_uav_state=False)
 GUIDANCE = NodeSpec("guidance_node", "acls_control", "guidance_node", "acls_control.nodes.guidance_node",
                     "GuidanceNode", "guidance.yaml")
 LQTI = NodeSpec("lqti_node", "acls_control", "lqti_node", "acls_control.nodes.lqti_node", "LqtiNode", "lqti.yaml")
@@ -50,12 +55,13 @@ SUPERVISOR = NodeSpec("supervisor_node", "acls_control", "supervisor_node", "acl
                       "SupervisorNode", "supervisor.yaml")
 RECORDER = NodeSpec("recorder", "acls_sim", "recorder", "acls_sim.nodes.recorder_node", "RecorderNode",
                     "recorder.yaml")
-NODES = (SIM, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER)
+NODES = (SIM, DECK_PREDICTOR, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER)
 
 
 def graph_nodes(scenario: Scenario, record: bool) -> list[NodeSpec]:
-    """The nodes that fly the scenario: the MPC only for a controller that uses it, the recorder if recording."""
-    nodes = [SIM, GUIDANCE, LQTI]
+    """The nodes that fly the scenario: the deck predictor for a predicted deck, the MPC only for a controller
+    that uses it, the recorder if recording."""
+    nodes = [SIM, *((DECK_PREDICTOR,) if scenario.controller.deck == "predicted" else ()), GUIDANCE, LQTI]
     if supervisor_config(scenario).uses_mpc:
         nodes.append(MPC)
     nodes.append(SUPERVISOR)

@@ -1,9 +1,12 @@
-"""Controller-side messages (guidance, commands, MPC diagnostics, supervisor status) from the cores' values."""
+"""Controller-side messages (deck prediction, guidance, commands, MPC diagnostics, supervisor status) from the
+cores' values, and back."""
 from __future__ import annotations
 
 import numpy as np
-from acls_msgs.msg import ControlCommand, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus
+from acls_msgs.msg import ControlCommand, DeckPrediction, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus
 
+from acls_control.deck_forecast import DeckForecast
+from acls_control.deck_knowledge import DeckEstimate
 from acls_control.guidance import Guidance
 from acls_control.mpc import MpcResult
 from acls_control.supervisor import Decision
@@ -47,3 +50,18 @@ def status_msg(header, step: int, decision: Decision, time_to_go: float) -> Supe
     return SupervisorStatus(header=header, step=step, mode=int(decision.mode), mode_name=decision.mode.label,
                             time_to_go=time_to_go, active_controller=decision.controller, reason=decision.reason,
                             transition_step=decision.transition_step, fallback_count=decision.fallback_count)
+
+
+def prediction_msg(header, step: int, estimate: DeckEstimate, rejected: int) -> DeckPrediction:
+    f = estimate.forecast
+    return DeckPrediction(header=header, step=step, x=float(estimate.x), ship_speed=float(estimate.ship_speed),
+                          converged=estimate.converged, status=estimate.status or "converged",
+                          rejected_samples=rejected, mean_height=float(estimate.mean_height), time=f.time.tolist(),
+                          height=f.height.tolist(), vertical_rate=f.rate.tolist(), height_std=f.std.tolist())
+
+
+def estimate_from_msg(msg: DeckPrediction) -> DeckEstimate:
+    forecast = DeckForecast(np.array(msg.time), np.array(msg.height), np.array(msg.vertical_rate),
+                            np.array(msg.height_std), msg.converged)
+    return DeckEstimate(msg.x, msg.ship_speed, forecast, msg.mean_height, msg.converged,
+                        "" if msg.converged else msg.status)

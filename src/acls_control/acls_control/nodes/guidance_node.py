@@ -1,4 +1,7 @@
-"""guidance_node: the glide-slope deviation, range, line of sight and time to go from the UAV and deck states.
+"""guidance_node: the glide-slope deviation, range, line of sight and time to go from the UAV state and the deck.
+
+The deck is the true deck state (oracle) or the deck predictor's answer (predicted); the glide slope is
+anchored at the deck's height now (heaving) or its slowly varying mean (stabilised), as the scenario says.
 
 States that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
 """
@@ -10,11 +13,12 @@ from acls_control.guidance import glide_slope_guidance
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
-from acls_graph.topics import DECK_STATE, GUIDANCE, SCENARIO, UAV_STATE
+from acls_graph.topics import GUIDANCE, SCENARIO, UAV_STATE
 from acls_sim.nodes.convert import scenario_from_msg
-from acls_sim.validation import deck_state_problem, uav_state_problem
+from acls_sim.validation import uav_state_problem
 
 from .convert import guidance_msg
+from .deck_input import oracle_estimate, prediction_estimate, subscribe_deck
 
 SETTINGS = ()
 
@@ -28,17 +32,24 @@ class GuidanceNode(Node):
         self.join.ready = False
         self.pub = publisher(self, GUIDANCE)
         guarded_subscription(self, UAV_STATE, uav_state_problem, lambda m: self.join.add("uav", m.step, m))
-        guarded_subscription(self, DECK_STATE, deck_state_problem, lambda m: self.join.add("deck", m.step, m))
         subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
 
     def _configure(self, scenario) -> None:
-        self.glide_slope = scenario.controller.glide_slope
+        c = scenario.controller
+        self.glide_slope, self.reference, self.oracle = c.glide_slope, c.glide_slope_reference, c.deck == "oracle"
+        subscribe_deck(self, scenario, self.join)
         self.join.ready = True
         self.join.flush()
 
     def _on_step(self, step: int, msgs: dict) -> None:
         uav, deck = msgs["uav"], msgs["deck"]
-        g = glide_slope_guidance(uav.x, uav.altitude, uav.speed, deck.x, deck.heave, deck.ship_speed,
+        if self.oracle:
+            estimate = oracle_estimate(deck)
+            height = estimate.glide_slope_height(self.reference, deck.heave)
+        else:
+            estimate = prediction_estimate(deck)
+            height = estimate.glide_slope_height(self.reference)
+        g = glide_slope_guidance(uav.x, uav.altitude, uav.speed, estimate.x, height, estimate.ship_speed,
                                  self.glide_slope)
         self.pub.publish(guidance_msg(uav.header, step, g))
 

@@ -7,18 +7,20 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from acls_control.configuration import mpc_config, supervisor_config
+from acls_control.deck_knowledge import mpc_input_from_estimate, oracle_forecast, predictor_config
 from acls_control.mpc import MpcConfig, MpcController, mpc_input
 from acls_control.supervisor import in_final_phase
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
 from acls_graph.spec import Setting
-from acls_graph.topics import DECK_STATE, GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
+from acls_graph.topics import GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
 from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, scenario_from_msg, uav_from_msg
 from acls_sim.uav import UavModel
-from acls_sim.validation import deck_state_problem, guidance_problem, uav_state_problem
+from acls_sim.validation import guidance_problem, uav_state_problem
 
 from .convert import command_msg, diagnostics_msg
+from .deck_input import prediction_estimate, subscribe_deck
 
 _D = MpcConfig()
 SETTINGS = (
@@ -41,8 +43,7 @@ class MpcNode(Node):
         self.join.ready = False
         self.command_pub = publisher(self, MPC_COMMAND)
         self.diagnostics_pub = publisher(self, MPC_DIAGNOSTICS)
-        for name, topic, check in (("uav", UAV_STATE, uav_state_problem), ("deck", DECK_STATE, deck_state_problem),
-                                   ("guidance", GUIDANCE, guidance_problem)):
+        for name, topic, check in (("uav", UAV_STATE, uav_state_problem), ("guidance", GUIDANCE, guidance_problem)):
             guarded_subscription(self, topic, check, lambda m, n=name: self.join.add(n, m.step, m))
         subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
 
@@ -50,6 +51,9 @@ class MpcNode(Node):
         self.supervisor_config = supervisor_config(scenario)
         self.carrier = scenario.carrier_model()
         self.mpc = MpcController(UavModel(), self.carrier.heave, mpc_config(scenario, **self.params))
+        self.time_step, self.oracle = scenario.simulation.time_step, scenario.controller.deck == "oracle"
+        self.sea, self.forecast_config = scenario.sea_deck(), predictor_config(scenario)
+        subscribe_deck(self, scenario, self.join)
         self.join.ready = True
         self.join.flush()
 
@@ -57,8 +61,13 @@ class MpcNode(Node):
         uav, deck, guidance = msgs["uav"], msgs["deck"], msgs["guidance"]
         if not (self.supervisor_config.uses_mpc and in_final_phase(guidance.time_to_go, self.supervisor_config)):
             return
-        result = self.mpc.solve(mpc_input(uav_from_msg(uav), deck_from_msg(deck), self.carrier,
-                                          applied_from_msg(uav)))
+        t, state, applied = step * self.time_step, uav_from_msg(uav), applied_from_msg(uav)
+        if self.oracle:       # the paper's heave model, or the sea's true future
+            forecast = None if self.sea is None else oracle_forecast(self.sea, t, self.forecast_config)
+            inputs = mpc_input(state, deck_from_msg(deck), self.carrier, applied, t, forecast)
+        else:
+            inputs = mpc_input_from_estimate(state, prediction_estimate(deck), applied, t)
+        result = self.mpc.solve(inputs)
         if result.command is not None:
             self.command_pub.publish(command_msg(uav.header, step, result.command, "mpc"))
         self.diagnostics_pub.publish(diagnostics_msg(uav.header, step, result))

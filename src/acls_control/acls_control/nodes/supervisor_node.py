@@ -30,6 +30,7 @@ from acls_graph.node.runtime import guarded_subscription, run_node, stamp_of_tim
 from acls_graph.spec import Setting
 from acls_graph.topics import (
     COMMAND,
+    DECK_PREDICTION,
     DECK_STATE,
     GUIDANCE,
     LQTI_COMMAND,
@@ -42,7 +43,13 @@ from acls_graph.topics import (
 )
 from acls_sim.nodes.convert import result_msg, scenario_from_msg, uav_from_msg
 from acls_sim.outcome import RunResult
-from acls_sim.validation import command_problem, deck_state_problem, guidance_problem, uav_state_problem
+from acls_sim.validation import (
+    command_problem,
+    deck_prediction_problem,
+    deck_state_problem,
+    guidance_problem,
+    uav_state_problem,
+)
 
 from .convert import command_from_msg, command_msg, status_msg
 
@@ -84,6 +91,9 @@ class SupervisorNode(Node):
     def _configure(self, scenario) -> None:
         self.time_step = scenario.simulation.time_step
         self.run = RunSupervisor(supervisor_config(scenario), self.time_step, scenario.simulation.max_time)
+        self.predicted = scenario.controller.deck == "predicted"
+        if self.predicted:          # the final phase waits for a converged deck prediction
+            guarded_subscription(self, DECK_PREDICTION, deck_prediction_problem, lambda m: self._add("prediction", m))
         self._advance()
 
     def _add(self, name: str, msg) -> None:
@@ -96,7 +106,7 @@ class SupervisorNode(Node):
 
     def _missing(self, msgs: dict) -> set[str]:
         """The answers step k still lacks ('mpc' stands for diagnostics plus, when solved, the command)."""
-        missing = {n for n in ("guidance", "lqti") if n not in msgs}
+        missing = {n for n in ("guidance", "lqti", *(("prediction",) if self.predicted else ())) if n not in msgs}
         guidance = msgs.get("guidance")
         if guidance is not None and self.run.expects_mpc(guidance.time_to_go):
             diagnostics = msgs.get("diagnostics")
@@ -140,11 +150,15 @@ class SupervisorNode(Node):
     def _decide(self, step: int, msgs: dict) -> None:
         uav = msgs["uav"]
         guidance, lqti, mpc, diagnostics = (msgs.get(n) for n in ("guidance", "lqti", "mpc", "diagnostics"))
+        prediction = msgs.get("prediction")
+        deck_unknown = ("" if not self.predicted else "no deck prediction" if prediction is None
+                        else "" if prediction.converged else prediction.status)
         mpc_command = mpc if diagnostics is not None and diagnostics.solved else None
         decision = self.run.decide(StepInputs(
             step, step * self.time_step, None if guidance is None else guidance.time_to_go,
             None if guidance is None else guidance.deviation, None if lqti is None else command_from_msg(lqti),
-            None if mpc_command is None else command_from_msg(mpc_command), uav_from_msg(uav).perturbation))
+            None if mpc_command is None else command_from_msg(mpc_command), uav_from_msg(uav).perturbation,
+            deck_unknown))
         if isinstance(decision, RunResult):
             self._declare(uav.header, step, decision)
             return

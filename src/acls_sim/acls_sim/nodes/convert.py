@@ -8,15 +8,16 @@ import math
 
 import numpy as np
 import yaml
+from acls_msgs.msg import DeckMeasurement, TouchdownResult
 from acls_msgs.msg import DeckState as DeckStateMsg
-from acls_msgs.msg import TouchdownResult
 from acls_msgs.msg import UavState as UavStateMsg
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 
 from acls_graph.topics import SCENARIO
 from acls_sim.deck import Carrier, DeckState
 from acls_sim.outcome import OUTCOMES, RunResult
 from acls_sim.scenario import Scenario, scenario_from_dict
+from acls_sim.sea_deck import DeckSample
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 
@@ -57,11 +58,25 @@ def deck_state_msg(step: int, stamp, carrier: Carrier, deck: DeckState) -> DeckS
     msg.heave_rate = carrier.heave_rate(deck)
     msg.ship_speed = float(carrier.ship_speed)
     msg.heave_input = float(carrier.heave_input)
+    msg.pitch = float(deck.pitch)
     return msg
 
 
 def deck_from_msg(msg: DeckStateMsg) -> DeckState:
-    return DeckState(x=msg.x, heave_state=np.array([msg.heave, msg.heave_state_w]))
+    return DeckState(x=msg.x, heave_state=np.array([msg.heave, msg.heave_state_w]), pitch=msg.pitch)
+
+
+def deck_measurement_msg(step: int, stamp, deck: DeckState, ship_speed: float, samples) -> DeckMeasurement:
+    """The measured deck samples (acls_sim.sea_deck.DeckSample) that arrived during a step."""
+    return DeckMeasurement(
+        header=Header(stamp=stamp, frame_id="world"), step=step, x=float(deck.x), ship_speed=float(ship_speed),
+        sample_time=[s.time for s in samples], height=[s.height for s in samples],
+        vertical_rate=[s.rate for s in samples], pitch=[s.pitch for s in samples])
+
+
+def samples_from_msg(msg: DeckMeasurement) -> list[DeckSample]:
+    return [DeckSample(-1, t, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, h, r, p)
+            for t, h, r, p in zip(msg.sample_time, msg.height, msg.vertical_rate, msg.pitch, strict=True)]
 
 
 def scenario_msg(scenario: Scenario) -> String:

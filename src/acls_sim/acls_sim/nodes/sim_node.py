@@ -19,13 +19,14 @@ from acls_graph.node.parameters import ParameterError, announce_parameters, decl
 from acls_graph.node.qos import publisher, subscription
 from acls_graph.node.runtime import guarded_subscription, run_node, stamp, step_duration_ns
 from acls_graph.spec import Setting
-from acls_graph.topics import CLOCK, COMMAND, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
+from acls_graph.topics import CLOCK, COMMAND, DECK_MEASUREMENT, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
 from acls_sim.outcome import run_result
 from acls_sim.plant import Plant
 from acls_sim.scenario import CONTROLLERS, ScenarioError, resolve_scenario
+from acls_sim.sea_deck import measurement_window
 from acls_sim.validation import command_problem
 
-from .convert import deck_state_msg, result_msg, scenario_msg, uav_state_msg
+from .convert import deck_measurement_msg, deck_state_msg, result_msg, scenario_msg, uav_state_msg
 
 SETTINGS = (
     Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
@@ -61,6 +62,9 @@ class SimNode(Node):
         self.clock_pub = publisher(self, CLOCK)
         self.uav_pub = publisher(self, UAV_STATE)
         self.deck_pub = publisher(self, DECK_STATE)
+        # the deck as the ship measures it (a sea only): every step, the samples that arrived during it
+        self.measurement = scenario.deck_measurement_model()
+        self.measurement_pub = publisher(self, DECK_MEASUREMENT) if self.measurement is not None else None
         self.scenario_pub = publisher(self, SCENARIO)
         self.scenario_pub.publish(scenario_msg(scenario))
         self.command_sub = guarded_subscription(self, COMMAND, command_problem, self._on_command)
@@ -115,6 +119,12 @@ class SimNode(Node):
         self.clock_pub.publish(ClockMsg(clock=t))
         self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied))
         self.deck_pub.publish(deck_state_msg(self.plant.step, t, self.plant.carrier, self.plant.deck))
+        if self.measurement_pub is not None:
+            prior = self.scenario.deck_measurement.prior_history
+            window = measurement_window(self.plant.step, self.plant.time_step, prior)
+            self.measurement_pub.publish(deck_measurement_msg(self.plant.step, t, self.plant.deck,
+                                                              self.plant.carrier.ship_speed,
+                                                              self.measurement.arrivals(*window)))
 
     def _on_command(self, msg: ControlCommand) -> None:
         command = np.array([msg.throttle, msg.elevator])

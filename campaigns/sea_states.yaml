@@ -1,0 +1,26 @@
+# Sea states SS3-SS6 in head and bow seas, both controllers on the predicted deck (what a real system has:
+# the deck predicted from noisy, late measurements, never its true future).
+# Needs the scenario's `sea:` and `deck_measurement:` sections; until the scenario knows them this spec is
+# refused before anything starts, with the field named.
+#   python -m acls_control.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
+name: sea_states
+description: "Sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI and LQTI+MPC on the predicted deck"
+base: paper
+seed: 20261215
+cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 2 controllers = 2000 landings
+set:
+  wave_off.window_enabled: true          # field practice: wave off outside the vertical window
+  deck_measurement.forecast: predicted   # the predicted deck, not the oracle (field name to confirm at the merge)
+cells:
+  sea.sea_state: [SS3, SS4, SS5, SS6]
+  sea.heading_deg: [180.0, 135.0]        # head seas, bow seas
+dispersions:
+  uav.altitude: {dist: normal, mean: 80.0, std: 5.0, low: 65.0, high: 95.0}      # m
+  uav.x: {dist: uniform, low: 1400.0, high: 1600.0}                           # m (on the slope at 80 m)
+  uav.delta_speed: {dist: normal, mean: 0.0, std: 1.0, low: -3.0, high: 3.0}    # m/s
+  carrier.ship_speed: {dist: uniform, low: 10.0, high: 20.0}                   # m/s
+  sea.seed: {dist: seed}                 # the wave phases of the case's sea
+  deck_measurement.seed: {dist: seed}    # the case's measurement noise
+controllers:
+  lqti: {controller.kind: lqti}
+  lqti+mpc: {controller.kind: lqti+mpc}

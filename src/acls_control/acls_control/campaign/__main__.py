@@ -1,0 +1,128 @@
+"""The campaign command: run, report, rerun (see the package docstring).
+
+Exit codes: 0 done (run: every selected case written, whatever its outcome; rerun: every
+row matches), 1 a rerun that does not match or an engine failure, 2 bad input (the field
+named on stderr, nothing started), 130 interrupted (resume with the same command).
+"""
+from __future__ import annotations
+
+import os
+
+# BLAS threads 1 before numpy is first imported, here and in every worker started from here.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+EPILOG = """fault injection: ACLS_CAMPAIGN_CRASH_CASE=K[,K2...] in a worker's environment makes the worker that
+reaches case K end its process (os._exit(70)); the campaign records the case as crashed and goes on."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m acls_control.campaign", description=__doc__.splitlines()[0],
+                                     epilog=EPILOG)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="fly a campaign's cases into DIR (resumes an existing DIR)", epilog=EPILOG)
+    run.add_argument("spec", type=Path, help="campaign YAML file")
+    run.add_argument("--out", type=Path, required=True, help="campaign directory (results/, campaign.json)")
+    run.add_argument("--cases", type=int, help="cases per cell (default: the spec's)")
+    run.add_argument("--workers", type=int, help="processes of the embedded pool (default: the cores)")
+    run.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT (instead of the embedded pool)")
+    run.add_argument("--batch-size", type=int, help="cases per batch (default: sized to about 3 s of work)")
+    run.add_argument("--cell", action="append", help="only this cell (its label; repeatable)")
+    run.add_argument("--controller", action="append", help="only this controller (repeatable)")
+    run.add_argument("--resume", action="store_true", help="require DIR to hold the campaign already")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--report", action="store_true", help="write the report when done")
+    report = sub.add_parser("report", help="tables, figures and the HTML page of DIR")
+    report.add_argument("dir", type=Path)
+    report.add_argument("--out", type=Path, help="report folder (default DIR/report)")
+    rerun = sub.add_parser("rerun", help="fly one case alone and compare it with its stored row")
+    rerun.add_argument("dir", type=Path)
+    rerun.add_argument("--case", type=int, required=True)
+    rerun.add_argument("--controller", action="append", help="only this controller (default: all; repeatable)")
+    rerun.add_argument("--graph", action="store_true", help="through the node graph, recorded, with its run report")
+    rerun.add_argument("--single-process", action="store_true", help="with --graph: all nodes in one process")
+    return parser
+
+
+def _run(args) -> int:
+    from .report import build_report
+    from .run import run_campaign
+    from .spec import CampaignError, load_spec
+
+    if args.workers is not None and args.workers < 1:
+        raise CampaignError(f"--workers: got {args.workers}; allowed: an int >= 1")
+    if args.batch_size is not None and args.batch_size < 1:
+        raise CampaignError(f"--batch-size: got {args.batch_size}; allowed: an int >= 1")
+    if args.workers is not None and args.scheduler:
+        raise CampaignError("--workers: the Dask cluster's workers are used with --scheduler; give one of the two")
+    spec = load_spec(args.spec)
+    if args.cases is not None:
+        spec = spec.with_cases(args.cases)
+    result = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size,
+                          cells=args.cell, controllers=args.controller, progress=not args.no_progress,
+                          spec_file=str(args.spec), require_existing=args.resume)
+    t = result.tally
+    outcomes = ", ".join(f"{k} {v}" for k, v in sorted(t.outcomes.items())) or "nothing new"
+    print(f"{result.spec.name}: {result.cases} cases x {len(result.spec.controllers)} controllers into {args.out}; "
+          f"{result.skipped} cases already there; flew {t.landings} landings in {result.wall_time:.1f} s "
+          f"({result.landings_per_second:.1f} landings/s on {result.engine['engine']} with "
+          f"{result.engine['workers']} workers): {outcomes}")
+    if args.report:
+        print(f"report: {build_report(args.out).index}")
+    return 0
+
+
+def _report(args) -> int:
+    from .report import build_report
+    report = build_report(args.dir, args.out)
+    print(report.text)
+    print(f"report: {report.index}")
+    return 0
+
+
+def _rerun(args) -> int:
+    from .rerun import describe, rerun_case, rerun_graph, summary_line
+    from .store import ResultStore
+
+    spec = ResultStore(args.dir).spec()
+    results = rerun_case(args.dir, args.case, args.controller)
+    print(describe(spec, args.case))
+    for r in results:
+        print(summary_line(r))
+    ok = all(r.matches for r in results)
+    if args.graph:
+        for r in results:
+            run, report, diff = rerun_graph(args.dir, args.case, r.controller, args.single_process)
+            print(f"  {r.controller} through the node graph: {run.result}")
+            print(f"    recording: {run.mcap}\n    report: {report}")
+            print("    touchdown matches the stored row" if not diff else
+                  "    touchdown DIFFERS from the stored row:\n      " + "\n      ".join(diff))
+            ok = ok and not diff
+    return 0 if ok else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    from acls_sim.scenario import ScenarioError
+
+    from .spec import CampaignError
+
+    args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        return {"run": _run, "report": _report, "rerun": _rerun}[args.command](args)
+    except (CampaignError, ScenarioError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: the batches written are kept; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""Running a campaign into its directory: which cases, resume, campaign.json, the engine and the progress bar.
+
+A directory holds one campaign: the first run writes campaign.json (the spec with its
+base scenario, the root seed, the selected cells, package versions, commit, machine);
+a later run on the same directory resumes it (the cases already written are skipped) if
+its spec and cell selection are the same, the number of cases per cell aside (more cases
+extend it, fewer stop early), and is refused otherwise.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .engine import DaskPool, ProcessPool, Tally, fly_cases
+from .spec import CampaignError, CampaignSpec
+from .store import ResultStore, provenance
+
+FORMAT = 1
+
+
+@dataclass
+class CampaignRun:
+    out: Path
+    spec: CampaignSpec
+    cases: int               # cases selected
+    skipped: int             # already written before this run
+    tally: Tally             # what this run wrote
+    wall_time: float         # s, engine start-up included
+    engine: dict
+
+    @property
+    def landings_per_second(self) -> float:
+        return self.tally.landings / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def select(spec: CampaignSpec, cells: Sequence[str] | None = None,
+           controllers: Sequence[str] | None = None) -> tuple[CampaignSpec, list[int] | None]:
+    """The spec with only the named controllers, and the indices of the named cells (None: every cell).
+    Case numbers and draws stay those of the whole campaign."""
+    if controllers:
+        known = dict(spec.controllers)
+        for name in controllers:
+            if name not in known:
+                raise CampaignError(f"--controller: got {name!r}; allowed: one of {', '.join(known)}")
+        spec = replace(spec, controllers=tuple((n, o) for n, o in spec.controllers if n in controllers))
+    if not cells:
+        return spec, None
+    labels = {cell.label: cell.index for cell in spec.cells}
+    for label in cells:
+        if label not in labels:
+            raise CampaignError(f"--cell: got {label!r}; allowed: one of " + "; ".join(repr(k) for k in labels))
+    return spec, sorted({labels[label] for label in cells})
+
+
+def case_ids(spec: CampaignSpec, cell_indices: Sequence[int] | None = None) -> list[int]:
+    chosen = None if cell_indices is None else set(cell_indices)
+    return [k for k in range(spec.total_cases) if chosen is None or spec.cell_of(k) in chosen]
+
+
+def _identity(meta_spec: dict) -> dict:
+    return {k: v for k, v in meta_spec.items() if k != "cases"}
+
+
+def prepare(spec: CampaignSpec, out: Path, cell_indices: Sequence[int] | None, spec_file: str | None,
+            require_existing: bool = False) -> tuple[ResultStore, dict]:
+    """The store, with campaign.json written or checked against this run (CampaignError when it differs)."""
+    store = ResultStore(out)
+    now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    wanted = spec.to_dict()
+    if store.exists():
+        meta = store.read_meta()
+        if meta.get("format") != FORMAT:
+            raise CampaignError(f"{out}: campaign.json of format {meta.get('format')!r}; this version writes {FORMAT}")
+        if _identity(meta["spec"]) != _identity(wanted):
+            fields = sorted(k for k in set(meta["spec"]) | set(wanted)
+                            if k != "cases" and meta["spec"].get(k) != wanted.get(k))
+            raise CampaignError(f"{out}: holds campaign {meta['spec'].get('name')!r} with another spec "
+                                f"(differs in: {', '.join(fields)}); give a new --out")
+        if meta.get("cells") != (None if cell_indices is None else list(cell_indices)):
+            raise CampaignError(f"{out}: was run with cells {meta.get('cells')}; give the same --cell or a new --out")
+        meta["spec"] = wanted
+        store.clean()
+    else:
+        if require_existing:
+            raise CampaignError(f"--resume: {out} holds no campaign (no campaign.json)")
+        if out.exists() and any(out.iterdir()):
+            raise CampaignError(f"--out: {out} exists and is not a campaign directory (no campaign.json)")
+        meta = {"format": FORMAT, "spec": wanted, "spec_file": spec_file, "root_seed": spec.seed,
+                "cells": None if cell_indices is None else list(cell_indices), "created": now, **provenance(),
+                "runs": []}
+    meta["runs"].append({"started": now})
+    store.write_meta(meta)
+    return store, meta
+
+
+def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None, scheduler: str | None = None,
+                 batch_size: int | None = None, cells: Sequence[str] | None = None,
+                 controllers: Sequence[str] | None = None, progress: bool = False, spec_file: str | None = None,
+                 require_existing: bool = False, target_batch_seconds: float = 3.0) -> CampaignRun:
+    """Fly the campaign's remaining cases into `out` (see the module docstring); CampaignError on bad input."""
+    out = Path(out)
+    spec, cell_indices = select(spec, cells, controllers)
+    store, meta = prepare(spec, out, cell_indices, spec_file, require_existing)
+    wanted = case_ids(spec, cell_indices)
+    done = store.done_cases()
+    todo = [k for k in wanted if k not in done]
+    landings = len(spec.controllers)
+    start = time.perf_counter()
+    pool = DaskPool(scheduler) if scheduler else ProcessPool(workers)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(wanted) * landings, initial=(len(wanted) - len(todo)) * landings, unit="landing",
+                   smoothing=0.05, dynamic_ncols=True, file=sys.stderr, desc=spec.name)
+    tally = Tally()
+
+    def on_rows(rows) -> None:
+        tally.add(rows)
+        if bar is not None:
+            bar.update(len(rows))
+            bar.set_postfix(tally.postfix(), refresh=False)
+
+    try:
+        meta["runs"][-1].update(pool.describe(), cases=len(todo), skipped=len(wanted) - len(todo))
+        store.write_meta(meta)
+        fly_cases(spec, todo, pool, store, batch_size, target_batch_seconds, on_rows=on_rows)
+    finally:
+        if bar is not None:
+            bar.close()
+    pool.close()
+    wall = time.perf_counter() - start
+    meta["runs"][-1].update(finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+                            wall_time=round(wall, 3))
+    store.write_meta(meta)
+    return CampaignRun(out, spec, len(wanted), len(wanted) - len(todo), tally, wall, pool.describe())

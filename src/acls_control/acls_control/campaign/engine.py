@@ -1,7 +1,10 @@
 """Where the cases run: one loop over batches against the concurrent.futures interface.
 
-The embedded default is a `ProcessPoolExecutor` (spawned workers, BLAS threads set to 1 in
-their environment before they start, each ending itself if its driver dies); given a
+The embedded default is a `ProcessPoolExecutor` whose workers are forked from a fork server
+that was started with BLAS threads set to 1 and has imported the runner once (so that a
+worker, or a pool renewed after a crash, is ready at once); each worker ends itself if its
+driver dies. The fork server keeps the environment the driver had when it first started a
+pool (the fault-injection switch of `cases` included). Given a
 scheduler address, a Dask distributed cluster through `Client(address).get_executor()`
 (its nannies set BLAS threads to 1; the project must be importable on its workers).
 
@@ -40,16 +43,20 @@ def set_blas_threads() -> None:
     os.environ.update(BLAS_THREADS)
 
 
-def _end_with_driver(parent: int) -> None:
+def _end_with_driver(driver: int, parent: int) -> None:
     while True:
         time.sleep(0.5)
+        try:
+            os.kill(driver, 0)
+        except ProcessLookupError:
+            os._exit(0)
         if os.getppid() != parent:
             os._exit(0)
 
 
-def _worker_start() -> None:
+def _worker_start(driver: int) -> None:
     """In each pool worker: end with the driver (a SIGKILLed driver must not leave its workers running)."""
-    threading.Thread(target=_end_with_driver, args=(os.getppid(),), daemon=True, name="driver-watch").start()
+    threading.Thread(target=_end_with_driver, args=(driver, os.getppid()), daemon=True, name="driver-watch").start()
 
 
 class ProcessPool:
@@ -63,11 +70,13 @@ class ProcessPool:
 
         self.workers = workers or os.cpu_count() or 1
         set_blas_threads()
-        self._context = multiprocessing.get_context("spawn")
+        self._context = multiprocessing.get_context("forkserver")
+        self._context.set_forkserver_preload([fly_batch.__module__, "acls_control.runner"])
         self._executor = self._new()
 
     def _new(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.workers, mp_context=self._context, initializer=_worker_start)
+        return ProcessPoolExecutor(self.workers, mp_context=self._context, initializer=_worker_start,
+                                   initargs=(os.getpid(),))
 
     def submit(self, spec: CampaignSpec, case_ids: Sequence[int]) -> Future:
         return self._executor.submit(fly_batch, spec, tuple(case_ids))
@@ -95,7 +104,9 @@ class DaskPool:
         self.client = Client(address, timeout=timeout, set_as_default=False)
         self.crash_errors = (KilledWorker,)
         self._executor = self.client.get_executor(pure=False)    # a resubmitted batch is a new task
-        self.workers = max(1, sum(self.client.nthreads().values()))
+        threads = self.client.nthreads()
+        self.workers = max(1, sum(threads.values()))
+        self._hosts = sorted({w.split("://")[-1].rsplit(":", 1)[0] for w in threads})
 
     def submit(self, spec: CampaignSpec, case_ids: Sequence[int]) -> Future:
         return self._executor.submit(fly_batch, spec, tuple(case_ids))
@@ -107,8 +118,7 @@ class DaskPool:
         self.client.close()
 
     def describe(self) -> dict:
-        return {"engine": "dask", "scheduler": self.address, "workers": self.workers,
-                "worker_hosts": sorted({w.split("://")[-1].rsplit(":", 1)[0] for w in self.client.nthreads()})}
+        return {"engine": "dask", "scheduler": self.address, "workers": self.workers, "worker_hosts": self._hosts}
 
 
 @dataclass

@@ -244,31 +244,30 @@ def _base_scenario(ref: str, base_dir: Path) -> dict:
 
 
 def _check_scenarios(spec: CampaignSpec) -> None:
-    """Every edge value through the scenario's validation: one field varied at a time from a typical case."""
-    typical: dict[str, Any] = dict(spec.fixed)
-    typical.update((path, values[0]) for path, values in spec.grid)
-    typical.update((d.path, d.edges()[0][1]) for d in spec.dispersions)
-
+    """Every edge value through the scenario's validation: each alone on base + set (so that the field to blame
+    is the one named), then a typical case of every cell with every controller (for what only fails together)."""
     def probe(what: str, values: Mapping[str, Any]) -> None:
         data = copy.deepcopy(dict(spec.base))
         try:
-            for path, value in values.items():
+            for path, value in {**dict(spec.fixed), **values}.items():
                 set_path(data, path, value)
             scenario_from_dict(data, source="scenario")
         except (ScenarioError, SpecError) as error:
             raise SpecError(what, f"the scenario refuses it: {str(error).removeprefix('scenario: ')}") from None
 
-    probe("set", dict(spec.fixed))
+    probe("set", {})
     for path, values in spec.grid:
         for value in values:
-            probe(f"cells.{path} = {value!r}", {**typical, path: value})
+            probe(f"cells.{path} = {value!r}", {path: value})
     for d in spec.dispersions:
         for what, value in d.edges():
-            probe(f"dispersions.{d.path} ({what})", {**typical, d.path: value})
+            probe(f"dispersions.{d.path} ({what})", {d.path: value})
+    typical = {d.path: d.edges()[0][1] for d in spec.dispersions}
     for name, overrides in spec.controllers:
-        probe(f"controllers.{name}", {**typical, **dict(overrides)})
+        probe(f"controllers.{name}", dict(overrides))
         for cell in spec.cells:
-            probe(f"controllers.{name} in cell {cell.label}", {**typical, **dict(cell.values), **dict(overrides)})
+            probe(f"controllers.{name} in cell {cell.label} with the dispersions' first edges",
+                  {**typical, **dict(cell.values), **dict(overrides)})
 
 
 def spec_from_dict(data: Any, source: str = "campaign", base_dir: Path = Path("."),

@@ -141,6 +141,20 @@ def differences(stored: dict[str, Any], fresh: dict[str, Any], ignore: Iterable[
             if key not in skip and value_differs(stored.get(key), fresh.get(key))]
 
 
+def table_differences(a: pa.Table, b: pa.Table, ignore: Iterable[str] = MEASURED_NAMES, limit: int = 20) -> list[str]:
+    """Row by row, field by field, floats bit for bit: empty when the two tables hold the same results."""
+    if a.num_rows != b.num_rows:
+        return [f"{a.num_rows} rows against {b.num_rows}"]
+    if set(a.column_names) != set(b.column_names):
+        return [f"columns differ: {sorted(set(a.column_names) ^ set(b.column_names))}"]
+    out = []
+    for row_a, row_b in zip(a.to_pylist(), b.to_pylist(), strict=True):
+        out += [f"case {row_a['case_id']} {row_a['controller']}: {d}" for d in differences(row_a, row_b, ignore)]
+        if len(out) >= limit:
+            break
+    return out[:limit]
+
+
 def provenance() -> dict[str, Any]:
     """Package versions, the source commit and the machine (NumPy's streams are only promised per build)."""
     from importlib import metadata

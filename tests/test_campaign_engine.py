@@ -89,14 +89,17 @@ def test_a_real_dask_cluster_gives_the_same_rows_from_two_worker_processes(spec,
     dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = child_env()
+    poison = spec.total_cases + 1                # beyond the first campaign; reached by the second
     logs = open(tmp_path / "cluster.log", "w")
-    start = {"env": env, "stdout": logs, "stderr": subprocess.STDOUT, "start_new_session": True}
+    start = {"stdout": logs, "stderr": subprocess.STDOUT, "start_new_session": True}
+    # A task is bad at the first worker it kills (the default retries it on 3 more), to keep the test short.
     processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                   "--dashboard-address", ":0"], **start)]
+                                   "--dashboard-address", ":0"],
+                                  env=child_env(DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0"), **start)]
     try:
         processes.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
-                                           "--no-dashboard", "--host", "127.0.0.1"], **start))
+                                           "--no-dashboard", "--host", "127.0.0.1"],
+                                          env=child_env(**{CRASH_SWITCH: str(poison)}), **start))
         with Client(address, timeout=30) as client:
             client.wait_for_workers(2, timeout=60)
             run = run_campaign(spec, tmp_path / "dask", scheduler=address, batch_size=2)
@@ -105,6 +108,13 @@ def test_a_real_dask_cluster_gives_the_same_rows_from_two_worker_processes(spec,
             workers = set(table.column("worker").to_pylist())
             assert len(workers) == 2 and f"{socket.gethostname()}:{os.getpid()}" not in workers
             assert run.engine["engine"] == "dask" and run.engine["workers"] == 2
+            # A case that kills its Dask worker (KilledWorker) is isolated and recorded; the rest is the same.
+            more = run_campaign(spec.with_cases(spec.cases + 1), tmp_path / "dask-crash", scheduler=address,
+                                batch_size=2)
+            rows = ResultStore(more.out).read()
+            outcomes = dict(zip(rows.column("case_id").to_pylist(), rows.column("outcome").to_pylist(), strict=True))
+            assert sorted(outcomes) == list(range(spec.total_cases + 2)) and outcomes[poison] == "crashed"
+            assert table_differences(rows.slice(0, spec.total_cases), serial[1]) == []
             client.shutdown()
     finally:
         for p in processes:         # our own process groups: the CLI processes and the workers they started

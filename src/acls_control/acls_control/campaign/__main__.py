@@ -66,11 +66,14 @@ def _run(args) -> int:
                           cells=args.cell, controllers=args.controller, progress=not args.no_progress,
                           spec_file=str(args.spec), require_existing=args.resume)
     t = result.tally
-    outcomes = ", ".join(f"{k} {v}" for k, v in sorted(t.outcomes.items())) or "nothing new"
-    print(f"{result.spec.name}: {result.cases} cases x {len(result.spec.controllers)} controllers into {args.out}; "
-          f"{result.skipped} cases already there; flew {t.landings} landings in {result.wall_time:.1f} s "
-          f"({result.landings_per_second:.1f} landings/s on {result.engine['engine']} with "
-          f"{result.engine['workers']} workers): {outcomes}")
+    head = (f"{result.spec.name}: {result.cases} cases x {len(result.spec.controllers)} controllers into {args.out}; "
+            f"{result.skipped} cases already there; ")
+    if not t.landings:
+        print(head + "nothing left to fly")
+    else:
+        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(t.outcomes.items()))
+        print(head + f"flew {t.landings} landings in {result.wall_time:.1f} s ({result.landings_per_second:.1f} "
+              f"landings/s on {result.engine['engine']} with {result.engine['workers']} workers): {outcomes}")
     if args.report:
         print(f"report: {build_report(args.out).index}")
     return 0
@@ -108,6 +111,7 @@ def _rerun(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     from acls_sim.scenario import ScenarioError
 
+    from .engine import EngineError
     from .spec import CampaignError
 
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
@@ -119,6 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     except FileNotFoundError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except EngineError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted: the batches written are kept; run the same command again to resume", file=sys.stderr)
         return 130

@@ -35,6 +35,11 @@ from .cases import crashed_rows, fly_batch
 from .spec import CampaignSpec
 from .store import ResultStore
 
+
+class EngineError(RuntimeError):
+    """The engine cannot fly cases at all (workers that die before flying any)."""
+
+
 BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -179,8 +184,10 @@ def fly_cases(spec: CampaignSpec, case_ids: Sequence[int], pool, store: ResultSt
     futures: dict[Future, list[int]] = {}
     suspects: list[list[int]] = []
     tally = Tally()
+    flown = [False]          # has any worker flown a case in this run?
 
     def done(batch: list[int], rows: list) -> None:
+        flown[0] = flown[0] or any(r["outcome"] != "crashed" for r in rows)
         store.write_part(spec, rows)
         sizer.observe(len(batch), sum(r["wall_time"] for r in rows if r["outcome"] != "crashed"))
         tally.add(rows)
@@ -208,7 +215,7 @@ def fly_cases(spec: CampaignSpec, case_ids: Sequence[int], pool, store: ResultSt
             if suspects and not futures:
                 pool.renew()
                 for batch in suspects:
-                    done(batch, _isolate(spec, batch, pool))
+                    done(batch, _isolate(spec, batch, pool, flown))
                 suspects.clear()
     except BaseException:
         pool.close(cancel=True)
@@ -216,13 +223,19 @@ def fly_cases(spec: CampaignSpec, case_ids: Sequence[int], pool, store: ResultSt
     return tally
 
 
-def _isolate(spec: CampaignSpec, batch: list[int], pool) -> list:
+def _isolate(spec: CampaignSpec, batch: list[int], pool, flown: list[bool]) -> list:
     """The batch flown one case at a time: the case whose worker dies gets `crashed` rows."""
     rows = []
+    in_a_row = 0
     for case_id in batch:
         try:
             rows.extend(pool.submit(spec, [case_id]).result())
+            flown[0], in_a_row = True, 0
         except pool.crash_errors as error:
+            in_a_row += 1
+            if not flown[0] and in_a_row >= 2:
+                raise EngineError("the workers die before flying any case (a script that starts a campaign "
+                                  "needs `if __name__ == '__main__':`, as multiprocessing requires)") from error
             rows.extend(crashed_rows(spec, case_id, f"the worker flying this case died ({type(error).__name__})"))
             pool.renew()
     return rows

@@ -27,6 +27,7 @@ FAILURE_COLUMNS = (("case_id", "case", "{:d}"), ("cell", "cell", "{}"), ("contro
                    ("vertical_error", "vertical error m", "{:+.3f}"), ("sink_rate_relative", "sink rate m/s", "{:.2f}"),
                    ("touchdown_x_on_deck", "x on deck m", "{:+.1f}"), ("hook_to_ramp", "hook to ramp m", "{:.2f}"))
 MAX_HTML_FAILURES = 5000
+DISPLAY = {"max_abs_elevator": ("deg", math.degrees(1.0)), "mpc_step_time_p99": ("ms", 1e3)}   # SI -> the edge
 
 
 def columns_of(table) -> dict[str, np.ndarray]:
@@ -54,7 +55,15 @@ def _rate_text(rate) -> str:
 
 
 def _prob_text(p: float) -> str:
-    return "-" if not math.isfinite(p) else f"{p:.2e}"
+    if not math.isfinite(p):
+        return "-"
+    return "< 1e-99" if p < 1e-99 else f"{p:.2e}"
+
+
+def _shown(name: str, unit: str, values: dict[str, float]) -> tuple[str, list[float]]:
+    """A percentile row in the unit shown (degrees, milliseconds) instead of SI."""
+    unit, scale = DISPLAY.get(name, (unit, 1.0))
+    return unit, [v * scale for v in values.values()]
 
 
 def text_tables(groups: list[Group], failures: list[dict], directory: Path, shown: int = 20) -> str:
@@ -76,10 +85,10 @@ def text_tables(groups: list[Group], failures: list[dict], directory: Path, show
                      f"   {f['hard_landing'].n}")
     for name, label, unit, _, _ in PERCENTILE_METRICS:
         levels = list(next(iter(groups)).percentiles[name]) if groups else []
-        lines.append(f"{label} ({unit}) over touchdowns: " + " ".join(f"{lv:>9}" for lv in levels))
+        lines.append(f"{label} ({_shown(name, unit, {})[0]}) over touchdowns: " + " ".join(f"{lv:>9}" for lv in levels))
         for g in groups:
             lines.append(f"  {g.cell + ' / ' + g.controller:<{width}}  "
-                         + " ".join(f"{_fmt(v, '{:9.4g}'):>9}" for v in g.percentiles[name].values()))
+                         + " ".join(f"{_fmt(v, '{:9.4g}'):>9}" for v in _shown(name, unit, g.percentiles[name])[1]))
     lines.append(f"failures (not a clean trap): {len(failures)}")
     for row in failures[:shown]:
         lines.append(f"  case {row['case_id']} {row['controller']} [{row['cell']}] {row['failure']}: "
@@ -181,9 +190,10 @@ def _html_percentiles(groups: list[Group]) -> str:
         levels = list(groups[0].percentiles[name]) if groups else []
         head = "".join(f"<th>{lv}</th>" for lv in levels)
         body = "".join(f"<tr><td class=text>{e(g.cell)}</td><td class=text>{e(g.controller)}</td>"
-                       + "".join(f"<td>{_fmt(v, '{:.4g}')}</td>" for v in g.percentiles[name].values()) + "</tr>"
-                       for g in groups)
-        out.append(f"<h3>{e(label)} ({e(unit)})</h3><table class=percentiles data-metric={e(name)}><thead><tr>"
+                       + "".join(f"<td>{_fmt(v, '{:.4g}')}</td>" for v in _shown(name, unit, g.percentiles[name])[1])
+                       + "</tr>" for g in groups)
+        out.append(f"<h3>{e(label)} ({e(_shown(name, unit, {})[0])})</h3><table class=percentiles "
+                   f"data-metric={e(name)}><thead><tr>"
                    f"<th>cell</th><th>controller</th>{head}</tr></thead><tbody>{body}</tbody></table>")
     return "\n".join(out)
 
@@ -263,6 +273,9 @@ def build_report(directory: str | Path, out: str | Path | None = None) -> Campai
              f"{g.ramp_clearance_min:g} m; hard landing above {g.sink_rate_limit:g} m/s.</p>",
              "<h2>Outcome rates</h2>", _html_rates(groups),
              "<h2>Durand-Teper probabilities (fitted Gaussians, touchdowns)</h2>", _html_fitted(groups),
+             '<p class="note">A Gaussian fitted to the touchdowns turned into the probability of the event; it '
+             "reaches below what the counts can show only as far as the dispersion is Gaussian (the spread of a "
+             "sigma fitted to N points is about 1/sqrt(2N)).</p>",
              "<h2>Percentiles over the touchdowns</h2>", _html_percentiles(groups),
              f"<h2>Failure list ({len(failures)})</h2>",
              '<p class="note">Every landing that is not a clean trap (wave-off, aborted, error, crashed, bolter, ramp '

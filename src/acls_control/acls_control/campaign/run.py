@@ -37,9 +37,16 @@ class CampaignRun:
         return self.tally.landings / self.wall_time if self.wall_time > 0 else float("nan")
 
 
+def _matches(label: str, selector: str) -> bool:
+    """A cell's label against a selector: the exact label, or some of its `name=value` items."""
+    items = {part.strip() for part in label.split(",")}
+    return selector == label or {part.strip() for part in selector.split(",")} <= items
+
+
 def select(spec: CampaignSpec, cells: Sequence[str] | None = None,
            controllers: Sequence[str] | None = None) -> tuple[CampaignSpec, list[int] | None]:
-    """The spec with only the named controllers, and the indices of the named cells (None: every cell).
+    """The spec with only the named controllers, and the indices of the cells selected (None: every cell). A
+    cell selector is a label ('sea_state=SS5, heading_deg=180.0') or some of its items ('sea_state=SS5').
     Case numbers and draws stay those of the whole campaign."""
     if controllers:
         known = dict(spec.controllers)
@@ -49,11 +56,14 @@ def select(spec: CampaignSpec, cells: Sequence[str] | None = None,
         spec = replace(spec, controllers=tuple((n, o) for n, o in spec.controllers if n in controllers))
     if not cells:
         return spec, None
-    labels = {cell.label: cell.index for cell in spec.cells}
-    for label in cells:
-        if label not in labels:
-            raise CampaignError(f"--cell: got {label!r}; allowed: one of " + "; ".join(repr(k) for k in labels))
-    return spec, sorted({labels[label] for label in cells})
+    chosen = set()
+    for selector in cells:
+        found = {cell.index for cell in spec.cells if _matches(cell.label, selector)}
+        if not found:
+            raise CampaignError(f"--cell: got {selector!r}; allowed: a cell's label or some of its items, cells: "
+                                + "; ".join(repr(cell.label) for cell in spec.cells))
+        chosen |= found
+    return spec, sorted(chosen)
 
 
 def case_ids(spec: CampaignSpec, cell_indices: Sequence[int] | None = None) -> list[int]:
@@ -101,7 +111,10 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
                  batch_size: int | None = None, cells: Sequence[str] | None = None,
                  controllers: Sequence[str] | None = None, progress: bool = False, spec_file: str | None = None,
                  require_existing: bool = False, target_batch_seconds: float = 3.0) -> CampaignRun:
-    """Fly the campaign's remaining cases into `out` (see the module docstring); CampaignError on bad input."""
+    """Fly the campaign's remaining cases into `out` (see the module docstring); CampaignError on bad input.
+
+    The embedded pool's workers import the calling script again, as multiprocessing does: a script that
+    calls this needs the `if __name__ == "__main__":` guard."""
     out = Path(out)
     spec, cell_indices = select(spec, cells, controllers)
     store, meta = prepare(spec, out, cell_indices, spec_file, require_existing)
@@ -110,6 +123,10 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
     todo = [k for k in wanted if k not in done]
     landings = len(spec.controllers)
     start = time.perf_counter()
+    if not todo:                 # nothing left: no engine to start
+        meta["runs"][-1].update(engine="none", workers=0, cases=0, skipped=len(wanted))
+        store.write_meta(meta)
+        return CampaignRun(out, spec, len(wanted), len(wanted), Tally(), 0.0, {"engine": "none", "workers": 0})
     pool = DaskPool(scheduler) if scheduler else ProcessPool(workers)
     bar = None
     if progress:

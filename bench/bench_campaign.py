@@ -1,0 +1,81 @@
+"""Campaign throughput: landings per second on 1 and 2 workers (or any list), and the scaling efficiency.
+
+    python bench/bench_campaign.py [--spec campaigns/sea_states.yaml] [--workers 1,2] [--cases N]
+                                   [--cell SELECTOR ...] [--controller NAME ...] [--scheduler tcp://HOST:PORT]
+
+Flies the same selection of a campaign once per worker count, each into a fresh directory,
+through the embedded process pool (or a Dask cluster), and prints the wall time (engine
+start-up included), the landings per second, the mean worker time per landing and the
+scaling efficiency rate(W) / (W * rate(1)); it checks that every run gave the same rows.
+The wall time of 1000 lqti+mpc landings in SS5 on the predicted deck, for example:
+
+    python bench/bench_campaign.py --spec campaigns/sea_states.yaml --cell sea_state=SS5 \\
+        --controller lqti+mpc --cases 500 --workers 2        # 2 headings x 500 cases
+"""
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main(argv: list[str] | None = None) -> int:
+    from acls_control.campaign.run import run_campaign
+    from acls_control.campaign.spec import CampaignError, load_spec
+    from acls_control.campaign.store import ResultStore, table_differences
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", type=Path, default=ROOT / "campaigns" / "sea_states.yaml")
+    parser.add_argument("--workers", default="1,2", help="comma-separated worker counts (default 1,2)")
+    parser.add_argument("--cases", type=int, help="cases per cell (default: the spec's)")
+    parser.add_argument("--cell", action="append", help="cell selector (label or some of its items; repeatable)")
+    parser.add_argument("--controller", action="append", help="controller (repeatable; default: all)")
+    parser.add_argument("--scheduler", help="a Dask scheduler instead of the embedded pool (one run)")
+    parser.add_argument("--batch-size", type=int, help="cases per batch (default: sized to about 3 s)")
+    args = parser.parse_args(argv)
+    try:
+        spec = load_spec(args.spec)
+        if args.cases:
+            spec = spec.with_cases(args.cases)
+    except CampaignError as error:
+        print(f"error: {error}", file=sys.stderr)
+        if "unknown section" in str(error):
+            print("(the shipped sea-state spec needs the scenario's sea sections; try --spec "
+                  "campaigns/paper_dispersion.yaml)", file=sys.stderr)
+        return 2
+    counts = [None] if args.scheduler else [int(w) for w in args.workers.split(",")]
+    runs, tables = [], []
+    with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
+        for i, workers in enumerate(counts):
+            run = run_campaign(spec, Path(tmp) / f"run{i}", workers=workers, scheduler=args.scheduler,
+                               batch_size=args.batch_size, cells=args.cell, controllers=args.controller,
+                               spec_file=str(args.spec))
+            table = ResultStore(run.out).read()
+            runs.append(run)
+            tables.append(table)
+    first = runs[0]
+    print(f"campaign {first.spec.name} ({args.spec}): {first.cases} cases x {len(first.spec.controllers)} "
+          f"controller(s) = {first.tally.landings} landings; outcomes {dict(sorted(first.tally.outcomes.items()))}")
+    print(f"{'engine':<14}{'workers':>8}{'wall s':>9}{'landings/s':>12}{'worker s/landing':>18}{'efficiency':>12}")
+    base = runs[0].landings_per_second / runs[0].engine["workers"]
+    for run, table in zip(runs, tables, strict=True):
+        times = [t for t in table.column("wall_time").to_pylist() if t == t]
+        per = sum(times) / len(times) if times else float("nan")
+        efficiency = run.landings_per_second / (run.engine["workers"] * base)
+        print(f"{run.engine['engine']:<14}{run.engine['workers']:>8}{run.wall_time:>9.2f}"
+              f"{run.landings_per_second:>12.2f}{per:>18.4f}{efficiency:>12.2f}")
+    same = all(table_differences(t, tables[0]) == [] for t in tables[1:])
+    print(f"rows identical across the runs: {same}")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

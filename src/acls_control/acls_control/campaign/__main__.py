@@ -45,6 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     rerun.add_argument("--controller", action="append", help="only this controller (default: all; repeatable)")
     rerun.add_argument("--graph", action="store_true", help="through the node graph, recorded, with its run report")
     rerun.add_argument("--single-process", action="store_true", help="with --graph: all nodes in one process")
+    rerun.add_argument("--domain-id", type=int, help="with --graph: the ROS domain (default: the environment's)")
     return parser
 
 
@@ -99,7 +100,8 @@ def _rerun(args) -> int:
     ok = all(r.matches for r in results)
     if args.graph:
         for r in results:
-            run, report, diff = rerun_graph(args.dir, args.case, r.controller, args.single_process)
+            run, report, diff = rerun_graph(args.dir, args.case, r.controller, args.single_process,
+                                            domain_id=args.domain_id)
             print(f"  {r.controller} through the node graph: {run.result}")
             print(f"    recording: {run.mcap}\n    report: {report}")
             print("    touchdown matches the stored row" if not diff else

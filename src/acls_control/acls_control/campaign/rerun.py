@@ -1,6 +1,7 @@
 """One case of a stored campaign flown again alone, and compared with its stored row.
 
-    python -m acls_control.campaign rerun DIR --case K [--controller NAME] [--graph [--single-process]]
+    python -m acls_control.campaign rerun DIR --case K [--controller NAME] [--graph [--single-process]
+                                                                          [--domain-id D]]
 
 The case's scenario is rebuilt from campaign.json (the spec with its base scenario, the
 root seed: nothing is resolved again), flown through the ROS-free runner, scored, and
@@ -89,14 +90,14 @@ def case_scenario_file(directory: str | Path, case_id: int, controller: str) -> 
 
 
 def rerun_graph(directory: str | Path, case_id: int, controller: str, single_process: bool = False,
-                timeout: float = 300.0):
+                timeout: float = 300.0, domain_id: int | None = None):
     """Fly the case through the node graph; (LandingRun, report path or None, differences with the stored row)."""
     from ..launcher import run_landing
     from ..report import write_report
 
     path = case_scenario_file(directory, case_id, controller)
     run = run_landing(str(path), controller="scenario", single_process=single_process, runs_dir=path.parent,
-                      record=True, timeout=timeout)
+                      record=True, timeout=timeout, domain_id=domain_id)
     report = write_report([run.mcap]) if run.mcap is not None else None
     stored = stored_rows(ResultStore(directory), case_id).get(controller)
     diff = []

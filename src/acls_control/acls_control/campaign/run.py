@@ -131,14 +131,14 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(wanted) * landings, initial=(len(wanted) - len(todo)) * landings, unit="landing",
-                   smoothing=0.05, dynamic_ncols=True, file=sys.stderr, desc=spec.name)
+        bar = tqdm(total=len(wanted), initial=len(wanted) - len(todo), unit="case", smoothing=0.05,
+                   dynamic_ncols=True, file=sys.stderr, desc=f"{spec.name} ({landings} landings a case)")
     tally = Tally()
 
     def on_rows(rows) -> None:
         tally.add(rows)
         if bar is not None:
-            bar.update(len(rows))
+            bar.update(len({row["case_id"] for row in rows}))
             bar.set_postfix(tally.postfix(), refresh=False)
 
     try:

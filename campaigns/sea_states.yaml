@@ -15,8 +15,8 @@ cells:
   sea.sea_state: [SS3, SS4, SS5, SS6]
   sea.heading_deg: [180.0, 135.0]        # head seas, bow seas
 dispersions:
-  uav.altitude: {dist: normal, mean: 80.0, std: 5.0, low: 65.0, high: 95.0}      # m
-  uav.x: {dist: uniform, low: 1400.0, high: 1600.0}                           # m (on the slope at 80 m)
+  uav.altitude: {dist: normal, mean: 63.0, std: 5.0, low: 48.0, high: 78.0}      # m (3 deg slope at 1.2 km)
+  uav.x: {dist: uniform, low: 1100.0, high: 1300.0}                           # m
   uav.delta_speed: {dist: normal, mean: 0.0, std: 1.0, low: -3.0, high: 3.0}    # m/s
   carrier.ship_speed: {dist: uniform, low: 10.0, high: 20.0}                   # m/s
   sea.seed: {dist: seed}                 # the wave phases of the case's sea

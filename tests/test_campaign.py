@@ -67,6 +67,15 @@ def test_the_cli_refuses_a_bad_spec_before_anything_starts(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_spec_survives_campaign_json():
+    import json
+    spec = spec_from_dict(spec_dict(set={"wave_off.window_enabled": True}, scoring={"hook_offset": 0.5}))
+    stored = json.loads(json.dumps(spec.to_dict()))
+    again = spec_from_dict(stored, base_scenario=stored["base_scenario"])
+    assert again == spec
+    assert [case_parameters(again, k) for k in range(8)] == [case_parameters(spec, k) for k in range(8)]
+
+
 def test_shipped_specs_load():
     spec = load_spec(CAMPAIGNS / "paper_dispersion.yaml")
     assert spec.n_cells == 2 and spec.controller_names == ["lqti", "lqti+mpc"]

@@ -3,7 +3,7 @@
 A row is one landing: the case's identity (case_id, cell, controller), how the flight
 ended, the scoring metrics, the case's drawn parameters (a column per dotted path) and
 what was measured on the machine (wall times, the worker), which no landing depends on
-and which a rerun does not reproduce (`MEASURED`). Anything a case raises (a drawn value
+and which a rerun does not reproduce (`MEASURED_NAMES`). Anything a case raises (a drawn value
 the scenario refuses, a failure inside the runner) becomes a row with outcome `error`
 and the message in `reason`; the campaign goes on.
 

@@ -156,15 +156,11 @@ class Tally:
 
     landings: int = 0
     outcomes: dict[str, int] = field(default_factory=dict)
-    flags: dict[str, int] = field(default_factory=dict)
 
     def add(self, rows) -> None:
         for row in rows:
             self.landings += 1
             self.outcomes[row["outcome"]] = self.outcomes.get(row["outcome"], 0) + 1
-            for flag in ("bolter", "ramp_strike", "hard_landing"):
-                if row.get(flag):
-                    self.flags[flag] = self.flags.get(flag, 0) + 1
 
     @property
     def failures(self) -> int:

@@ -34,7 +34,7 @@ import copy
 import itertools
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -153,7 +153,6 @@ class CampaignSpec:
         return case_id // self.n_cells
 
     def with_cases(self, cases: int) -> CampaignSpec:
-        from dataclasses import replace
         if not 1 <= cases <= 10_000_000:
             raise CampaignError(f"--cases: got {cases}; allowed: an int in [1, 1e+07]")
         return replace(self, cases=cases)

@@ -123,11 +123,6 @@ class ResultStore:
         return spec_from_dict(meta["spec"], source=str(self.meta_path), base_scenario=meta["spec"]["base_scenario"])
 
 
-def comparable(table: pa.Table) -> pa.Table:
-    """The rows without what was measured on the machine (wall times, worker): what reruns reproduce."""
-    return table.drop_columns([name for name in MEASURED_NAMES if name in table.column_names])
-
-
 def value_differs(a: Any, b: Any) -> bool:
     """Bit for bit: floats compared by their bytes (NaN equals NaN, -0.0 differs from 0.0)."""
     if isinstance(a, float) and isinstance(b, float):

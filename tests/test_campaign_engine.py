@@ -92,14 +92,15 @@ def test_a_real_dask_cluster_gives_the_same_rows_from_two_worker_processes(spec,
     poison = spec.total_cases + 1                # beyond the first campaign; reached by the second
     logs = open(tmp_path / "cluster.log", "w")
     start = {"stdout": logs, "stderr": subprocess.STDOUT, "start_new_session": True}
+    scratch = {"DASK_TEMPORARY_DIRECTORY": str(tmp_path / "dask-scratch")}      # not the machine's /tmp
     # A task is bad at the first worker it kills (the default retries it on 3 more), to keep the test short.
     processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                    "--dashboard-address", ":0"],
-                                  env=child_env(DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0"), **start)]
+                                  env=child_env(DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0", **scratch), **start)]
     try:
         processes.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
                                            "--no-dashboard", "--host", "127.0.0.1"],
-                                          env=child_env(**{CRASH_SWITCH: str(poison)}), **start))
+                                          env=child_env(**{CRASH_SWITCH: str(poison)}, **scratch), **start))
         with Client(address, timeout=30) as client:
             client.wait_for_workers(2, timeout=60)
             run = run_campaign(spec, tmp_path / "dask", scheduler=address, batch_size=2)

@@ -1,16 +1,14 @@
 # Sea states SS3-SS6 in head and bow seas, both controllers on the predicted deck (what a real system has:
 # the deck predicted from noisy, late measurements, never its true future).
-# Needs the scenario's `sea:` and `deck_measurement:` sections; until the scenario knows them this spec is
-# refused before anything starts, with the field named.
 #   python -m acls_control.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
 name: sea_states
 description: "Sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI and LQTI+MPC on the predicted deck"
-base: paper
+base: ss5_frigate             # the frigate in a spectral sea, predicted deck, heave-stabilised glide slope
 seed: 20261215
 cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 2 controllers = 2000 landings
 set:
   wave_off.window_enabled: true          # field practice: wave off outside the vertical window
-  deck_measurement.forecast: predicted   # the predicted deck, not the oracle (field name to confirm at the merge)
+  controller.deck: predicted             # the deck predicted from its measurement, not the oracle
 cells:
   sea.sea_state: [SS3, SS4, SS5, SS6]
   sea.heading_deg: [180.0, 135.0]        # head seas, bow seas

@@ -23,7 +23,7 @@ from acls_control.campaign.spec import CampaignError, spec_from_dict
 from acls_control.campaign.store import ResultStore, table_differences
 
 ROOT = Path(__file__).resolve().parent.parent
-PYTHONPATH = os.pathsep.join(str(ROOT / "src" / p) for p in ("acls_sim", "acls_control"))
+PYTHONPATH = os.pathsep.join(str(ROOT / "src" / p) for p in ("acls_graph", "acls_sim", "acls_control"))
 STIFFNESS_MIN = 1e-4      # the scenario's lower bound on carrier.heave_stiffness
 SPEC = {
     "name": "tiny", "base": "paper", "seed": 20261214, "cases": 7,

@@ -10,9 +10,10 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parent.parent / "src"
 PACKAGES = ("acls_sim", "acls_control", "acls_graph")
 # The ROS layer, by path inside src/<package>/: the node wrappers, the rclpy node framework, the launcher; and the
-# command-line entry point that starts the replay node.
+# command-line entry points that start ROS: the replay node, and a campaign case rerun through the node graph
+# (`campaign rerun --graph`; the campaign itself flies the ROS-free runner).
 ROS_LAYER = ("acls_sim/nodes/", "acls_control/nodes/", "acls_graph/node/", "acls_control/launcher/")
-ROS_ENTRY_POINTS = ("acls_sim/replay.py",)
+ROS_ENTRY_POINTS = ("acls_sim/replay.py", "acls_control/campaign/rerun.py")
 ROS = ("rclpy", "rosgraph_msgs", "std_msgs", "builtin_interfaces", "rcl_interfaces", "acls_msgs", "rosidl",
        "mcap_ros2")
 ROS_LAYER_MODULES = tuple(p.rstrip("/").replace("/", ".") for p in ROS_LAYER)

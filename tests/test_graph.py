@@ -1,5 +1,6 @@
-"""The node graph: it lands the paper scenario, exactly as the ROS-free runner does, in one process and across
-processes, and its MCAP recording holds every topic with the touchdown that was printed."""
+"""The node graph: it lands the paper scenario, and a sea-state scenario on the predicted deck, exactly as the
+ROS-free runner does, in one process and across processes, and its MCAP recording holds every topic with the
+touchdown that was printed."""
 from __future__ import annotations
 
 import subprocess
@@ -9,7 +10,15 @@ from pathlib import Path
 import pytest
 
 from acls_control.launcher import run_landing
-from acls_graph.topics import MPC_DIAGNOSTICS, RUN_TOPICS, TOUCHDOWN, UAV_STATE
+from acls_graph.topics import (
+    DECK_MEASUREMENT,
+    DECK_PREDICTION,
+    DECK_STATE,
+    MPC_DIAGNOSTICS,
+    RUN_TOPICS,
+    TOUCHDOWN,
+    UAV_STATE,
+)
 from harness import DomainLease, launched
 
 pytestmark = pytest.mark.ros
@@ -78,7 +87,8 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, pap
             elif connection.topic == MPC_DIAGNOSTICS.name and counts[connection.topic] == 1:
                 diagnostics = reader.deserialize(raw, connection.msgtype)
                 assert diagnostics.solved and len(diagnostics.predicted_altitude) == 11
-    assert all(n > 0 for n in counts.values()), counts
+    # the paper's heave is not measured: no deck measurement or prediction; every other topic carried messages
+    assert {name for name, n in counts.items() if n == 0} == {DECK_MEASUREMENT.name, DECK_PREDICTION.name}, counts
     assert counts[UAV_STATE.name] == printed["result"]["step"] + 2          # steps 0..touchdown step + 1
     assert len(results) == 1
     result = results[0]
@@ -99,3 +109,23 @@ def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path):
     assert "carrier.ship_speed: got 99.0; allowed: a float in [0, 40] m/s" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not runs.exists()
+
+
+@pytest.mark.slow
+def test_sea_state_on_the_predicted_deck_lands_exactly_as_the_runner(tmp_path):
+    """SS5, frigate, head seas: the sim measures the deck, deck_predictor_node predicts it, guidance and MPC
+    read the prediction and never the true deck state; the landing is the runner's, bit for bit."""
+    from acls_control.runner import fly
+    from acls_graph.recording import read_run
+    from acls_sim.scenario import shipped_scenario
+
+    scenario = shipped_scenario("ss5_frigate")
+    assert scenario.controller.deck == "predicted"
+    with DomainLease() as domain_id:
+        run = run_landing("ss5_frigate", single_process=True, runs_dir=tmp_path, timeout=120, domain_id=domain_id)
+    assert run.result == fly(scenario).result.to_dict()
+    assert run.result["outcome"] == "touchdown" and abs(run.result["vertical_error"]) < 0.2
+    recording = read_run(run.mcap)
+    predictions = [m for _, m in recording.messages[DECK_PREDICTION.name]]
+    assert len(predictions) == len(recording.messages[UAV_STATE.name]) - 1 and all(p.converged for p in predictions)
+    assert len(recording.messages[DECK_MEASUREMENT.name]) == len(recording.messages[DECK_STATE.name])

@@ -73,7 +73,8 @@ def fields(msg) -> dict:
 def test_guidance_node_answers_each_complete_step_with_the_core_guidance(ros, paper):
     node = ros.add(GuidanceNode(context=ros.ctx, parameter_overrides=[SIM_TIME]))
     probe = Probe(ros, publish=(topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE), subscribe=(topics.GUIDANCE,))
-    probe.wait_matched()
+    # the deck input is subscribed once the scenario says which one (the truth, or the prediction)
+    probe.wait_matched(publishers=(topics.SCENARIO, topics.UAV_STATE))
 
     plant = Plant(paper)
     for _ in range(7):                                  # off trim, so every field is non-trivial
@@ -92,8 +93,9 @@ def test_guidance_node_answers_each_complete_step_with_the_core_guidance(ros, pa
     uav7, deck7 = states(7)
     probe.publish(topics.UAV_STATE, uav7)
     probe.publish(topics.DECK_STATE, deck7)
-    # Without the scenario (no glide slope yet) the complete step is held, not answered.
-    ros.spin_until(lambda: len(node.join.pending.get(7, {})) == 2, what="step 7 at the guidance node")
+    # Without the scenario (no glide slope, no deck input chosen yet) the UAV state is held, not answered; the
+    # deck state already published reaches the deck subscription made with the scenario (transient local).
+    ros.spin_until(lambda: len(node.join.pending.get(7, {})) == 1, what="step 7 at the guidance node")
     assert probe.of(topics.GUIDANCE) == []
     probe.publish(topics.SCENARIO, scenario_msg(paper))
 
@@ -242,8 +244,8 @@ MPC_INPUTS = (topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE, topics.GUIDA
 def test_mpc_node_solves_only_in_the_final_phase_like_the_core(ros, paper, final_phase):
     ros.add(MpcNode(context=ros.ctx, parameter_overrides=[SIM_TIME]))
     probe = Probe(ros, publish=MPC_INPUTS, subscribe=(topics.MPC_COMMAND, topics.MPC_DIAGNOSTICS))
+    probe.publish(topics.SCENARIO, scenario_msg(paper))     # the scenario says which deck input to subscribe
     probe.wait_matched()
-    probe.publish(topics.SCENARIO, scenario_msg(paper))
     carrier = paper.carrier_model()
     reference = MpcController(UavModel(), carrier.heave, mpc_config(paper, **mpc_defaults()))
 
@@ -288,8 +290,8 @@ def test_mpc_node_publishes_no_command_when_not_solved(ros, paper, final_phase):
     node = ros.add(MpcNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("max_iter", value=1)]))
     assert node.params["max_iter"] == 1
     probe = Probe(ros, publish=MPC_INPUTS, subscribe=(topics.MPC_COMMAND, topics.MPC_DIAGNOSTICS))
+    probe.publish(topics.SCENARIO, scenario_msg(paper))     # the scenario says which deck input to subscribe
     probe.wait_matched()
-    probe.publish(topics.SCENARIO, scenario_msg(paper))
     uav, deck, _ = final_phase.first
     reference = MpcController(UavModel(), paper.carrier_model().heave,
                               mpc_config(paper, **dict(mpc_defaults(), max_iter=1)))
@@ -505,8 +507,7 @@ def test_sim_node_refuses_a_bad_scenario_by_field_and_range(ros, paper, tmp_path
 
 # ------------------------------------------------------------------------------------------------ config files
 
-NODE_SPECS = {s.name: s for s in (launcher.SIM, launcher.GUIDANCE, launcher.LQTI, launcher.MPC, launcher.SUPERVISOR,
-                                  launcher.RECORDER)}
+NODE_SPECS = {s.name: s for s in launcher.NODES}
 CONFIG_FILES = sorted(ROOT.glob("src/*/config/*.yaml"))
 
 
@@ -545,3 +546,26 @@ def test_params_file_loads_into_its_node_with_the_declared_settings(ros, path, p
         assert node.config == lqti_config(paper) and lqti_config_from(params) == lqti_config(paper)
     if node_class is MpcNode:
         assert mpc_config(paper, **node.params) == mpc_config(paper)
+
+
+def test_on_a_predicted_deck_no_controller_or_guidance_subscribes_to_the_true_deck(ros):
+    """The graph's connections in predicted mode: guidance and MPC read the deck predictor's answer; the true deck
+    state is left to the supervisor (touchdown) and the recorder."""
+    from acls_control.nodes.deck_predictor_node import DeckPredictorNode
+    from acls_sim.scenario import shipped_scenario
+
+    scenario = shipped_scenario("ss5_frigate")
+    assert scenario.controller.deck == "predicted"
+    for node_class in (GuidanceNode, MpcNode, DeckPredictorNode, SupervisorNode):
+        ros.add(node_class(context=ros.ctx, parameter_overrides=[SIM_TIME]))
+    probe = Probe(ros, publish=(topics.SCENARIO,))
+    probe.publish(topics.SCENARIO, scenario_msg(scenario))
+
+    def readers(topic) -> set[str]:
+        return {info.node_name for info in probe.node.get_subscriptions_info_by_topic(topic.name)}
+
+    wanted = {"guidance_node", "mpc_node", "supervisor_node"}
+    ros.spin_until(lambda: readers(topics.DECK_PREDICTION) >= wanted, what="the deck prediction's subscribers")
+    assert readers(topics.DECK_PREDICTION) == wanted
+    assert readers(topics.DECK_STATE) == {"supervisor_node"}
+    assert readers(topics.DECK_MEASUREMENT) == {"deck_predictor_node"}

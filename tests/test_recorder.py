@@ -18,6 +18,8 @@ import pytest
 import yaml
 from acls_msgs.msg import (
     ControlCommand,
+    DeckMeasurement,
+    DeckPrediction,
     DeckState,
     GlideSlopeGuidance,
     MpcDiagnostics,
@@ -87,6 +89,13 @@ def run_messages() -> list[tuple[str, object]]:
         uav.header.stamp, uav.header.frame_id = t, "world"
         deck = DeckState(step=k, x=-10.0 * k, heave=0.1 * k, ship_speed=10.0)
         deck.header.stamp, deck.header.frame_id = t, "world"
+        measured = DeckMeasurement(step=k, x=deck.x, ship_speed=10.0, sample_time=[0.02 * k - 0.05],
+                                   height=[0.1 * k], vertical_rate=[0.1], pitch=[0.0])
+        measured.header.stamp, measured.header.frame_id = t, "world"
+        predicted = DeckPrediction(step=k, x=deck.x, ship_speed=10.0, converged=True, status="converged",
+                                   time=[0.02 * k, 0.02 * k + 0.2], height=[0.1 * k, 0.1 * k + 0.02],
+                                   vertical_rate=[0.1, 0.1], height_std=[0.01, 0.02])
+        predicted.header.stamp = t
         guidance = GlideSlopeGuidance(step=k, deviation=0.01 * k, range=1000.0 - 50.0 * k)
         guidance.header.stamp = t
         lqti = ControlCommand(step=k, state_stamp=t, throttle=0.8, elevator=-0.01 * k, controller="lqti")
@@ -100,7 +109,9 @@ def run_messages() -> list[tuple[str, object]]:
         command.header.stamp = t
         status = SupervisorStatus(step=k, mode=int(Mode.FINAL), mode_name="final", active_controller="mpc")
         status.header.stamp = t
-        msgs += [(topics.UAV_STATE.name, uav), (topics.DECK_STATE.name, deck), (topics.GUIDANCE.name, guidance),
+        msgs += [(topics.UAV_STATE.name, uav), (topics.DECK_STATE.name, deck),
+                 (topics.DECK_MEASUREMENT.name, measured), (topics.DECK_PREDICTION.name, predicted),
+                 (topics.GUIDANCE.name, guidance),
                  (topics.LQTI_COMMAND.name, lqti), (topics.MPC_COMMAND.name, mpc),
                  (topics.MPC_DIAGNOSTICS.name, diag), (topics.COMMAND.name, command),
                  (topics.SUPERVISOR_STATUS.name, status)]
@@ -350,16 +361,19 @@ def test_stamping_comes_from_the_table_with_a_fallback_for_other_topics():
 
 
 def cdr(topic: str, msg) -> bytes:
-    """The CDR bytes a subscriber receives for msg.
+    """The CDR bytes of msg, canonical: rosbags' serialisation of what serialize_message wrote.
 
-    serialize_message can return a longer buffer than the message for types
-    with sequences (rmw's size estimate; the tail is uninitialised memory):
-    cut it to the message, as the bytes received from DDS are.
+    serialize_message leaves alignment padding (after the header's frame_id, before a sequence of float64)
+    uninitialised and may return a longer buffer than the message (rmw's size estimate): re-serialised by
+    rosbags, the padding is zero and the length exact, so equal messages give equal bytes.
     """
+    type_name = topics.BY_NAME[topic].type_name
+    schema_text(type_name)                       # registers the type (and what it nests) in the store
+    store = typestore()
     raw = serialize_message(msg)
-    msgdef = typestore().get_msgdef(topics.BY_NAME[topic].type_name)
-    _, size = msgdef.deserialize_cdr_le(memoryview(raw)[4:], 0, msgdef.cls, typestore())
-    return raw[:4 + size]
+    msgdef = store.get_msgdef(type_name)
+    _, size = msgdef.deserialize_cdr_le(memoryview(raw)[4:], 0, msgdef.cls, store)
+    return bytes(store.serialize_cdr(store.deserialize_cdr(raw[:4 + size], type_name), type_name))
 
 
 def write_run(path, arrivals, **kwargs):

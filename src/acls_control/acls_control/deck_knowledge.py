@@ -70,10 +70,12 @@ def feed(predictor: DeckPredictor, samples) -> None:
         predictor.add(s.time, s.height, s.rate, s.pitch)
 
 
-def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed: float) -> DeckEstimate:
+def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed: float,
+                       forecast: bool = True) -> DeckEstimate:
     status = predictor.status(t)
     mean = status.mean_height if math.isfinite(status.mean_height) else 0.0
-    return DeckEstimate(x, ship_speed, predictor.forecast(t), mean, status.converged, status.reason)
+    return DeckEstimate(x, ship_speed, predictor.forecast(t) if forecast else None, mean, status.converged,
+                        status.reason)
 
 
 def mpc_input_from_estimate(uav, estimate: DeckEstimate, last_command: np.ndarray, time: float) -> MpcInput:
@@ -85,7 +87,12 @@ def mpc_input_from_estimate(uav, estimate: DeckEstimate, last_command: np.ndarra
 
 
 class DeckObserver:
-    """The runner's deck knowledge: measurement and predictor (predicted), or the truth (oracle)."""
+    """The runner's deck knowledge: measurement and predictor (predicted), or the truth (oracle).
+
+    `observe(step)` once a step feeds the predictor; `estimate(...)` may then be asked with or without the
+    forecast, which only the MPC (and a heaving glide slope on a predicted deck) reads: it is the same
+    forecast whenever it is computed, so the runner computes it only when it is read.
+    """
 
     def __init__(self, scenario: Scenario):
         self.mode = scenario.controller.deck
@@ -99,10 +106,14 @@ class DeckObserver:
     def arrivals(self, step: int) -> list[DeckSample]:
         return self.measurement.arrivals(*measurement_window(step, self.time_step, self.prior_history))
 
-    def estimate(self, step: int, deck, ship_speed: float) -> DeckEstimate:
-        t = step * self.time_step
+    def observe(self, step: int) -> None:
+        """The measurement samples that arrived during the step, to the predictor."""
         if self.predictor is not None:
             feed(self.predictor, self.arrivals(step))
-            return predicted_estimate(self.predictor, t, deck.x, ship_speed)
-        forecast = None if self.sea is None else oracle_forecast(self.sea, t, self.config)
-        return DeckEstimate(deck.x, ship_speed, forecast, 0.0, True, "")
+
+    def estimate(self, step: int, deck, ship_speed: float, forecast: bool = True) -> DeckEstimate:
+        t = step * self.time_step
+        if self.predictor is not None:
+            return predicted_estimate(self.predictor, t, deck.x, ship_speed, forecast)
+        truth = None if self.sea is None or not forecast else oracle_forecast(self.sea, t, self.config)
+        return DeckEstimate(deck.x, ship_speed, truth, 0.0, True, "")

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from acls_graph.causes import not_solved
 from acls_sim.outcome import RunResult, Touchdown
 from acls_sim.plant import Plant
 from acls_sim.scenario import Scenario
@@ -96,13 +97,16 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
             break
         speed = absolute_speed(model, uav.perturbation)
-        estimate = observer.estimate(k, deck, carrier.ship_speed)
+        observer.observe(k)
+        estimate = observer.estimate(k, deck, carrier.ship_speed, forecast=not oracle and reference == "heaving")
         deck_reference = estimate.glide_slope_height(reference, deck.heave if oracle else None)
         guidance = glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x, deck_reference,
                                         estimate.ship_speed, gamma_r)
         lqti_command = lqti.command(uav.perturbation, guidance.deviation)
         result = None
         if run.expects_mpc(guidance.time_to_go):
+            if estimate.forecast is None:
+                estimate = observer.estimate(k, deck, carrier.ship_speed)
             if deck_forecaster is not None:
                 inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
             elif oracle:
@@ -112,9 +116,10 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
             result = mpc.solve(inputs)
             if keep_mpc_results:
                 results.append(result)
+        unsolved = result is not None and result.command is None      # worded as the supervisor node words it
         decision = run.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
                                          None if result is None else result.command, uav.perturbation,
-                                         estimate.status))
+                                         estimate.status, {"mpc": not_solved(result.status_text)} if unsolved else {}))
         if run.result is not None:          # the climb-out has been flown for its duration
             break
         plant.advance(decision.command)

@@ -93,7 +93,14 @@ class SeaSpec:
                        self.components)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self) if self.is_spectrum else {"kind": self.kind}
+        """The file form: what the presets give is left out (so that another sea_state or ship in the same
+        form takes its own values), and `check_sea` of it gives this spec back exactly."""
+        if not self.is_spectrum:
+            return {"kind": self.kind}
+        full = asdict(self)
+        given = {k: full[k] for k in ("kind", "spectrum", "sea_state", "heading_deg", "ship", "seed", "components")}
+        derived = asdict(check_sea(given))
+        return {k: v for k, v in full.items() if k in given or v != derived[k]}
 
 
 @dataclass(frozen=True)

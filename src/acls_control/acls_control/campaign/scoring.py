@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from acls_sim.spec import Setting
+from acls_graph.spec import Setting
 
 FLOAT, INT, BOOL, STR = "float64", "int64", "bool", "string"
 

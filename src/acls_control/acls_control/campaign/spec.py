@@ -40,8 +40,8 @@ from typing import Any
 
 import yaml
 
+from acls_graph.spec import Setting, SpecError, check_section
 from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, shipped_scenario
-from acls_sim.spec import Setting, SpecError, check_section
 
 from .scoring import SCORING_SETTINGS, DeckGeometry
 

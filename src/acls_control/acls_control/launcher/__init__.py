@@ -13,10 +13,24 @@ Modules, one job each: `graph` (the nodes as data, params files, overrides), `op
 (the command).
 """
 from .cli import main
-from .graph import GUIDANCE, LQTI, MPC, RECORDER, SIM, SUPERVISOR, LaunchError, NodeSpec, graph_nodes, node_overrides
+from .graph import (
+    DECK_PREDICTOR,
+    GUIDANCE,
+    LQTI,
+    MPC,
+    NODES,
+    RECORDER,
+    SIM,
+    SUPERVISOR,
+    LaunchError,
+    NodeSpec,
+    graph_nodes,
+    node_overrides,
+)
 from .options import LandingRun, LaunchOptions
 from .processes import executable, ros_args
 from .run import launch, run_landing
 
-__all__ = ["GUIDANCE", "LQTI", "MPC", "RECORDER", "SIM", "SUPERVISOR", "LandingRun", "LaunchError", "LaunchOptions",
+__all__ = ["DECK_PREDICTOR", "GUIDANCE", "NODES", "LQTI", "MPC", "RECORDER", "SIM", "SUPERVISOR", "LandingRun",
+           "LaunchError", "LaunchOptions",
            "NodeSpec", "executable", "graph_nodes", "launch", "main", "node_overrides", "ros_args", "run_landing"]

@@ -41,8 +41,10 @@ DEFAULT_TIME_STEP = 0.02
 # the controllers' answers to the states: dropped after the run's last step
 CONTROLLER_TOPICS = tuple(t.name for t in graph.CONTROLLER_TOPICS)
 # lock-step topics whose message for the end step must be in before the run counts as completely recorded
-END_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.GUIDANCE.name,
-              graph.COMMAND.name, graph.SUPERVISOR_STATUS.name)
+END_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.DECK_MEASUREMENT.name,
+              graph.DECK_PREDICTION.name, graph.GUIDANCE.name, graph.COMMAND.name, graph.SUPERVISOR_STATUS.name)
+# published with each state (the end step's state included), not in answer to one
+STATE_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.DECK_MEASUREMENT.name)
 
 
 def _time_step(scenario_yaml: str | None) -> float:
@@ -133,7 +135,7 @@ class RecorderNode(Node):
         time_step = _time_step(self.scenario_yaml)
         step_ns = round(time_step * 1e9)
         end_ns = round(int(self.result.step) * time_step * 1e9) - step_ns // 2
-        after = {graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name}
+        after = set(STATE_TOPICS)
         if self.result.outcome_name != "aborted":
             after.add(graph.SUPERVISOR_STATUS.name)
         return all(latest >= (end_ns + step_ns if topic in after else end_ns)

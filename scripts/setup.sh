@@ -5,7 +5,9 @@
 #
 #   scripts/setup.sh            set up / bring up to date (what flying needs)
 #   scripts/setup.sh --test     ... with the test extras too (requirements-test.txt:
-#                               pytest, ruff); scripts/test.sh and CI do this.
+#                               pytest, ruff, websockets; and Debian's chromium, with
+#                               apt-get, where /usr/bin/chromium is missing: the pages'
+#                               browser checks); scripts/test.sh and CI do this.
 #                               Same as ACLS_SETUP_TEST=1.
 #   ACLS_SETUP_FORCE=1 ...      ignore the stamps (reinstall + rebuild)
 set -euo pipefail
@@ -18,7 +20,7 @@ WITH_TEST="${ACLS_SETUP_TEST:-0}"
 for arg in "$@"; do
   case "$arg" in
     --test) WITH_TEST=1 ;;
-    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "setup: unknown argument '$arg' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -140,6 +142,27 @@ else
 fi
 # stamp written only after the fix-up succeeded
 [[ -f "$pip_stamp_file" ]] || echo "$pip_stamp" > "$pip_stamp_file"
+
+# ---------------------------------------------------------------- test browser
+# The run and campaign pages are loaded in headless Chromium by the tests (tests/browser.py). Debian's
+# package, not a browser download (nothing but the package registries is reachable); present: no-op.
+CHROMIUM="${ACLS_CHROMIUM:-/usr/bin/chromium}"
+if [[ "$WITH_TEST" == 1 && ! -x "$CHROMIUM" ]]; then
+  t0=$(now)
+  apt_cmd=(apt-get)
+  if [[ "$(id -u)" != 0 ]]; then
+    command -v sudo >/dev/null 2>&1 || die "$CHROMIUM is missing and installing Debian's chromium needs root (or sudo)"
+    apt_cmd=(sudo -n apt-get)
+  fi
+  apt_log="$VENV/apt-chromium.log"
+  if ! { DEBIAN_FRONTEND=noninteractive "${apt_cmd[@]}" update &&
+         DEBIAN_FRONTEND=noninteractive "${apt_cmd[@]}" install -y --no-install-recommends chromium; } >"$apt_log" 2>&1; then
+    show_tail "$apt_log" 30
+    die "apt-get install chromium failed (full log: $apt_log)"
+  fi
+  [[ -x "$CHROMIUM" ]] || die "chromium installed, but $CHROMIUM is not there"
+  echo "chromium: installed $("$CHROMIUM" --version 2>/dev/null | head -n1) in $(elapsed "$t0")"
+fi
 
 # ---------------------------------------------------------------- colcon build
 t0=$(now)

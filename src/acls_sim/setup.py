@@ -34,6 +34,7 @@ setup(
             'sim_node = acls_sim.nodes.sim_node:main',
             'recorder = acls_sim.nodes.recorder_node:main',
             'replay = acls_sim.nodes.replay_node:main',
+            'live_view = acls_sim.nodes.live_view_node:main',
         ],
     },
 )

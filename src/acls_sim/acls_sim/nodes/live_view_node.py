@@ -1,0 +1,100 @@
+"""live_view: serve the running graph to Foxglove over its WebSocket protocol (foxglove-sdk), without slowing it.
+
+    ros2 run acls_sim live_view --ros-args -p port:=8765
+    python -m acls_control.launcher --live [PORT]          (the launcher starts it with the graph)
+
+Foxglove app -> Open connection -> Foxglove WebSocket -> ws://localhost:8765. Every run topic
+is a channel of CDR bytes with its ros2msg schema; /acls/mpc/diagnostics/prediction and
+/acls/deck/prediction/forecast are the forecasts as JSON points (`acls_graph.live`). A replay
+(`acls_sim.replay`) on the same ROS domain feeds it just the same.
+
+The node reads the graph through a second node, `live_view_readers`, that no executor spins:
+a steady-clock timer (`refresh_period`) takes what its subscriptions hold, raw CDR bytes, and
+hands them to the server in one batch per topic, so that the flight pays no executor dispatch
+per message. Topics other than the one-shot ones are subscribed to only while a viewer wants
+them (`LiveServer.wanted`), best effort (`acls_graph.live.reader_qos`): with nobody watching
+the live view costs the flight nothing. The node publishes nothing (no /acls/parameters), so a
+recording of the run is the same with or without it.
+"""
+from __future__ import annotations
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from acls_graph.live import DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LiveServer, reader_qos
+from acls_graph.node.parameters import declare_settings
+from acls_graph.node.qos import message_class, profile
+from acls_graph.node.runtime import run_node
+from acls_graph.spec import Setting
+
+SETTINGS = (
+    Setting("port", int, DEFAULT_PORT, 0, 65535, doc="TCP port of the WebSocket server (0: any free port)"),
+    Setting("host", str, DEFAULT_HOST, doc="address to listen on (0.0.0.0: every interface, e.g. in Docker)"),
+    Setting("refresh_period", float, 0.02, 0.001, 1.0, unit="s",
+            doc="wall time between two passes that forward what arrived"),
+    Setting("backlog", int, DEFAULT_BACKLOG, 16, 1_000_000,
+            doc="messages queued per viewer; a slow viewer loses the oldest, the graph never waits"),
+)
+
+
+class LiveViewNode(Node):
+    """The graph's run topics on a Foxglove WebSocket server (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("live_view", **kwargs)
+        self.settings = declare_settings(self, SETTINGS)
+        s = self.settings
+        self.server = LiveServer(host=s["host"], port=s["port"], backlog=s["backlog"])
+        self._readers = rclpy.create_node("live_view_readers", context=self.context,
+                                          start_parameter_services=False, enable_rosout=False)
+        self._subscriptions: dict = {}
+        self._timer = self.create_timer(s["refresh_period"], self.refresh,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"live view on {self.server.url} ({len(self.server.channels)} channels): "
+                               f"Foxglove -> Open connection -> Foxglove WebSocket -> {self.server.url}")
+
+    def _subscribe(self, name: str):
+        topic = self.server.topics[name]
+        return self._readers.create_subscription(message_class(topic.type_name), name, lambda _: None,
+                                                 profile(reader_qos(topic)), raw=True)
+
+    @staticmethod
+    def _take(subscription) -> list[bytes]:
+        # What the executor's own take does (rclpy keeps no public batch take); a subscription of a node
+        # that no executor spins keeps its messages in its reader's history until taken here.
+        taken = []
+        with subscription.handle:
+            while (got := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+                taken.append(got[0])
+        return taken
+
+    def refresh(self) -> None:
+        """Follow what the viewers want, forward what arrived since the last pass, tell them the sim time."""
+        wanted = self.server.wanted()
+        for name in sorted(wanted - self._subscriptions.keys()):
+            self._subscriptions[name] = self._subscribe(name)
+        for name in sorted(self._subscriptions.keys() - wanted):
+            self._readers.destroy_subscription(self._subscriptions.pop(name))
+        for name, subscription in self._subscriptions.items():
+            self.server.forward(name, self._take(subscription))
+        self.server.refresh()
+
+    def destroy_node(self):
+        try:
+            if not self.server.closed:
+                self.refresh()          # what arrived since the last pass
+            if not self.server.close():
+                self.get_logger().warning("a viewer did not close its connection; it is dropped with the process")
+        finally:
+            self._readers.destroy_node()
+            super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(LiveViewNode, args)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())

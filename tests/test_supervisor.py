@@ -9,6 +9,7 @@ import pytest
 
 from acls_control.runner import fly
 from acls_control.supervisor import Mode, StepInputs, Supervisor, SupervisorConfig
+from acls_graph.causes import lost, not_solved
 from acls_sim.outcome import detect_touchdown
 from acls_sim.uav import UavModel
 from harness import first_index
@@ -17,8 +18,8 @@ LQTI, MPC = np.array([0.3, 0.1]), np.array([0.8, 0.2])
 TRIM = UavModel().trim.inputs
 
 
-def inputs(step, t_go=20.0, d=0.0, lqti=LQTI, mpc=None):
-    return StepInputs(step, step * 0.02, t_go, d, lqti, mpc, np.zeros(4))
+def inputs(step, t_go=20.0, d=0.0, lqti=LQTI, mpc=None, causes=None):
+    return StepInputs(step, step * 0.02, t_go, d, lqti, mpc, np.zeros(4), causes=causes or {})
 
 
 def test_lqti_flies_the_approach_and_mpc_the_final_phase():
@@ -47,7 +48,27 @@ def test_unsolved_mpc_steps_are_flown_by_lqti_then_wave_off():
         assert sup.decide(inputs(k, t_go=5.0)).controller == "lqti"
     d = sup.decide(inputs(5, t_go=5.0))
     assert d.mode is Mode.WAVE_OFF and d.controller == "wave_off" and d.command[0] == 1.0
-    assert "MPC not solved for 3 steps in a row" in d.reason
+    assert d.reason == "wave-off: mpc missing for 3 steps in a row"
+
+
+def test_hold_fallback_and_wave_off_reasons_name_the_sender_and_its_cause():
+    sup = Supervisor(SupervisorConfig(max_mpc_failures=2))
+    unsolved = not_solved("maximum iterations reached")
+    d = sup.decide(inputs(0, t_go=5.0, causes={"mpc": unsolved}))
+    assert d.controller == "lqti" and d.reason == f"lqti flies this step: mpc {unsolved}"
+    # the last failure's cause names the wave-off (here a loss after an unsolved step)
+    d = sup.decide(inputs(1, t_go=5.0, causes={"mpc": lost(1)}))
+    assert d.reason == "wave-off: mpc lost (liveliness lapsed at step 1) for 2 steps in a row"
+
+    sup = Supervisor(SupervisorConfig(stale_wave_off_time=0.04))
+    sup.decide(inputs(0))
+    hold = sup.decide(inputs(1, lqti=None, causes={"lqti": lost(1)}))
+    assert hold.controller == "hold"
+    assert hold.reason == "holding trim for 0.02 s: lqti lost (liveliness lapsed at step 1)"
+    # without guidance the guidance's cause is the one named
+    d = sup.decide(inputs(2, t_go=None, lqti=None, causes={"guidance": lost(2, "left the graph"), "lqti": "x"}))
+    assert d.mode is Mode.WAVE_OFF
+    assert d.reason == "wave-off: no valid command for 0.04 s (limit 0.04 s): guidance lost (left the graph at step 2)"
 
 
 def test_a_missing_command_holds_trim_then_waves_off_on_sim_time():
@@ -131,7 +152,8 @@ def test_mpc_never_solved_lqti_flies_then_waves_off_and_climbs(paper, unsolved):
     f, w, dt = unsolved, paper.wave_off, paper.simulation.time_step
     assert paper.controller.kind == "lqti+mpc"
     assert f.outcome == "wave_off", f.reason
-    assert "MPC" in f.reason and "not solved" in f.reason, f.reason
+    # the OSQP status of the last unsolved step, worded as the supervisor node words it (graph == runner)
+    assert f.reason == f"wave-off: mpc {not_solved('maximum iterations reached')} for 10 steps in a row", f.reason
     mode = f.series["mode"]
     switch = f.mode_switch_step
     assert switch is not None and mode[switch] == Mode.FINAL and (mode[:switch] == Mode.APPROACH).all()

@@ -4,10 +4,12 @@ The LQTI flies the approach; once the time to go is at or below the switch
 value the final phase starts and the MPC flies to the deck (for the
 "lqti+mpc" controller; "lqti" keeps the LQTI to the end). An MPC step that is
 not solved is flown by the LQTI for that step; too many in a row command a
-wave-off. Guarding as carrier landing systems do: a missing or stale command
-is replaced by a safe hold (trim: the steady 3 deg descent), and after
-`stale_wave_off_time` of sim time without a valid command the supervisor
-waves off; outside the vertical window between `window_start_time_to_go` and
+wave-off. Each step's inputs say why an answer is missing (`StepInputs.causes`,
+worded by `acls_graph.causes`: lost, not solved, rejected, late), and the hold,
+fallback and wave-off reasons name the sender and that cause. Guarding as
+carrier landing systems do: a missing or stale command is replaced by a safe
+hold (trim: the steady 3 deg descent), and after `stale_wave_off_time` of sim
+time without a valid command the supervisor waves off; outside the vertical window between `window_start_time_to_go` and
 `window_end_time_to_go` it waves off. A wave-off is full throttle and a
 pitch-up hold, flown for `wave_off_duration` (or until the UAV passes the
 deck), and ends the run with a wave-off result. Touchdown is the instant the
@@ -24,10 +26,12 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from acls_graph.causes import missing
 from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, run_result
 
 
@@ -65,7 +69,7 @@ class Decision:
     mode: Mode
     command: np.ndarray        # absolute [throttle, elevator]
     controller: str            # who produced the command
-    reason: str                # why the last transition happened
+    reason: str                # why the last transition happened; on a held or fallback step, why this one is
     transition_step: int       # step of the last transition
     fallback_count: int        # steps so far in which an unsolved MPC step was flown by LQTI
 
@@ -85,7 +89,7 @@ def wave_off_command(perturbation: np.ndarray, trim_theta: float, pitch: float,
 
 @dataclass(frozen=True)
 class StepInputs:
-    """What the supervisor has for one step; None where a command is missing or was rejected."""
+    """What the supervisor has for one step; None where a command is missing or was rejected, and why."""
 
     step: int
     time: float                          # s, sim time of the step
@@ -95,6 +99,8 @@ class StepInputs:
     mpc_command: np.ndarray | None       # None: not solved, missing or not run
     perturbation: np.ndarray             # UAV state, for the wave-off hold
     deck_unknown: str = ""               # why the deck prediction cannot be trusted yet ("": it can)
+    # sender ("guidance", "lqti", "mpc") -> why its answer is missing this step (acls_graph.causes wording)
+    causes: Mapping[str, str] = field(default_factory=dict)
 
 
 class Supervisor:
@@ -123,12 +129,16 @@ class Supervisor:
             return self._wave_off_decision(inputs)
         if inputs.lqti_command is None or inputs.time_to_go is None:
             stale = inputs.time - self.last_valid_time
+            sender = "guidance" if inputs.time_to_go is None else "lqti"
+            cause = inputs.causes.get(sender)
             if stale >= c.stale_wave_off_time - 1e-9:
-                self._wave_off(inputs, f"no valid command for {stale:.2f} s (limit {c.stale_wave_off_time:g} s)")
+                self._wave_off(inputs, f"no valid command for {stale:.2f} s (limit {c.stale_wave_off_time:g} s)"
+                                       + (f": {missing(sender, cause)}" if cause else ""))
                 return self._wave_off_decision(inputs)
             return Decision(self.mode, self.model.trim.inputs.copy(), "hold",
-                            f"holding trim: command missing or invalid for {stale:.2f} s", self.transition_step,
-                            self.fallback_count)
+                            f"holding trim for {stale:.2f} s: "
+                            + (missing(sender, cause) if cause else "command missing or invalid"),
+                            self.transition_step, self.fallback_count)
         self.last_valid_time = inputs.time
         t_go, deviation = inputs.time_to_go, inputs.deviation
         if (c.window_enabled and c.window_end_time_to_go <= t_go <= c.window_start_time_to_go
@@ -147,11 +157,15 @@ class Supervisor:
                 command, controller = inputs.mpc_command, "mpc"
                 self.consecutive_mpc_failures = 0
             else:
+                # the cause of the last of the failures in a row names the wave-off
+                cause = missing("mpc", inputs.causes.get("mpc"))
                 self.fallback_count += 1
                 self.consecutive_mpc_failures += 1
                 if self.consecutive_mpc_failures >= c.max_mpc_failures:
-                    self._wave_off(inputs, f"MPC not solved for {self.consecutive_mpc_failures} steps in a row")
+                    self._wave_off(inputs, f"{cause} for {self.consecutive_mpc_failures} steps in a row")
                     return self._wave_off_decision(inputs)
+                return Decision(self.mode, command, controller, f"lqti flies this step: {cause}",
+                                self.transition_step, self.fallback_count)
         return Decision(self.mode, command, controller, self.reason, self.transition_step, self.fallback_count)
 
     def touchdown(self, step: int) -> None:

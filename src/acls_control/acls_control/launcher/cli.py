@@ -2,7 +2,7 @@
 
     launch_landing [--scenario paper|FILE] [--controller lqti|lqti+mpc] [--single-process]
                    [--real-time [--real-time-factor F]] [--runs-dir DIR] [--no-record] [--no-report]
-                   [--timeout S] [--config-dir DIR] [--json]
+                   [--timeout S] [--config-dir DIR] [--live [PORT]] [--json]
 
 Prints the touchdown summary, the graph's speed, the recording's and the
 report's paths, and with --json the run as one JSON line last (null, never
@@ -18,6 +18,7 @@ import json
 import sys
 from pathlib import Path
 
+from acls_graph.live import DEFAULT_PORT as LIVE_PORT
 from acls_graph.spec import SpecError
 from acls_sim.scenario import ScenarioError
 
@@ -47,6 +48,9 @@ def parser() -> argparse.ArgumentParser:
                    help=f"wall seconds to wait for the result (default {_DEFAULTS.timeout:g})")
     p.add_argument("--config-dir", type=Path, help="directory of params files (sim.yaml, lqti.yaml, ...) to use "
                                                    "instead of the shipped ones")
+    p.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
+                   help=f"serve the run to Foxglove while it flies: Open connection -> ws://localhost:PORT "
+                        f"(PORT default {LIVE_PORT})")
     p.add_argument("--json", action="store_true", help="print the run as one JSON line as well (last)")
     return p
 
@@ -54,7 +58,7 @@ def parser() -> argparse.ArgumentParser:
 def options_from(args: argparse.Namespace) -> LaunchOptions:
     return LaunchOptions(scenario=args.scenario, controller=args.controller, single_process=args.single_process,
                          lock_step=not args.real_time, real_time_factor=args.real_time_factor,
-                         runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
+                         live=args.live, runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
                          timeout=args.timeout, config_dir=args.config_dir)
 
 
@@ -86,7 +90,11 @@ def json_line(run: LandingRun) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        run = launch(options_from(args))
+        options = options_from(args)
+        if options.live is not None:
+            print(f"live view: ws://localhost:{options.live} (Foxglove: Open connection -> Foxglove WebSocket)",
+                  flush=True)
+        run = launch(options)
     except KeyboardInterrupt:
         # Every node has been sent SIGINT and waited for; the recorder finished its file on the way out.
         print("interrupted: all nodes stopped, the recording is finished and readable", file=sys.stderr)

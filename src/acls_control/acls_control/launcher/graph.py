@@ -55,18 +55,22 @@ SUPERVISOR = NodeSpec("supervisor_node", "acls_control", "supervisor_node", "acl
                       "SupervisorNode", "supervisor.yaml")
 RECORDER = NodeSpec("recorder", "acls_sim", "recorder", "acls_sim.nodes.recorder_node", "RecorderNode",
                     "recorder.yaml")
-NODES = (SIM, DECK_PREDICTOR, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER)
+LIVE_VIEW = NodeSpec("live_view", "acls_sim", "live_view", "acls_sim.nodes.live_view_node", "LiveViewNode",
+                     "live_view.yaml", reads_uav_state=False)    # subscribes only while a viewer watches
+NODES = (SIM, DECK_PREDICTOR, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER, LIVE_VIEW)
 
 
-def graph_nodes(scenario: Scenario, record: bool) -> list[NodeSpec]:
+def graph_nodes(scenario: Scenario, record: bool, live: bool = False) -> list[NodeSpec]:
     """The nodes that fly the scenario: the deck predictor for a predicted deck, the MPC only for a controller
-    that uses it, the recorder if recording."""
+    that uses it, the recorder if recording, the live view if asked for."""
     nodes = [SIM, *((DECK_PREDICTOR,) if scenario.controller.deck == "predicted" else ()), GUIDANCE, LQTI]
     if supervisor_config(scenario).uses_mpc:
         nodes.append(MPC)
     nodes.append(SUPERVISOR)
     if record:
         nodes.append(RECORDER)
+    if live:
+        nodes.append(LIVE_VIEW)
     return nodes
 
 
@@ -101,13 +105,16 @@ def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
 
 
 def node_overrides(spec: NodeSpec, scenario_ref: str, controller: str, lock_step: bool, real_time_factor: float,
-                   uav_subscribers: int, mcap: Path | None) -> dict:
+                   uav_subscribers: int, mcap: Path | None,
+                   live_port: int | None = None) -> dict:
     """Parameters the launcher sets on top of the node's params file."""
     if spec is SIM:
         return {"scenario": scenario_ref, "controller": controller, "lock_step": lock_step,
                 "real_time_factor": real_time_factor, "min_subscribers": uav_subscribers}
     if spec is RECORDER:
         return {"output": str(mcap), "exit_when_complete": True}
+    if spec is LIVE_VIEW and live_port is not None:
+        return {"port": live_port}
     return {}
 
 

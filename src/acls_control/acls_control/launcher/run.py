@@ -39,13 +39,15 @@ def plan_graph(options: LaunchOptions) -> GraphPlan:
     scenario = resolve_scenario(options.scenario)
     if options.controller != "scenario":
         scenario = scenario.with_controller(options.controller)
-    specs = tuple(graph_nodes(scenario, options.record))
+    specs = tuple(graph_nodes(scenario, options.record, live=options.live is not None))
     parameters = {spec.name: config_parameters(spec, options.config_dir) for spec in specs}
     run_dir = new_run_dir(options.runs_dir, scenario)
     mcap = run_dir / "run.mcap" if options.record else None
     uav_subscribers = sum(spec.reads_uav_state for spec in specs)
     overrides = {spec.name: node_overrides(spec, options.scenario, scenario.controller.kind, options.lock_step,
-                                           options.real_time_factor, uav_subscribers, mcap) for spec in specs}
+                                           options.real_time_factor, uav_subscribers, mcap,
+                                           live_port=options.live)
+                 for spec in specs}
     return GraphPlan(scenario, specs, parameters, overrides, run_dir, mcap)
 
 

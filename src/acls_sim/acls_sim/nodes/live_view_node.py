@@ -23,7 +23,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from acls_graph.live import DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LiveServer, reader_qos
-from acls_graph.node.parameters import declare_settings
+from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, profile
 from acls_graph.node.runtime import run_node
 from acls_graph.spec import Setting
@@ -45,10 +45,14 @@ class LiveViewNode(Node):
         super().__init__("live_view", **kwargs)
         self.settings = declare_settings(self, SETTINGS)
         s = self.settings
-        self.server = LiveServer(host=s["host"], port=s["port"], backlog=s["backlog"])
+        try:
+            self.server = LiveServer(host=s["host"], port=s["port"], backlog=s["backlog"])
+        except RuntimeError as error:      # the SDK's FoxgloveError, e.g. the port is taken
+            raise ParameterError(f"live_view: parameter port: cannot serve on {s['host']}:{s['port']}: {error}; "
+                                 f"allowed: a free port (0: any)") from None
         self._readers = rclpy.create_node("live_view_readers", context=self.context,
                                           start_parameter_services=False, enable_rosout=False)
-        self._subscriptions: dict = {}
+        self._readings: dict = {}
         self._timer = self.create_timer(s["refresh_period"], self.refresh,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"live view on {self.server.url} ({len(self.server.channels)} channels): "
@@ -72,11 +76,11 @@ class LiveViewNode(Node):
     def refresh(self) -> None:
         """Follow what the viewers want, forward what arrived since the last pass, tell them the sim time."""
         wanted = self.server.wanted()
-        for name in sorted(wanted - self._subscriptions.keys()):
-            self._subscriptions[name] = self._subscribe(name)
-        for name in sorted(self._subscriptions.keys() - wanted):
-            self._readers.destroy_subscription(self._subscriptions.pop(name))
-        for name, subscription in self._subscriptions.items():
+        for name in sorted(wanted - self._readings.keys()):
+            self._readings[name] = self._subscribe(name)
+        for name in sorted(self._readings.keys() - wanted):
+            self._readers.destroy_subscription(self._readings.pop(name))
+        for name, subscription in self._readings.items():
             self.server.forward(name, self._take(subscription))
         self.server.refresh()
 

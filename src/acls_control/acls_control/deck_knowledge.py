@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acls_sim.scenario import Scenario
-from acls_sim.sea_deck import DeckSample, SeaDeck, measurement_window
+from acls_sim.sea_deck import DeckSample, SeaTrack, measurement_window
 
 from .deck_forecast import DeckForecast
 from .deck_predictor import DeckPredictor, PredictorConfig
@@ -57,11 +57,18 @@ def predictor_config(scenario: Scenario) -> PredictorConfig:
                            horizon=max(c.mpc_horizon, c.final_phase_time_to_go))
 
 
-def oracle_forecast(sea: SeaDeck, t: float, config: PredictorConfig) -> DeckForecast:
-    """The sea deck's true future on the predictor's grid."""
-    grid = t + config.grid_step * np.arange(round(config.horizon / config.grid_step) + 1)
-    height, rate, _ = sea.evaluate(grid)
-    return DeckForecast(grid, np.asarray(height), np.asarray(rate), np.zeros(len(grid)), True)
+def oracle_forecast(sea: SeaTrack, step: int, config: PredictorConfig) -> DeckForecast:
+    """The sea deck's true future on the predictor's grid from step k (read at whole steps where the grid
+    falls on them, as it does for the shipped grids; evaluated at the grid's instants otherwise)."""
+    points = round(config.horizon / config.grid_step) + 1
+    t = step * sea.time_step
+    grid = t + config.grid_step * np.arange(points)
+    stride = config.grid_step / sea.time_step
+    if abs(stride - round(stride)) < 1e-9:
+        height, rate, _ = sea.at_steps(step + round(stride) * np.arange(points)).T
+    else:
+        height, rate, _ = sea.sea.evaluate(grid)
+    return DeckForecast(grid, np.asarray(height), np.asarray(rate), np.zeros(points), True)
 
 
 def feed(predictor: DeckPredictor, samples) -> None:
@@ -98,7 +105,8 @@ class DeckObserver:
         self.mode = scenario.controller.deck
         self.time_step = scenario.simulation.time_step
         self.config = predictor_config(scenario)
-        self.sea = scenario.sea_deck()
+        sea = scenario.sea_deck()
+        self.sea = None if sea is None else SeaTrack(sea, self.time_step)
         self.measurement = scenario.deck_measurement_model() if self.mode == "predicted" else None
         self.prior_history = scenario.deck_measurement.prior_history
         self.predictor = DeckPredictor(self.config) if self.mode == "predicted" else None
@@ -115,5 +123,5 @@ class DeckObserver:
         t = step * self.time_step
         if self.predictor is not None:
             return predicted_estimate(self.predictor, t, deck.x, ship_speed, forecast)
-        truth = None if self.sea is None or not forecast else oracle_forecast(self.sea, t, self.config)
+        truth = None if self.sea is None or not forecast else oracle_forecast(self.sea, step, self.config)
         return DeckEstimate(deck.x, ship_speed, truth, 0.0, True, "")

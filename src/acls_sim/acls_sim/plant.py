@@ -5,7 +5,9 @@ same plant: the command is held inside the absolute input limits (the
 actuators saturate), then both vehicles take one forward-Euler step. On a sea
 (scenario sea.kind "spectrum") the deck's height, rate and pitch are the sea
 deck's closed form at t = step * time_step instead, so they do not depend on
-the step size; the ship still sails at its speed.
+the step size; the ship still sails at its speed. The sea deck does not depend on
+the UAV, so it is evaluated for a block of steps at once (one vectorised sum
+instead of one per step), which is the same closed form at the same instants.
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import numpy as np
 
 from .deck import Carrier, DeckState
 from .scenario import Scenario
-from .sea_deck import SeaDeck
+from .sea_deck import SeaTrack
 from .uav import UavModel, UavState, step_uav
 
 
@@ -24,8 +26,9 @@ class Plant:
         self.time_step = scenario.simulation.time_step
         self.step = 0
         self.uav: UavState = scenario.initial_uav()
-        self.deck: DeckState = scenario.initial_deck()
-        self.sea: SeaDeck | None = scenario.sea_deck()
+        sea = scenario.sea_deck()
+        self.sea: SeaTrack | None = None if sea is None else SeaTrack(sea, self.time_step)
+        self.deck: DeckState = scenario.initial_deck() if sea is None else self.sea.state(0, scenario.carrier.x)
         self.applied = self.model.trim.inputs.copy()   # inputs that produced the current state (trim at start)
         self.previous: tuple[UavState, DeckState] | None = None
 
@@ -38,4 +41,4 @@ class Plant:
         if self.sea is None:
             self.deck = self.carrier.step(self.deck, self.time_step)
         else:
-            self.deck = self.sea.state(self.carrier.sailed(self.deck.x, self.time_step), self.step * self.time_step)
+            self.deck = self.sea.state(self.step, self.carrier.sailed(self.deck.x, self.time_step))

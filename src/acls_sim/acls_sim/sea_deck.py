@@ -142,3 +142,39 @@ def measurement_window(step: int, time_step: float, prior_history: float) -> tup
     """(t_start, t_end]: the sim times whose arrivals step k carries; step 0 also brings the prior history."""
     t = step * time_step
     return (-prior_history if step == 0 else (step - 1) * time_step), t
+
+
+class SeaTrack:
+    """A sea deck's height, rate and pitch at the simulation's step instants k * time_step, evaluated a block of
+    steps at a time (one vectorised sum; the closed form at the same instants). The plant reads its deck from
+    it, and an oracle forecast on a grid of whole steps reads the same numbers, in the runner and in the nodes.
+    """
+
+    BLOCK = 250          # steps (5 s at 50 Hz)
+
+    def __init__(self, sea: SeaDeck, time_step: float):
+        self.sea, self.time_step = sea, time_step
+        self._blocks: dict[int, np.ndarray] = {}
+
+    def _block(self, b: int) -> np.ndarray:
+        if b not in self._blocks:
+            if len(self._blocks) > 4:
+                self._blocks.pop(min(self._blocks))
+            steps = b * self.BLOCK + np.arange(self.BLOCK)
+            self._blocks[b] = np.stack(self.sea.evaluate(steps * self.time_step), axis=-1)
+        return self._blocks[b]
+
+    def at_steps(self, steps: np.ndarray) -> np.ndarray:
+        """(len(steps), 3): [height m, rate m/s, pitch rad] at each step (>= 0)."""
+        steps = np.asarray(steps)
+        blocks = steps // self.BLOCK
+        out = np.empty((len(steps), 3))
+        for b in np.unique(blocks):
+            chosen = blocks == b
+            out[chosen] = self._block(int(b))[steps[chosen] - b * self.BLOCK]
+        return out
+
+    def state(self, step: int, x: float) -> DeckState:
+        b = step // self.BLOCK
+        height, rate, pitch = self._block(b)[step - b * self.BLOCK]
+        return DeckState(x=x, heave_state=np.array([height, rate]), pitch=float(pitch))

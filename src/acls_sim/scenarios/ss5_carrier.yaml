@@ -36,5 +36,5 @@ deck_measurement:
   rate_noise: 0.05     # m/s
   pitch_noise_deg: 0.1 # deg
   latency: 0.05        # s
-  prior_history: 300.0 # s measured before the approach starts
+  prior_history: 120.0 # s measured before the approach starts (the predictor trusts itself after 90 s)
   seed: 115

@@ -16,6 +16,7 @@ from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, su
 from acls_graph.spec import Setting
 from acls_graph.topics import GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
 from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, scenario_from_msg, uav_from_msg
+from acls_sim.sea_deck import SeaTrack
 from acls_sim.uav import UavModel
 from acls_sim.validation import guidance_problem, uav_state_problem
 
@@ -52,7 +53,9 @@ class MpcNode(Node):
         self.carrier = scenario.carrier_model()
         self.mpc = MpcController(UavModel(), self.carrier.heave, mpc_config(scenario, **self.params))
         self.time_step, self.oracle = scenario.simulation.time_step, scenario.controller.deck == "oracle"
-        self.sea, self.forecast_config = scenario.sea_deck(), predictor_config(scenario)
+        sea = scenario.sea_deck()
+        self.sea = None if sea is None else SeaTrack(sea, self.time_step)
+        self.forecast_config = predictor_config(scenario)
         subscribe_deck(self, scenario, self.join)
         self.join.ready = True
         self.join.flush()
@@ -63,7 +66,7 @@ class MpcNode(Node):
             return
         t, state, applied = step * self.time_step, uav_from_msg(uav), applied_from_msg(uav)
         if self.oracle:       # the paper's heave model, or the sea's true future
-            forecast = None if self.sea is None else oracle_forecast(self.sea, t, self.forecast_config)
+            forecast = None if self.sea is None else oracle_forecast(self.sea, step, self.forecast_config)
             inputs = mpc_input(state, deck_from_msg(deck), self.carrier, applied, t, forecast)
         else:
             inputs = mpc_input_from_estimate(state, prediction_estimate(deck), applied, t)

@@ -2,7 +2,8 @@
 
     launch_landing [--scenario paper|FILE] [--controller lqti|lqti+mpc] [--single-process]
                    [--real-time [--real-time-factor F]] [--runs-dir DIR] [--no-record] [--no-report]
-                   [--timeout S] [--config-dir DIR] [--live [PORT]] [--json]
+                   [--timeout S] [--config-dir DIR] [--live [PORT] [--live-hold S]]
+                   [--json]
 
 Prints the touchdown summary, the graph's speed, the recording's and the
 report's paths, and with --json the run as one JSON line last (null, never
@@ -51,6 +52,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
                    help=f"serve the run to Foxglove while it flies: Open connection -> ws://localhost:PORT "
                         f"(PORT default {LIVE_PORT})")
+    p.add_argument("--live-hold", type=float, default=_DEFAULTS.live_hold, metavar="S",
+                   help="with --live, hold the lock-step start until a viewer subscribes, at most S seconds")
     p.add_argument("--json", action="store_true", help="print the run as one JSON line as well (last)")
     return p
 
@@ -58,7 +61,8 @@ def parser() -> argparse.ArgumentParser:
 def options_from(args: argparse.Namespace) -> LaunchOptions:
     return LaunchOptions(scenario=args.scenario, controller=args.controller, single_process=args.single_process,
                          lock_step=not args.real_time, real_time_factor=args.real_time_factor,
-                         live=args.live, runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
+                         runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
+                         live=args.live, live_hold=args.live_hold,
                          timeout=args.timeout, config_dir=args.config_dir)
 
 

@@ -106,15 +106,15 @@ def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
 
 def node_overrides(spec: NodeSpec, scenario_ref: str, controller: str, lock_step: bool, real_time_factor: float,
                    uav_subscribers: int, mcap: Path | None,
-                   live_port: int | None = None) -> dict:
+                   live_port: int | None = None, live_hold: float = 0.0) -> dict:
     """Parameters the launcher sets on top of the node's params file."""
     if spec is SIM:
         return {"scenario": scenario_ref, "controller": controller, "lock_step": lock_step,
                 "real_time_factor": real_time_factor, "min_subscribers": uav_subscribers}
     if spec is RECORDER:
         return {"output": str(mcap), "exit_when_complete": True}
-    if spec is LIVE_VIEW and live_port is not None:
-        return {"port": live_port}
+    if spec is LIVE_VIEW:
+        return {"hold": live_hold, **({} if live_port is None else {"port": live_port})}
     return {}
 
 

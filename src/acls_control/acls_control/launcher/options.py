@@ -26,6 +26,8 @@ SETTINGS = (
     Setting("timeout", float, 300.0, 0.1, 86400.0, unit="s", doc="wall time to wait for the result"),
     Setting("domain_id", int, None, 0, 232, doc="ROS domain of the run (None: ROS_DOMAIN_ID or 0)"),
     Setting("live", int, None, 0, 65535, doc="serve the run to Foxglove on this WebSocket port (None: no live view)"),
+    Setting("live_hold", float, 0.0, 0.0, 3600.0, unit="s",
+            doc="with the live view, hold the lock-step start until a viewer subscribes, at most this long"),
 )
 BY_NAME = {s.name: s for s in SETTINGS}
 
@@ -45,6 +47,7 @@ class LaunchOptions:
     timeout: float = BY_NAME["timeout"].default
     domain_id: int | None = BY_NAME["domain_id"].default
     live: int | None = BY_NAME["live"].default              # live view port (the acls_sim live_view node)
+    live_hold: float = BY_NAME["live_hold"].default
     config_dir: Path | None = None                    # the user's params files instead of the shipped ones
 
     def __post_init__(self):

@@ -15,7 +15,7 @@ from pathlib import Path
 from acls_sim.scenario import Scenario, resolve_scenario
 
 from . import processes, single_process
-from .graph import GraphPlan, LaunchError, config_parameters, graph_nodes, node_overrides
+from .graph import LIVE_VIEW, GraphPlan, LaunchError, config_parameters, graph_nodes, node_overrides
 from .options import LandingRun, LaunchOptions
 
 
@@ -44,9 +44,11 @@ def plan_graph(options: LaunchOptions) -> GraphPlan:
     run_dir = new_run_dir(options.runs_dir, scenario)
     mcap = run_dir / "run.mcap" if options.record else None
     uav_subscribers = sum(spec.reads_uav_state for spec in specs)
+    if LIVE_VIEW in specs and options.live_hold > 0:
+        uav_subscribers += 1       # it holds the start by subscribing to the UAV state once a viewer has
     overrides = {spec.name: node_overrides(spec, options.scenario, scenario.controller.kind, options.lock_step,
                                            options.real_time_factor, uav_subscribers, mcap,
-                                           live_port=options.live)
+                                           live_port=options.live, live_hold=options.live_hold)
                  for spec in specs}
     return GraphPlan(scenario, specs, parameters, overrides, run_dir, mcap)
 

@@ -97,6 +97,10 @@ class LiveServer:
         """Whether a viewer is subscribed to the channel."""
         return self._sdk[name].has_sinks()
 
+    def watched_any(self) -> bool:
+        """Whether a viewer is subscribed to any channel."""
+        return any(channel.has_sinks() for channel in self._sdk.values())
+
     def wanted(self) -> set[str]:
         """The topics to read now: the one-shot ones, and those whose channel or series a viewer subscribed to."""
         return {name for name, topic in self.topics.items()

@@ -13,10 +13,13 @@ a steady-clock timer (`refresh_period`) takes what its subscriptions hold, raw C
 hands them to the server in one batch per topic, so that the flight pays no executor dispatch
 per message. Topics other than the one-shot ones are subscribed to only while a viewer wants
 them (`LiveServer.wanted`), best effort (`acls_graph.live.reader_qos`): with nobody watching
-the live view costs the flight nothing. The node publishes nothing (no /acls/parameters), so a
-recording of the run is the same with or without it.
+the live view costs the flight nothing. A lock-step flight at 30x real time is over in a second:
+`hold` (the launcher's `--live-hold S`) holds its start until a viewer has subscribed. The node
+publishes nothing (no /acls/parameters), so a recording of the run is the same with or without it.
 """
 from __future__ import annotations
+
+import time
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -27,6 +30,7 @@ from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, profile
 from acls_graph.node.runtime import run_node
 from acls_graph.spec import Setting
+from acls_graph.topics import UAV_STATE
 
 SETTINGS = (
     Setting("port", int, DEFAULT_PORT, 0, 65535, doc="TCP port of the WebSocket server (0: any free port)"),
@@ -35,6 +39,9 @@ SETTINGS = (
             doc="wall time between two passes that forward what arrived"),
     Setting("backlog", int, DEFAULT_BACKLOG, 16, 1_000_000,
             doc="messages queued per viewer; a slow viewer loses the oldest, the graph never waits"),
+    Setting("hold", float, 0.0, 0.0, 3600.0, unit="s",
+            doc="hold the lock-step start until a viewer subscribes, at most this long (0: never hold; the "
+                "sim must count this node among its UAV-state subscribers: the launcher's --live-hold)"),
 )
 
 
@@ -53,6 +60,10 @@ class LiveViewNode(Node):
         self._readers = rclpy.create_node("live_view_readers", context=self.context,
                                           start_parameter_services=False, enable_rosout=False)
         self._readings: dict = {}
+        # hold: no UAV-state reader (which the sim waits for) until a viewer subscribes or the hold ends; then
+        # one until the flight has started (its first state taken), whether or not a viewer wants it
+        self._hold_until = time.monotonic() + s["hold"] if s["hold"] > 0 else None
+        self._starting = False
         self._timer = self.create_timer(s["refresh_period"], self.refresh,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"live view on {self.server.url} ({len(self.server.channels)} channels): "
@@ -76,12 +87,19 @@ class LiveViewNode(Node):
     def refresh(self) -> None:
         """Follow what the viewers want, forward what arrived since the last pass, tell them the sim time."""
         wanted = self.server.wanted()
+        if self._hold_until is not None and (self.server.watched_any() or time.monotonic() >= self._hold_until):
+            self._hold_until, self._starting = None, True
+        if self._starting:
+            wanted.add(UAV_STATE.name)
         for name in sorted(wanted - self._readings.keys()):
             self._readings[name] = self._subscribe(name)
         for name in sorted(self._readings.keys() - wanted):
             self._readers.destroy_subscription(self._readings.pop(name))
         for name, subscription in self._readings.items():
-            self.server.forward(name, self._take(subscription))
+            taken = self._take(subscription)
+            self.server.forward(name, taken)
+            if name == UAV_STATE.name and taken:
+                self._starting = False
         self.server.refresh()
 
     def destroy_node(self):

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from .deck import deck_figures
 from .figures import draw_figures
 from .load import RunData, label_runs, load_run
 from .page import page_html
@@ -38,6 +39,7 @@ def build_report(paths: Sequence[str | Path], out_dir: str | Path | None = None)
     out = Path(out_dir) if out_dir is not None else runs[0].path.resolve().parent / "report"
     out.mkdir(parents=True, exist_ok=True)
     figures, notes = draw_figures(runs, out)
+    figures += deck_figures(runs, out)
     rows = [table_row(run) for run in runs]
     (out / "touchdown.json").write_text(touchdown_json(rows))
     index = out / "index.html"

@@ -23,6 +23,11 @@ DPI = 90
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 
 
+def run_colors(runs: list[RunData]) -> list[str]:
+    """Each run's colour, the same in every figure."""
+    return [COLORS[i % len(COLORS)] for i in range(len(runs))]
+
+
 def _figure(rows: int, height: float = 3.0, width: float = 10.0, sharex: bool = True):
     fig = Figure(figsize=(width, rows * height), dpi=DPI)
     axes = fig.subplots(rows, 1, sharex=sharex, squeeze=False)[:, 0]
@@ -216,7 +221,7 @@ def fig_mpc_prediction(run: RunData, index: int, out_dir: Path) -> str:
 
 def draw_figures(runs: list[RunData], out_dir: Path) -> tuple[list[tuple[str, str]], list[str]]:
     """Every figure of the report written into out_dir: ([(file name, caption)], notes for the page)."""
-    colors = [COLORS[i % len(COLORS)] for i in range(len(runs))]
+    colors = run_colors(runs)
     figures = [
         (fig_trajectories(runs, colors, out_dir, final=False),
          "Fig. 5: approach trajectories of the UAV (solid) and the deck (dashed), vs x and vs time."),

@@ -2,8 +2,10 @@
 
 Every number comes from the file: the TouchdownResult the supervisor published
 (as a `RunResult`, None where the run has no such value), the states, guidance,
-supervisor status and MPC diagnostics as recorded. A truncated file (the
-recorder was killed) gives what is readable, `complete` False.
+supervisor status and MPC diagnostics as recorded, and on a predicted deck the
+deck measurement's samples and the predictor's forecasts (as the `DeckForecast`
+the MPC read). A truncated file (the recorder was killed) gives what is
+readable, `complete` False.
 """
 from __future__ import annotations
 
@@ -13,9 +15,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from acls_control.deck_forecast import DeckForecast
 from acls_control.supervisor import Mode
 from acls_graph.recording import read_run
 from acls_graph.topics import (
+    DECK_MEASUREMENT,
+    DECK_PREDICTION,
     DECK_STATE,
     GUIDANCE,
     MPC_DIAGNOSTICS,
@@ -40,6 +45,8 @@ GUIDANCE_FIELDS = {"deviation": "deviation", "horizontal_range": "horizontal_ran
 STATUS_FIELDS = {"mode": "mode", "fallback_count": "fallback_count"}
 DIAGNOSTICS_FIELDS = {"solve_time": "solve_time", "step_time": "step_time", "iterations": "iterations",
                       "solved": "solved", "status": "solver_status", "horizon": "horizon"}
+DECK_PREDICTION_FIELDS = {"mean_height": "mean_height", "converged": "converged",
+                          "rejected_samples": "rejected_samples"}
 
 
 @dataclass
@@ -65,10 +72,17 @@ class RunData:
     status: dict = field(default_factory=dict)
     diag: dict = field(default_factory=dict)
     predictions: list = field(default_factory=list)    # per diagnostics message: dict of arrays
+    deck_samples: dict = field(default_factory=dict)   # measured deck: "time" (when taken, s), "height" (m)
+    deck_prediction: dict = field(default_factory=dict)   # per prediction message: mean height, converged, ...
+    deck_forecasts: list = field(default_factory=list)    # DeckForecast per prediction message with a forecast
 
     @property
     def has_mpc(self) -> bool:
         return len(self.diag.get("t", ())) > 0
+
+    @property
+    def has_deck_prediction(self) -> bool:
+        return len(self.deck_forecasts) > 0
 
     @property
     def landed(self) -> bool:
@@ -123,6 +137,27 @@ def _predictions(diagnostics) -> list[dict]:
             for t, m in diagnostics]
 
 
+def _deck_samples(measurements) -> dict:
+    """Every measured sample, in arrival order: the time it was taken and its height."""
+    def joined(attr: str) -> np.ndarray:
+        return np.concatenate([np.asarray(getattr(m, attr), dtype=float) for _, m in measurements] or [[]])
+
+    return {"time": joined("sample_time"), "height": joined("height")}
+
+
+def _deck_forecasts(predictions) -> list[DeckForecast]:
+    """The forecast of each prediction message; one that is not a forecast (too short, unordered) is left out."""
+    found = []
+    for _, m in predictions:
+        try:
+            found.append(DeckForecast(np.asarray(m.time, dtype=float), np.asarray(m.height, dtype=float),
+                                      np.asarray(m.vertical_rate, dtype=float),
+                                      np.asarray(m.height_std, dtype=float), bool(m.converged)))
+        except ValueError:
+            continue
+    return found
+
+
 def load_run(path: str | Path) -> RunData:
     """A run's report data, from its MCAP file or its run (bag) directory; RunFileError for what is not one of ours."""
     run = read_run(path)
@@ -139,6 +174,10 @@ def load_run(path: str | Path) -> RunData:
     diagnostics = msgs.get(MPC_DIAGNOSTICS.name, [])
     data.diag = _columns(diagnostics, DIAGNOSTICS_FIELDS)
     data.predictions = _predictions(diagnostics)
+    data.deck_samples = _deck_samples(msgs.get(DECK_MEASUREMENT.name, []))
+    deck_predictions = msgs.get(DECK_PREDICTION.name, [])
+    data.deck_prediction = _columns(deck_predictions, DECK_PREDICTION_FIELDS)
+    data.deck_forecasts = _deck_forecasts(deck_predictions)
     if msgs.get(TOUCHDOWN.name):
         data.result = result_from_message(msgs[TOUCHDOWN.name][-1][1])
     if data.result is not None:

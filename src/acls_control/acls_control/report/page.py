@@ -8,7 +8,7 @@ from __future__ import annotations
 import html
 
 from .load import RunData
-from .table import TABLE_ROWS, cell
+from .table import cell, table_rows
 
 _CSS = """
 body { font-family: sans-serif; margin: 1.5em auto; max-width: 1000px; color: #222; }
@@ -29,7 +29,7 @@ def html_table(rows: list[dict]) -> str:
     """The touchdown table, one column per run; each cell carries its row's key (data-key)."""
     head = "".join(f"<th>{_e(row['label'])}</th>" for row in rows)
     body = []
-    for key, heading, fmt in TABLE_ROWS:
+    for key, heading, fmt in table_rows(rows):
         cells = "".join(f'<td data-key="{key}">{_e(cell(row.get(key), fmt))}</td>' for row in rows)
         body.append(f"<tr><th>{_e(heading)}</th>{cells}</tr>")
     return (f'<table id="touchdown"><thead><tr><th>quantity</th>{head}</tr></thead>\n<tbody>\n'

@@ -2,8 +2,11 @@
 
 A row is the run's `RunResult.to_dict()` (None where the run has no such
 value: the errors of a run that never touched down) plus the file's status and
-the MPC solver's figures. `touchdown_json` is the machine-readable form: None
-is JSON null, and a NaN can never be written (jq and JSON.parse reject it).
+the MPC solver's figures, and on a predicted deck the deck prediction's errors
+(`deck.deck_row`; a run without deck predictions has no such keys, and the
+tables show the deck rows only when some run has them). `touchdown_json` is the
+machine-readable form: None is JSON null, and a NaN can never be written (jq
+and JSON.parse reject it).
 """
 from __future__ import annotations
 
@@ -16,6 +19,7 @@ import numpy as np
 from acls_graph.topics import TOUCHDOWN
 from acls_sim.outcome import RunResult
 
+from .deck import DECK_ROWS, deck_row
 from .load import RunData
 
 TABLE_ROWS = (
@@ -38,6 +42,13 @@ TABLE_ROWS = (
     ("status", "file status", "{}"),
 )
 FILE_ROWS = ("file", "status")        # in the HTML table and the JSON, not in the text table
+
+
+def table_rows(rows: list[dict]) -> tuple:
+    """The table's (key, heading, format) rows for these runs: the deck's too when some run has them."""
+    if any(key in row for row in rows for key, _, _ in DECK_ROWS):
+        return TABLE_ROWS[:-len(FILE_ROWS)] + DECK_ROWS + TABLE_ROWS[-len(FILE_ROWS):]
+    return TABLE_ROWS
 
 
 def _finite(value: float) -> float | None:
@@ -66,7 +77,7 @@ def table_row(run: RunData) -> dict:
     if run.recovered:
         status += f" (recovered from {run.recovered.get('source', '?')})"
     return {"label": run.label, **result, "controller": result["controller"] or run.controller or None,
-            **_mpc_figures(run.diag), "fallback_count": run.fallback_count, "file": str(run.path),
+            **_mpc_figures(run.diag), "fallback_count": run.fallback_count, **deck_row(run), "file": str(run.path),
             "complete": run.complete, "status": status}
 
 
@@ -79,7 +90,7 @@ def cell(value, fmt: str) -> str:
 
 def text_table(rows: list[dict]) -> str:
     """The table as printed: one column per run, side by side in the given order."""
-    shown = [(key, heading, fmt) for key, heading, fmt in TABLE_ROWS if key not in FILE_ROWS]
+    shown = [(key, heading, fmt) for key, heading, fmt in table_rows(rows) if key not in FILE_ROWS]
     width = max(len(heading) for _, heading, _ in shown)
     cols = [[cell(row.get(key), fmt) for key, _, fmt in shown] for row in rows]
     labels = [row["label"] for row in rows]

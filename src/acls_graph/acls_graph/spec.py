@@ -11,7 +11,10 @@ import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 REQUIRED = object()
 
@@ -105,3 +108,14 @@ def settings_dataclass(name: str, settings: Iterable[Setting], doc: str = "", na
     cls = dataclasses.make_dataclass(name, fields, frozen=True, namespace=dict(namespace or {}))
     cls.__doc__ = doc or cls.__doc__
     return cls
+
+
+def load_yaml(path: str | Path, error: type[Exception], what: str) -> Any:
+    """A YAML file's content; `error` naming the file (as `what`) when it cannot be read or parsed."""
+    path = Path(path)
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as failure:
+        raise error(f"{path}: cannot read {what} ({failure.strerror})") from None
+    except yaml.YAMLError as failure:
+        raise error(f"{path}: not valid YAML ({failure})") from None

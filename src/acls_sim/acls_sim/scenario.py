@@ -14,9 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from acls_graph.spec import Setting, SpecError, check_section, settings_dataclass
+from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
 
 from .deck import Carrier, DeckState, HeaveModel
 from .sea_deck import DeckMeasurement, SeaDeck
@@ -220,16 +219,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read scenario file ({error.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ScenarioError(f"{path}: not valid YAML ({error})") from None
-    return scenario_from_dict(data, source=str(path))
+    return scenario_from_dict(load_yaml(path, ScenarioError, "scenario file"), source=str(path))
 
 
 def scenarios_dir() -> Path:

@@ -119,10 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
         return {"run": _run, "report": _report, "rerun": _rerun}[args.command](args)
-    except (CampaignError, ScenarioError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except FileNotFoundError as error:
+    except (CampaignError, ScenarioError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except EngineError as error:

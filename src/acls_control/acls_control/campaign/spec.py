@@ -38,9 +38,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from acls_graph.spec import Setting, SpecError, check_section
+from acls_graph.spec import Setting, SpecError, check_section, load_yaml
 from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, shipped_scenario
 
 from .scoring import SCORING_SETTINGS, DeckGeometry
@@ -326,10 +324,5 @@ def spec_from_dict(data: Any, source: str = "campaign", base_dir: Path = Path(".
 def load_spec(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign YAML file."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise CampaignError(f"{path}: cannot read campaign file ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        raise CampaignError(f"{path}: not valid YAML ({error})") from None
+    data = load_yaml(path, CampaignError, "campaign file")
     return spec_from_dict(data, source=str(path), base_dir=path.resolve().parent)

@@ -19,6 +19,8 @@ from pathlib import Path
 import yaml
 from mcap.reader import make_reader
 
+from acls_graph.spec import load_yaml
+
 from .errors import RunFileError
 from .qos import format9_offers
 from .schema import DISTRO
@@ -32,12 +34,7 @@ STORAGE = "mcap"
 def read_bag_metadata(directory: str | os.PathLike) -> dict:
     """The `rosbag2_bagfile_information` mapping of a bag directory's metadata.yaml."""
     path = Path(directory) / METADATA_FILE
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise RunFileError(f"{path}: cannot read ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        raise RunFileError(f"{path}: not YAML ({error})") from None
+    data = load_yaml(path, RunFileError, "the bag's metadata")
     info = data.get(BAG_KEY) if isinstance(data, dict) else None
     if not isinstance(info, dict):
         raise RunFileError(f"{path}: not a rosbag2 metadata file (no {BAG_KEY} mapping)")

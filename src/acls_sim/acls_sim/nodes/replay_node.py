@@ -37,7 +37,9 @@ Pacing (`rate`):
 one-shot data (/acls/scenario, /acls/parameters) is still published first, so that nodes
 configured by the scenario work on a window. `min_subscribers` waits
 (up to `wait_timeout` s, then starts with a warning) until every replayed topic has that
-many matched subscribers. `main` keeps the node alive for `linger` s after the end: Fast DDS
+many matched subscribers; the leading stampless messages go out as soon as their own
+topics have them, because a node may choose its other subscriptions from the scenario
+(guidance and MPC subscribe the deck they are told to read). `main` keeps the node alive for `linger` s after the end: Fast DDS
 drops the samples a reader has not taken yet when their writer leaves. The node publishes
 nothing of its own (no /acls/parameters), so a recording of the replay holds only the
 replayed messages. Spin it with a SingleThreadedExecutor (as `main` does): rclpy's
@@ -161,6 +163,7 @@ class ReplayNode(Node):
             self.publishers_by_topic[name] = self.create_publisher(message_type, name, profile(topic.qos))
         self._stamped = {name: plan.topics[name].stamped for name in self.publishers_by_topic}
         self._index = 0
+        self._early: set[int] = set()     # queue positions published before the start
         self._started_at: float | None = None        # wall (monotonic) of the first message
         self._first_ns = self.queue[0][0]
         self._wait_started = time.monotonic()
@@ -198,6 +201,24 @@ class ReplayNode(Node):
             return True
         return False
 
+    def _publish_leading_stampless(self) -> None:
+        """Before the start: the stampless messages at the head of the queue, once their topics have their
+        subscribers (the scenario configures the nodes that wait for the rest)."""
+        need = self.settings["min_subscribers"]
+        for index in range(self._index, self.total):
+            log_time, message = self.queue[index]
+            if log_time != self._first_ns:
+                return
+            publisher = self.publishers_by_topic[message.topic]
+            if (not self._stamped[message.topic] and index not in self._early
+                    and publisher.get_subscription_count() >= need):
+                self._publish(message)
+                self._early.add(index)
+
+    def _skip_early(self) -> None:
+        while self._index < self.total and self._index in self._early:
+            self._index += 1
+
     def _window_open(self, topic: str) -> bool:
         """rate 0: may another message go out on `topic`? Not while `window` messages are unacknowledged."""
         if self._unacked[topic] < self._window[topic]:
@@ -233,6 +254,7 @@ class ReplayNode(Node):
         if self.finished.done():
             return
         if self._started_at is None:
+            self._publish_leading_stampless()
             if not self._subscribers_ready():
                 return
             self._started_at = time.monotonic()
@@ -254,6 +276,9 @@ class ReplayNode(Node):
         """
         used: set[str] = set()
         while self._index < self.total:
+            self._skip_early()
+            if self._index >= self.total:
+                return
             _, message = self.queue[self._index]
             starts_batch = message.topic == graph.CLOCK.name or not self._stamped[message.topic]
             if message.topic in used or (used and starts_batch):
@@ -268,7 +293,8 @@ class ReplayNode(Node):
         elapsed_ns = (time.monotonic() - self._started_at) * self.rate * _NS
         due = self._first_ns + elapsed_ns
         while self._index < self.total and self.queue[self._index][0] <= due:
-            self._publish(self.queue[self._index][1])
+            if self._index not in self._early:
+                self._publish(self.queue[self._index][1])
             self._index += 1
         if self._index < self.total and not self._warned_lag and due - self.queue[self._index][0] > 0.5 * _NS:
             self._warned_lag = True

@@ -43,7 +43,8 @@ topics have them, because a node may choose its other subscriptions from the sce
 for `linger` s after the end: Fast DDS drops the samples a reader has not taken yet when
 their writer leaves. The node publishes nothing of its own (no /acls/parameters), so a
 recording of the replay holds only the replayed messages. Spin it with a
-SingleThreadedExecutor (as `main` does): rclpy's EventsExecutor runs the rate-0 timer back to back without serving other nodes in between.
+SingleThreadedExecutor (as `main` does): rclpy's EventsExecutor runs the rate-0 timer back
+to back without serving other nodes in between.
 
 A truncated file (the recorder was killed: no summary/footer) is replayed as far as it is
 readable, with a warning; a file that is not one of our runs is refused (exit code 2, one

@@ -18,6 +18,12 @@ TRANSIENT_LOCAL, depth 1 per writer: late joiners such as a recorder or
 `ros2 topic echo` get them. `/clock` is published RELIABLE so that a recorder
 sees every tick; the nodes' own sim-time subscriptions are best effort and
 stay compatible.
+
+Lock-step publishers offer AUTOMATIC liveliness with a short lease
+(PUBLISHER_LEASE), so that DDS asserts every live writer several times a
+second whatever it publishes; the nodes that judge whether a sender is still
+there request a longer lease (the `liveliness_lease` parameter), and every
+other subscriber requests none, which accepts any offer.
 """
 from __future__ import annotations
 
@@ -25,6 +31,7 @@ import enum
 from dataclasses import dataclass
 
 HISTORY_DEPTH = 5000     # steps (100 s at 50 Hz)
+PUBLISHER_LEASE = 1.0    # s, liveliness lease lock-step publishers offer (DDS asserts them every 2/3 of it)
 
 
 class Role(enum.Enum):
@@ -41,9 +48,10 @@ class Qos:
     reliability: str = "reliable"        # "reliable" | "best_effort"
     durability: str = "volatile"         # "volatile" | "transient_local"
     history: str = "keep_last"           # "keep_last" | "keep_all"
+    liveliness_lease: float | None = None    # s, AUTOMATIC liveliness lease; None: none (infinite)
 
 
-LOCK_STEP_QOS = Qos(HISTORY_DEPTH, durability="transient_local")
+LOCK_STEP_QOS = Qos(HISTORY_DEPTH, durability="transient_local", liveliness_lease=PUBLISHER_LEASE)
 LATCHED_QOS = Qos(1, durability="transient_local")
 LATCHED_MANY_QOS = Qos(50, durability="transient_local")    # one latched message per node
 CLOCK_QOS = Qos(HISTORY_DEPTH)

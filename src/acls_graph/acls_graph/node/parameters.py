@@ -7,6 +7,9 @@ parameter's name and its allowed range. Parameters are read once at start
 (they shape the run), so later sets are refused with that reason. The values
 are published as YAML on /acls/parameters so that the recorder stores them in
 the run's file.
+
+`LOCK_STEP` and `LIVELINESS_LEASE` are the graph-wide settings that more than
+one node declares (the sim and the supervisor), declared here once.
 """
 from __future__ import annotations
 
@@ -19,13 +22,34 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from acls_graph.spec import REQUIRED, Setting, SpecError
-from acls_graph.topics import PARAMETERS
+from acls_graph.topics import PARAMETERS, PUBLISHER_LEASE
 
 from .qos import topic_qos
 
 
 class ParameterError(ValueError):
     """A node parameter outside its declaration; the message names the node, the parameter and the range."""
+
+
+LOCK_STEP = Setting("lock_step", bool, True,
+                    doc="lock-step: the sim advances only when the command answering the last state has arrived, "
+                        "and the supervisor waits for every live node's answer; false: real time (late is missing)")
+LIVELINESS_LEASE = Setting(
+    "liveliness_lease", float, 5.0, 0.0, 3600.0, unit="s",
+    doc=f"wall time a judged node may go without asserting its DDS liveliness (its publishers do every "
+        f"{2 * PUBLISHER_LEASE / 3:.2g} s while it runs) before it is taken as lost: a pause or a slow step "
+        f"shorter than that changes nothing; 0: unlimited, never lost (debugging); else at least "
+        f"{PUBLISHER_LEASE:g} s, the publishers' own lease")
+
+
+def liveliness_lease(node: Node, value: float) -> float | None:
+    """The lease a judging subscription requests (None: unlimited), from a checked LIVELINESS_LEASE value."""
+    if value == 0.0:
+        return None
+    if value < PUBLISHER_LEASE:      # DDS would refuse to match: a reader's lease must not be below the writer's
+        raise ParameterError(f"{node.get_name()}: parameter {LIVELINESS_LEASE.name}: got {value!r}; allowed: 0 "
+                             f"(unlimited) or at least {PUBLISHER_LEASE:g} s")
+    return value
 
 
 def _descriptor(setting: Setting) -> ParameterDescriptor:

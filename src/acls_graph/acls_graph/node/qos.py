@@ -1,10 +1,26 @@
-"""The topic table's QoS values as rclpy profiles (the only place that maps them)."""
+"""The topic table's QoS values as rclpy profiles (the only place that maps them), and publisher liveliness.
+
+Publishers offer the table's QoS, liveliness lease included (lock-step topics:
+AUTOMATIC, a short lease, so that DDS asserts every live writer often). A plain
+subscription requests no liveliness at all, which accepts any publisher (the
+recorder, replay, tools and tests stay compatible whatever a writer offers). A
+subscription that judges whether its publishers are still there (the supervisor
+for the controllers, the sim for the supervisor) requests a longer lease and
+watches DDS's own events (`LivelinessWatch`): a publisher whose liveliness
+lapses (a killed or hung process, or one paused for longer than the lease) or
+that leaves the graph is lost. Nothing here runs a wall-clock timer of ours.
+"""
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import replace
 from functools import cache
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
+from acls_graph.causes import LAPSED, LEFT
 from acls_graph.topics import Qos, Topic
 
 _RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}
@@ -14,12 +30,21 @@ _HISTORY = {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP
 
 @cache
 def profile(qos: Qos) -> QoSProfile:
+    lease = {} if qos.liveliness_lease is None else {
+        "liveliness": LivelinessPolicy.AUTOMATIC,
+        "liveliness_lease_duration": Duration(nanoseconds=int(round(qos.liveliness_lease * 1e9)))}
     return QoSProfile(history=_HISTORY[qos.history], depth=qos.depth, reliability=_RELIABILITY[qos.reliability],
-                      durability=_DURABILITY[qos.durability])
+                      durability=_DURABILITY[qos.durability], **lease)
+
+
+def offered_qos(topic: Topic) -> QoSProfile:
+    """What the topic's publishers offer: the table's QoS."""
+    return profile(topic.qos)
 
 
 def topic_qos(topic: Topic) -> QoSProfile:
-    return profile(topic.qos)
+    """What a plain subscriber of the topic requests: the table's QoS without a liveliness requirement."""
+    return profile(replace(topic.qos, liveliness_lease=None))
 
 
 def message_class(type_name: str):
@@ -36,9 +61,55 @@ def message_class(type_name: str):
                           f"{name}); source the workspace (scripts/run.sh)") from None
 
 
+class LivelinessWatch:
+    """Whether the publishers of one subscription are there, from DDS liveliness and matching events.
+
+    `lease` (s; None: unlimited, nothing is ever lost) is what the subscription requests: a publisher is lost
+    once it has not asserted its liveliness for that long (DDS's lease, on the wall clock; the publishers
+    assert every 2/3 of their own, shorter, lease), or when it leaves the graph. `on_lost(how)` is called
+    with `acls_graph.causes.LAPSED` or `LEFT` once the last publisher is lost; `on_back()` when one is alive
+    again. A publisher killed before its first assertion is seen when discovery drops it (LEFT).
+    """
+
+    def __init__(self, lease: float | None, on_lost: Callable[[str], None], on_back: Callable[[], None]):
+        self.lease, self.on_lost, self.on_back = lease, on_lost, on_back
+        self.alive = False       # a publisher has been seen alive and not lost since
+        self.lost = False
+
+    def callbacks(self) -> SubscriptionEventCallbacks | None:
+        if self.lease is None:
+            return None          # unlimited (debugging): no loss detection, not even discovery dropping it
+        return SubscriptionEventCallbacks(liveliness=self._liveliness, matched=self._matched)
+
+    def _liveliness(self, info) -> None:
+        if info.alive_count > 0:
+            if not self.alive:
+                self.alive = True
+                if self.lost:
+                    self.lost = False
+                    self.on_back()
+        elif self.alive:
+            # not_alive counts lapsed writers; a writer that left the graph is only dropped from alive
+            self._lose(LAPSED if info.not_alive_count > 0 else LEFT)
+
+    def _matched(self, info) -> None:
+        if info.current_count == 0 and info.current_count_change < 0 and not self.lost:
+            self._lose(LEFT)
+
+    def _lose(self, how: str) -> None:
+        self.alive, self.lost = False, True
+        self.on_lost(how)
+
+
 def publisher(node, topic: Topic):
-    return node.create_publisher(message_class(topic.type_name), topic.name, topic_qos(topic))
+    return node.create_publisher(message_class(topic.type_name), topic.name, offered_qos(topic))
 
 
-def subscription(node, topic: Topic, callback, raw: bool = False):
-    return node.create_subscription(message_class(topic.type_name), topic.name, callback, topic_qos(topic), raw=raw)
+def subscription(node, topic: Topic, callback, raw: bool = False, liveliness: LivelinessWatch | None = None):
+    """A subscription with the table's QoS; with `liveliness`, requesting its lease and reporting to it."""
+    if liveliness is None or liveliness.lease is None:
+        qos, events = topic_qos(topic), None
+    else:
+        qos, events = profile(replace(topic.qos, liveliness_lease=liveliness.lease)), liveliness.callbacks()
+    return node.create_subscription(message_class(topic.type_name), topic.name, callback, qos, raw=raw,
+                                    event_callbacks=events)

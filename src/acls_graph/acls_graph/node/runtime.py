@@ -17,7 +17,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from acls_graph.topics import Topic
 
 from .parameters import ParameterError
-from .qos import subscription
+from .qos import LivelinessWatch, subscription
 
 
 def step_duration_ns(time_step: float) -> int:
@@ -145,13 +145,16 @@ def subscribe_once(node, topic: Topic, on_message: Callable) -> None:
     subscription(node, topic, receive)
 
 
-def guarded_subscription(node, topic: Topic, check: Callable, callback: Callable):
-    """A subscription to a topic of the table whose messages `check` must pass (see `guarded`)."""
-    return subscription(node, topic, guarded(node, check, callback, topic.name))
+def guarded_subscription(node, topic: Topic, check: Callable, callback: Callable,
+                         on_rejected: Callable | None = None, liveliness: LivelinessWatch | None = None):
+    """A subscription to a topic of the table whose messages `check` must pass (see `guarded`); with
+    `liveliness`, its publishers' liveliness is judged (see `acls_graph.node.qos.subscription`)."""
+    return subscription(node, topic, guarded(node, check, callback, topic.name, on_rejected), liveliness=liveliness)
 
 
-def guarded(node, check: Callable, callback: Callable, label: str) -> Callable:
-    """A subscription callback that rejects what `check` finds wrong: counted in node.rejected, logged, dropped."""
+def guarded(node, check: Callable, callback: Callable, label: str, on_rejected: Callable | None = None) -> Callable:
+    """A subscription callback that rejects what `check` finds wrong: counted in node.rejected, logged, dropped;
+    `on_rejected(msg, problem)` is told (a lock-step receiver must not wait for a better answer that never comes)."""
     counts = node.__dict__.setdefault("rejected", {})
 
     def receive(msg) -> None:
@@ -160,6 +163,8 @@ def guarded(node, check: Callable, callback: Callable, label: str) -> Callable:
             counts[label] = counts.get(label, 0) + 1
             node.get_logger().warning(f"rejected {label} of step {getattr(msg, 'step', '?')}: {problem} "
                                       f"({counts[label]} rejected so far)")
+            if on_rejected is not None:
+                on_rejected(msg, problem)
             return
         callback(msg)
 

@@ -6,10 +6,11 @@ deadline, lifespan, liveliness, liveliness lease duration and namespace conventi
 writes the policies by name). The text is rosbags' (`dump_qos_v9`, `parse_qos`), the values are
 the ROS-free `acls_graph.topics.Qos`; `acls_graph.node.qos.profile` maps those to rclpy.
 
-Our publishers leave deadline, lifespan and liveliness unspecified, which the graph reports as
-infinite durations and automatic liveliness (`ros2 topic info -v`), so that is what is written;
-`Qos` does not carry them, and reading ignores them (a replay offers the defaults, which every
-subscriber of ours accepts).
+Our publishers leave deadline and lifespan unspecified, which the graph reports as infinite
+durations (`ros2 topic info -v`), and offer automatic liveliness with the table's lease
+(`Qos.liveliness_lease`, infinite where None), so that is what is written. Reading gives back
+the lease (a replay offers it again, which every subscriber of ours accepts: they request none,
+or a longer one) and ignores deadline and lifespan.
 """
 from __future__ import annotations
 
@@ -26,12 +27,30 @@ INFINITE = QosTime(sec=9223372036, nsec=854775807)
 DEFAULT_OFFER = Qos(10)
 
 
+def _duration(seconds: float | None) -> QosTime:
+    if seconds is None:
+        return INFINITE
+    ns = int(round(seconds * 1e9))
+    return QosTime(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+
 def _bag_qos(qos: Qos) -> BagQos:
     return BagQos(history=QosHistory[qos.history.upper()], depth=int(qos.depth),
                   reliability=QosReliability[qos.reliability.upper()],
                   durability=QosDurability[qos.durability.upper()], deadline=INFINITE, lifespan=INFINITE,
-                  liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=INFINITE,
+                  liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_duration(qos.liveliness_lease),
                   avoid_ros_namespace_conventions=False)
+
+
+def _lease(offers, fallback: float | None) -> float | None:
+    """The longest lease offered (what a subscriber requesting it accepts from all): None if one is infinite;
+    the fallback's where one is 0 (the system default, unknown)."""
+    ns = [int(o.liveliness_lease_duration.sec) * 1_000_000_000 + int(o.liveliness_lease_duration.nsec)
+          for o in offers]
+    infinite = INFINITE.sec * 1_000_000_000 + INFINITE.nsec
+    if any(n == 0 for n in ns):
+        return fallback
+    return None if max(ns) >= infinite else max(ns) * 1e-9
 
 
 def offered_qos_profiles(*profiles: Qos) -> str:
@@ -53,7 +72,8 @@ def parse_offered_qos(offers: str | list, fallback: Qos = DEFAULT_OFFER) -> Qos:
     """The QoS to publish a recorded topic with: the one offer every recorded publisher's subscribers accept.
 
     `offers`: rosbag2's `offered_qos_profiles` (YAML text of any format version, or the parsed list).
-    RELIABLE / TRANSIENT_LOCAL only when every offer was; KEEP_LAST with the deepest offer's depth.
+    RELIABLE / TRANSIENT_LOCAL only when every offer was; KEEP_LAST with the deepest offer's depth; the
+    longest liveliness lease.
     Where the text is empty or unreadable, `fallback` (for one of our topics: the table's QoS);
     history `unknown` or depth 0 (rosbag2 recording what the graph reports) take the fallback's
     history and depth.
@@ -81,4 +101,4 @@ def parse_offered_qos(offers: str | list, fallback: Qos = DEFAULT_OFFER) -> Qos:
                durability=("transient_local" if durability == {QosDurability.TRANSIENT_LOCAL}
                            else "volatile" if QosDurability.VOLATILE in durability
                            else fallback.durability),
-               history=history)
+               history=history, liveliness_lease=_lease(parsed, fallback.liveliness_lease))

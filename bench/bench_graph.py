@@ -1,23 +1,40 @@
-"""Benchmark of the node graph: lock-step real-time factor of the paper landing, and the recorder's cost.
+"""Benchmark of the node graph: lock-step real-time factor of the paper landing, the recorder's and live view's cost.
 
-    scripts/run.sh python bench/bench_graph.py [--repeats 3]
+    scripts/run.sh python bench/bench_graph.py [--repeats 3] [--only recorder|live] [--graph one|per-node]
 
 Flies the paper landing (lqti+mpc) through the launcher: all nodes in one
 process (EventsExecutor, and the single-threaded executor that older rclpy
 falls back to), and one process per node; each with and without the MCAP
 recorder. Prints the median real-time factor (sim seconds per wall second of
 the flight, start-up excluded) side by side, and the start-up time.
+
+The live view's table (no recorder, to show its cost alone) flies the same
+landing without it, with it and nobody watching, with it held until a viewer
+subscribed to the scenario alone (the hold's own wait: in one process the
+flight's wall time includes it), and with it held for a viewer subscribed to
+every channel and reading everything (tests/foxglove_client.py, in a process of
+its own as the Foxglove app would be). The runs are interleaved, so that a
+drift of the machine's load falls on every column alike; the ratios are real-time
+factors over the one without the live view.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import socket
 import statistics
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 from acls_control.launcher import run_landing
+from acls_graph.topics import SCENARIO
+
+VIEWER = Path(__file__).resolve().parent.parent / "tests" / "foxglove_client.py"
+LIVE_CASES = (("one process, EventsExecutor", True), ("one process per node", False))
+LIVE_MODES = ("off", "on", "scenario", "everything")     # no live view; nobody watching; viewer on ...
+HOLD = 60.0              # s, longest the flight is held for the viewer
 
 CASES = (
     ("one process, EventsExecutor", True, "events"),
@@ -26,11 +43,61 @@ CASES = (
 )
 
 
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def live_flight(mode: str, single: bool, runs_dir: Path, domain_id: int) -> float:
+    """One landing's real-time factor with the live view in this mode."""
+    port = _free_port()
+    viewer = None
+    if mode in ("scenario", "everything"):
+        topics = ["--topics", SCENARIO.name] if mode == "scenario" else []
+        viewer = subprocess.Popen([sys.executable, str(VIEWER), f"ws://127.0.0.1:{port}", "--seconds", str(HOLD),
+                                   *topics], stdout=subprocess.DEVNULL)
+    try:
+        run = run_landing("paper", "lqti+mpc", single_process=single, runs_dir=runs_dir, record=False, timeout=300,
+                          domain_id=domain_id, live=None if mode == "off" else port,
+                          live_hold=HOLD if viewer is not None else 0.0)
+    finally:
+        if viewer is not None:
+            viewer.terminate()
+            viewer.wait()
+    assert run.result["outcome"] == "touchdown"
+    return run.real_time_factor
+
+
+def live_table(args, tmp: str) -> None:
+    print(f"live view (no recorder), interleaved; median of {args.repeats} runs")
+    print(f"{'graph':<30}{'live off':>10}{'on, nobody':>12}{'ratio':>7}{'held, viewer':>14}{'ratio':>7}"
+          f"{'viewer on all':>15}{'ratio':>7}{'vs held':>9}")
+    print(f"{'':<30}{'':>10}{'watching':>12}{'':>7}{'on scenario':>14}{'':>7}{'channels':>15}")
+    for label, single in LIVE_CASES:
+        if args.graph and (args.graph == "one") != single:
+            continue
+        factors = {mode: [] for mode in LIVE_MODES}
+        for _ in range(args.repeats):
+            for mode in LIVE_MODES:
+                factors[mode].append(live_flight(mode, single, Path(tmp), args.domain_id))
+        f = {mode: statistics.median(values) for mode, values in factors.items()}
+        print(f"{label:<30}{f['off']:>9.1f}x{f['on']:>11.1f}x{f['on'] / f['off']:>7.2f}{f['scenario']:>13.1f}x"
+              f"{f['scenario'] / f['off']:>7.2f}{f['everything']:>14.1f}x{f['everything'] / f['off']:>7.2f}"
+              f"{f['everything'] / f['scenario']:>9.2f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    parser.add_argument("--only", choices=("recorder", "live"), help="one table alone")
+    parser.add_argument("--graph", choices=("one", "per-node"), help="the live view's table for one graph alone")
     args = parser.parse_args(argv)
+    if args.only == "live":
+        with tempfile.TemporaryDirectory() as tmp:
+            live_table(args, tmp)
+        return 0
     print(f"paper landing, lqti+mpc, lock-step; median of {args.repeats} runs")
     print(f"{'graph':<38}{'no recorder':>14}{'recorder':>12}{'recorder cost':>15}{'start-up':>11}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -46,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
             cost = factors[False] / factors[True] - 1.0
             print(f"{label:<38}{factors[False]:>13.1f}x{factors[True]:>11.1f}x{cost:>14.0%}"
                   f"{statistics.median(startup):>10.1f}s")
+        os.environ.pop("ACLS_EXECUTOR", None)
+        if args.only != "recorder":
+            live_table(args, tmp)
     return 0
 
 

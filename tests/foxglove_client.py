@@ -9,8 +9,8 @@ little-endian. Nothing here is shared with the server side.
 - `Viewer`: connects (retrying while the server starts), subscribes, collects `Received` messages.
 - `StalledViewer`: a raw socket that completes the handshake, subscribes to every channel and never
   reads again, so the server's queue for it and the TCP buffers fill up.
-- `python tests/foxglove_client.py URL --seconds S`: a viewer subscribed to every channel, reading
-  everything for S seconds, then printing how many messages it got (the benchmark's viewer).
+- `python tests/foxglove_client.py URL --seconds S [--topics T ...]`: a viewer subscribed to every channel
+  (or those named), reading everything for S seconds, then printing how many messages it got (the benchmark's viewer).
 """
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def _connect(url: str, timeout: float):
         except OSError:
             if time.monotonic() >= deadline:
                 raise
-            time.sleep(0.05)
+            time.sleep(0.01)
 
 
 class Viewer:
@@ -198,9 +198,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="a viewer subscribed to every channel of a live view")
     parser.add_argument("url")
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--topics", nargs="*", default=(), help="channels to subscribe to (default: all)")
     args = parser.parse_args(argv)
-    viewer = Viewer(args.url)
-    viewer.subscribe()
+    viewer = Viewer(args.url, timeout=args.seconds)
+    viewer.subscribe(*args.topics)
     print("subscribed", flush=True)
     viewer.read(args.seconds)
     print(f"received {len(viewer.received)} messages", flush=True)

@@ -103,15 +103,18 @@ class LiveViewNode(Node):
         self.server.refresh()
 
     def destroy_node(self):
+        # also for a node whose construction failed (rclpy destroys the nodes of a context at shutdown)
+        server, readers = getattr(self, "server", None), getattr(self, "_readers", None)
         try:
-            if not self.server.closed:
+            if server is not None and not server.closed:
                 self.refresh()          # what arrived since the last pass
-            if not self.server.close():
-                self.get_logger().warning("a viewer did not close its connection; it is dropped with the process")
+                if not server.close():
+                    self.get_logger().warning("a viewer did not close its connection; it is dropped with the "
+                                              "process")
         finally:
-            self._readers.destroy_node()
+            if readers is not None:
+                readers.destroy_node()
             super().destroy_node()
-
 
 def main(args=None) -> int:
     return run_node(LiveViewNode, args)

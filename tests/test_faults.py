@@ -5,9 +5,14 @@
 - The vertical window is left: wave-off, as in the runner.
 - Non-finite or out-of-range messages are rejected by the nodes (counted in `node.rejected`, never answered
   or flown).
-- A controller node dies mid-run (processes mode): the supervisor holds trim, then waves off after
-  stale_wave_off_time; the supervisor dies: the sim's command_timeout aborts the run. The launcher ends with
-  the result in both cases (no hang).
+- Lock-step waits for live nodes: each node process in turn (and all of them on two cores loaded by busy
+  loops) stopped for 2 s in the final phase lands exactly as the runner, and records what an unpaused run does.
+- A node is lost only when DDS says it is gone: the LQTI or the MPC killed in the final phase is seen lost
+  (liveliness lapsed) within the lease plus 1 s, and the supervisor's logic takes over from that step (hold
+  then wave-off; LQTI fallback then wave-off), naming the node and the step; the supervisor killed: the sim
+  aborts the run, naming it; with --debug (unlimited lease) a dead node's exit is declared by the launcher.
+  At the node: a controller's publisher leaving the graph is missing from that step and rejoins after; a
+  rejected answer is not waited for; a supervisor gone before answering step 0 aborts the run (no hang).
 - The recorder dies mid-run: the flight still lands, the launcher says how to recover the file, and
   `recover` gives a complete file with the early steps.
 - SIGINT to the launcher: exit code 130, no node left running, the recording finished and readable.
@@ -19,12 +24,15 @@ Graphs, probes, launched runs and domains come from tests/harness.py; every wait
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,18 +44,32 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
 import acls_control.launcher as launcher
+from acls_control.launcher.processes import LOSS_GRACE
 from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
 from acls_graph import topics
+from acls_graph.node.qos import message_class, publisher
 from acls_graph.node.runtime import stamp, step_duration_ns
 from acls_graph.recording import read_run, recover
 from acls_sim.nodes.convert import scenario_msg
 from acls_sim.nodes.sim_node import SimNode
+from acls_sim.outcome import result_from_message
 from acls_sim.plant import Plant
 from acls_sim.scenario import scenarios_dir
 from acls_sim.uav import UavModel
-from harness import QUIET, ROOT, Approach, Probe, acls_processes, alive, first_index, launched
+from harness import (
+    QUIET,
+    ROOT,
+    Approach,
+    DomainLease,
+    Probe,
+    acls_processes,
+    alive,
+    first_index,
+    launched,
+    ros_graph,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -145,8 +167,8 @@ def test_a_state_with_nan_altitude_is_rejected_and_not_answered(ros, paper, node
     g = ros
     node = g.add(node_class(context=g.ctx, parameter_overrides=[SIM_TIME]))
     probe = Probe(g, publish=inputs, subscribe=(answer,))
+    probe.publish(topics.SCENARIO, scenario_msg(paper.with_controller("lqti")))   # it says which deck to read
     probe.wait_matched()
-    probe.publish(topics.SCENARIO, scenario_msg(paper.with_controller("lqti")))
     approach = Approach(paper)
 
     def publish(uav, deck, guidance):
@@ -203,67 +225,315 @@ def test_the_sim_never_flies_a_command_out_of_range_or_not_finite(ros, paper):
     assert sim.rejected == {topics.COMMAND.name: 2}
 
 
-# ------------------------------------------------------------------------------------------------ 4: a node dies
+# ------------------------------------------------------------------------------------------------ 4: pauses and losses
+
+LEASE = 5.0                 # s, the shipped liveliness_lease (sim.yaml, supervisor.yaml)
+PAUSE = 2.0                 # s a node process is stopped (SIGSTOP ... SIGCONT): shorter than the lease
+FINAL_STEP = 1100           # a final-phase step of the paper landing (its final phase starts at step 1087)
+EXECUTABLES = {"sim": "lib/acls_sim/sim_node", "guidance": "lib/acls_control/guidance_node",
+               "lqti": "lib/acls_control/lqti_node", "mpc": "lib/acls_control/mpc_node",
+               "supervisor": "lib/acls_control/supervisor_node", "recorder": "lib/acls_sim/recorder"}
+LOSS_LINE = re.compile(r"\[(\d+\.\d+)\] \[(\w+)\]: (\w+) lost \(([^)]*) at step (\d+)\)")
+
+
+def pause(pid: int, seconds: float = PAUSE) -> None:
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(seconds)         # the pause itself is what is tested: nothing to wait for
+    finally:
+        os.kill(pid, signal.SIGCONT)
+
+
+def comparable(path: Path) -> dict[str, list[tuple[int, str]]]:
+    """A recording's messages per topic, as (log time, decoded message's repr) in log-time order, for comparing
+    two runs field by field (not bytes: CDR's padding bytes are not defined), the MPC's wall-clock fields
+    zeroed, the parameters only counted (the recorder's own differ between one process and several)."""
+    found = {}
+    for name, msgs in raw_messages(path).items():
+        cls = message_class(topics.BY_NAME[name].type_name)
+        decoded = []
+        for t, data in msgs:
+            msg = deserialize_message(data, cls)
+            for field in WALL_CLOCK_FIELDS if name == topics.MPC_DIAGNOSTICS.name else ():
+                setattr(msg, field, 0.0)
+            decoded.append((t, "" if name == topics.PARAMETERS.name else repr(msg)))
+        found[name] = sorted(decoded)
+    return found
+
+
+@pytest.fixture(scope="module")
+def unpaused(tmp_path_factory):
+    """The paper landing recorded in one process: what every paused run must have recorded."""
+    with DomainLease() as domain_id:
+        run = launcher.run_landing("paper", single_process=True, runs_dir=tmp_path_factory.mktemp("unpaused"),
+                                   record=True, timeout=LAUNCH_TIMEOUT, domain_id=domain_id)
+    assert run.result["outcome"] == "touchdown"
+    return comparable(run.mcap)
+
+
+def assert_landed_as_unpaused(run, paper_flights, unpaused) -> dict:
+    code = run.communicate()
+    report = run.report()
+    assert code == 0, report
+    printed = run.printed
+    assert printed["result"] == paper_flights["lqti+mpc"].result.to_dict(), report
+    recorded = comparable(Path(printed["mcap"]))
+    assert sorted(recorded) == sorted(unpaused)
+    for name in sorted(unpaused):
+        assert len(recorded[name]) == len(unpaused[name]), name
+        assert recorded[name] == unpaused[name], f"{name}: the recorded messages differ"
+    return printed
+
 
 @pytest.mark.slow
-def test_lqti_node_killed_mid_run_supervisor_holds_then_waves_off(tmp_path):
-    stale, duration = 0.5, 1.0
-    scenario = scenario_file(tmp_path, "lqti_killed", "lqti", stale_wave_off_time=stale, wave_off_duration=duration)
-    dt = 0.02
-    with launched(tmp_path / "runs", "--scenario", str(scenario)) as run:
-        lqti = run.node_pid("lib/acls_control/lqti_node")
-        run.wait_for_step(100)                 # 2 s of the approach flown; touchdown would be at ~27.7 s
-        os.kill(lqti, signal.SIGKILL)
+@pytest.mark.parametrize("node", list(EXECUTABLES))
+def test_a_node_paused_in_the_final_phase_changes_nothing(tmp_path, node, paper_flights, unpaused):
+    """Lock-step waits for live nodes: a node stopped for 2 s (a breakpoint, a swap storm) is late, not lost."""
+    with launched(tmp_path / "runs", "--no-report", timeout=LAUNCH_TIMEOUT) as run:
+        pid = run.node_pid(EXECUTABLES[node])
+        run.wait_for_step(FINAL_STEP)
+        pause(pid)
+        printed = assert_landed_as_unpaused(run, paper_flights, unpaused)
+        logs = run.report()
+    if node != "recorder":          # the flight waited for the paused node (the recorder is not waited for)
+        assert printed["wall_time"] > PAUSE, printed
+    assert " lost (" not in logs and "exited" not in logs, logs
+
+
+@pytest.mark.slow
+def test_every_node_paused_in_turn_on_two_loaded_cores_changes_nothing(tmp_path, paper_flights, unpaused):
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        with launched(tmp_path / "runs", "--no-report", timeout=LAUNCH_TIMEOUT) as run:
+            pids = {node: run.node_pid(executable) for node, executable in EXECUTABLES.items()}
+            run.wait_for_step(FINAL_STEP)
+            # the recorder first: its DDS writers' retransmissions to it come with their heartbeats, which the
+            # other pauses leave time for (see the single recorder pause above for what is at stake)
+            for node in ("recorder", *(n for n in EXECUTABLES if n != "recorder")):
+                pause(pids[node])
+            printed = assert_landed_as_unpaused(run, paper_flights, unpaused)
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
+    assert printed["wall_time"] > 5 * PAUSE
+
+
+def losses(run_dir: Path) -> list[tuple[float, str, str, str, int]]:
+    """(wall time, logging node, lost node, how, step) of every loss the nodes logged."""
+    found = []
+    for log in sorted((run_dir / "logs").glob("*.log")):
+        for match in LOSS_LINE.finditer(log.read_text(errors="replace")):
+            found.append((float(match[1]), match[2], match[3], match[4], int(match[5])))
+    return found
+
+
+def statuses(recording) -> list:
+    return sorted((m for _, m in recording.messages[topics.SUPERVISOR_STATUS.name]), key=lambda m: m.step)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("node", ["lqti", "mpc"])
+def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, node):
+    duration, dt = 1.0, 0.02
+    scenario = scenario_file(tmp_path, f"{node}_killed", "lqti+mpc", wave_off_duration=duration)
+    with launched(tmp_path / "runs", "--no-report", "--scenario", str(scenario), timeout=LAUNCH_TIMEOUT) as run:
+        pid = run.node_pid(EXECUTABLES[node])
+        run.wait_for_step(FINAL_STEP)
+        killed = time.time()
+        os.kill(pid, signal.SIGKILL)
         code = run.communicate()
         report = run.report()
         assert code == 3, f"expected the wave-off result (exit code 3)\n{report}"
         printed = run.printed
-        result = printed["result"]
-        assert result["outcome"] == "wave_off", report
-        assert "no valid command" in result["reason"], report
-        assert "wave_off" in run.stdout and "no valid command" in run.stdout
-        recording = read_run(printed["mcap"])
+    result = printed["result"]
+    ((seen, judge, who, how, step),) = losses(Path(printed["run_dir"]))
+    assert (judge, who, how) == ("supervisor_node", node, "liveliness lapsed"), report
+    print(f"{who} lost ({how} at step {step}) seen by {judge} {seen - killed:.2f} s after the kill")
+    assert 0.0 < seen - killed <= LEASE + 1.0, f"loss seen {seen - killed:.2f} s after the kill"
+    assert step > FINAL_STEP
+    recording = read_run(printed["mcap"])
     assert recording.complete, recording.problem
-    statuses = sorted((m for _, m in recording.messages[topics.SUPERVISOR_STATUS.name]), key=lambda m: m.step)
-    controllers = [m.active_controller for m in statuses]
-    wave_off = next(i for i, m in enumerate(statuses) if m.mode == Mode.WAVE_OFF)
-    hold = [i for i, c in enumerate(controllers) if c == "hold"]
-    assert hold, f"no 'hold' status before the wave-off: {sorted(set(controllers))}"
-    # Trim held from the first step without the LQTI's command until stale_wave_off_time has passed ...
-    assert hold == list(range(hold[0], wave_off)), "the holds are the steps right before the wave-off"
-    assert len(hold) == int(round(stale / dt)) - 1
-    assert statuses[wave_off].step > 100 and "no valid command" in statuses[wave_off].reason
-    assert set(controllers[:hold[0]]) == {"lqti"}
-    lqti_steps = [m.step for _, m in recording.messages[topics.LQTI_COMMAND.name]]
-    assert lqti_steps == list(range(statuses[hold[0]].step))        # the LQTI answered until it was killed
-    # ... then the wave-off is flown (throttle 1) for wave_off_duration and the run ends.
+    status = statuses(recording)
+    assert [s.step for s in status] == list(range(len(status)))
+    lost_as = f"{node} lost (liveliness lapsed at step {step})"
+    if node == "lqti":
+        # trim held from the step of the loss until stale_wave_off_time (2 s of sim time) has passed, then wave-off
+        answered = [m.step for _, m in recording.messages[topics.LQTI_COMMAND.name]]
+        assert answered == list(range(step))                    # it answered every step until it was killed
+        wave_off = step - 1 + int(round(2.0 / dt))
+        assert {s.active_controller for s in status[step:wave_off]} == {"hold"}
+        assert status[step].reason == f"holding trim for 0.02 s: {lost_as}"
+        assert status[wave_off].reason == f"wave-off: no valid command for 2.00 s (limit 2 s): {lost_as}"
+    else:
+        # the LQTI flies the steps without the MPC; the 10th in a row waves off
+        answered = [m.step for _, m in recording.messages[topics.MPC_DIAGNOSTICS.name]]
+        assert answered == list(range(result["mode_switch_step"], step))
+        wave_off = step + 9
+        assert {s.active_controller for s in status[step:wave_off]} == {"lqti"}
+        assert {s.reason for s in status[step:wave_off]} == {f"lqti flies this step: {lost_as}"}
+        assert status[wave_off].reason == f"wave-off: {lost_as} for 10 steps in a row"
+    assert {s.active_controller for s in status[:step]} <= {"lqti", "mpc"}
+    assert status[wave_off].mode == Mode.WAVE_OFF and status[wave_off - 1].mode == Mode.FINAL
+    assert result["outcome"] == "wave_off" and result["reason"].startswith(status[wave_off].reason)
+    assert result["step"] == wave_off + int(round(duration / dt)) - 1 or "passed over the deck" in result["reason"]
     commands = {m.step: m for _, m in recording.messages[topics.COMMAND.name]}
-    wave_off_steps = [s for s, m in commands.items() if m.controller == "wave_off"]
-    assert wave_off_steps and all(commands[s].throttle == 1.0 for s in wave_off_steps)
-    assert len(wave_off_steps) == int(round(duration / dt))
-    assert result["step"] == max(commands)
+    assert sorted(commands) == list(range(result["step"] + 1))
+    assert all(commands[k].throttle == 1.0 for k in range(wave_off, result["step"] + 1))
 
 
 @pytest.mark.slow
 def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path):
     scenario = scenario_file(tmp_path, "supervisor_killed", "lqti")
-    config = config_dir(tmp_path, sim={"command_timeout": 1.0})
-    with launched(tmp_path / "runs", "--scenario", str(scenario), "--config-dir", str(config)) as run:
-        supervisor = run.node_pid("lib/acls_control/supervisor_node")
+    with launched(tmp_path / "runs", "--no-report", "--scenario", str(scenario), timeout=LAUNCH_TIMEOUT) as run:
+        supervisor = run.node_pid(EXECUTABLES["supervisor"])
         run.wait_for_step(100)
-        killed = time.monotonic()
+        killed = time.time()
         os.kill(supervisor, signal.SIGKILL)
         code = run.communicate()
         report = run.report()
         assert code == 3, f"expected the aborted result (exit code 3)\n{report}"
-        assert time.monotonic() - killed < 30.0
-        result = run.printed["result"]
-        assert result["outcome"] == "aborted", report
-        assert "supervisor" in result["reason"] and "1 s" in result["reason"], result["reason"]
-        # the result's step is the last one that got a command: the state of step 100 was out when the
-        # supervisor died, its answer may not have been
-        assert result["step"] >= 99
-        assert f"aborted (lqti) at t {result['time']:.3f} s: {result['reason']}" in run.stdout
+        printed = run.printed
+    result = printed["result"]
+    ((seen, judge, who, how, step),) = losses(Path(printed["run_dir"]))
+    assert (judge, who, how) == ("sim_node", "supervisor", "liveliness lapsed"), report
+    print(f"{who} lost ({how} at step {step}) seen by {judge} {seen - killed:.2f} s after the kill")
+    assert 0.0 < seen - killed <= LEASE + 1.0, f"loss seen {seen - killed:.2f} s after the kill"
+    assert result["outcome"] == "aborted", report
+    assert result["reason"] == f"supervisor lost (liveliness lapsed at step {step})"
+    assert result["step"] == step - 1 >= 99         # the last step that got a command
+    assert f"aborted (lqti) at t {result['time']:.3f} s: {result['reason']}" in run.stdout
+    recording = read_run(printed["mcap"])
+    assert recording.complete, recording.problem
+    assert [m.step for _, m in recording.messages[topics.UAV_STATE.name]] == list(range(step + 1))
+
+
+@pytest.mark.slow
+def test_with_debug_nothing_is_lost_by_liveliness_and_the_launcher_ends_a_run_a_dead_node_stalls(tmp_path):
+    """--debug: an unlimited lease (a node may sit in a breakpoint); a node process that exits is still a loss,
+    which the launcher declares once the graph has not gone on for LOSS_GRACE."""
+    scenario = scenario_file(tmp_path, "debug_killed", "lqti")
+    with launched(tmp_path / "runs", "--no-report", "--debug", "--scenario", str(scenario),
+                  timeout=LAUNCH_TIMEOUT) as run:
+        lqti = run.node_pid(EXECUTABLES["lqti"])
+        run.wait_for_step(100)
+        killed = time.monotonic()
+        os.kill(lqti, signal.SIGKILL)
+        code = run.communicate()
+        ended = time.monotonic() - killed
+        report = run.report()
+        printed = run.printed
+    assert code == 3, report
+    result = printed["result"]
+    assert result["outcome"] == "aborted", report
+    match = re.fullmatch(r"lqti_node lost \(process exited with code -9 at step (\d+)\)", result["reason"])
+    assert match, result["reason"]
+    assert result["step"] == int(match[1]) - 1 >= 99
+    assert LOSS_GRACE <= ended < LOSS_GRACE + 10.0, ended
+    assert not losses(Path(printed["run_dir"])), "a loss by liveliness with an unlimited lease"
+    recording = read_run(printed["mcap"])
+    assert recording.complete, recording.problem
+    assert result_from_message(recording.messages[topics.TOUCHDOWN.name][-1][1]).to_dict() == result
+
+
+# ------------------------------------------------------------------------------------------------ 4b: loss at the node
+
+LEFT_AT = "lost (left the graph at step {})"
+
+
+@contextlib.contextmanager
+def apart(domain_id: int, make_node):
+    """A node in a context of its own, spun in a thread: its own DDS participant, as in a process of its own
+    (inside one participant DDS asserts a writer's liveliness only with its messages)."""
+    with ros_graph(domain_id) as g:
+        node = g.add(make_node(g.ctx))
+        thread = threading.Thread(target=g.executor.spin, daemon=True)
+        thread.start()
+        try:
+            yield node
+        finally:
+            g.executor.shutdown()
+            thread.join(timeout=5.0)
+
+
+def test_supervisor_node_a_lost_controller_is_missing_from_that_step_and_rejoins_after(ros, paper):
+    """The supervisor waits for a live LQTI however long; once its publisher has left the graph the step waited
+    for is decided without it (hold, naming the loss), and once it is back it is waited for from the next step.
+    A rejected answer is not waited for either."""
+    from acls_control.nodes.supervisor_node import SupervisorNode
+
+    scenario = paper.with_controller("lqti")
+    with apart(ros.domain_id, lambda ctx: SupervisorNode(context=ctx, parameter_overrides=[SIM_TIME])) as node:
+        supervisor_node_loses_and_regains_the_lqti(ros, scenario, node)
+
+
+def supervisor_node_loses_and_regains_the_lqti(ros, scenario, node) -> None:
+    feed = Probe(ros, publish=(topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE, topics.GUIDANCE),
+                 subscribe=(topics.COMMAND, topics.SUPERVISOR_STATUS))
+    lqti = Probe(ros, publish=(topics.LQTI_COMMAND,), name="lqti_probe")
+    feed.wait_matched()
+    lqti.wait_matched()
+    feed.publish(topics.SCENARIO, scenario_msg(scenario))
+    approach = Approach(scenario)
+
+    def step(k, answer=True, command=(0.5, 0.1)):
+        uav, deck, guidance = approach.messages()
+        assert uav.step == k
+        for topic, msg in ((topics.UAV_STATE, uav), (topics.DECK_STATE, deck), (topics.GUIDANCE, guidance)):
+            feed.publish(topic, msg)
+        if answer:
+            msg = ControlCommand(header=uav.header, step=k, state_stamp=uav.header.stamp, throttle=command[0],
+                                 elevator=command[1], controller="lqti")
+            lqti.publish(topics.LQTI_COMMAND, msg)
+        approach.plant.advance(approach.plant.applied)
+        return uav
+
+    step(0)
+    assert feed.wait_for(topics.COMMAND, 0).controller == "lqti"
+    step(1, answer=False)                          # a live LQTI that is late: waited for, not given up on
+    ros.spin_for(1.0)
+    assert feed.of(topics.COMMAND, 1) == [] and node.next_step == 1
+    lqti.node.destroy_publisher(lqti.pubs.pop(topics.LQTI_COMMAND.name))     # it leaves the graph
+    status = feed.wait_for(topics.SUPERVISOR_STATUS, 1, what="step 1 decided without the lost LQTI")
+    assert status.active_controller == "hold"
+    assert status.reason == "holding trim for 0.02 s: lqti " + LEFT_AT.format(1)
+    step(2, answer=False)                           # lost: not waited for
+    assert feed.wait_for(topics.SUPERVISOR_STATUS, 2).reason == "holding trim for 0.04 s: lqti " + LEFT_AT.format(1)
+    lqti.pubs[topics.LQTI_COMMAND.name] = publisher(lqti.node, topics.LQTI_COMMAND)   # back
+    ros.spin_until(lambda: node.losses["lqti"].until is not None, what="the LQTI back at the supervisor")
+    assert node.losses["lqti"].until == 4          # back while step 3 was waited for: expected from step 4 on
+    step(3, answer=False)
+    assert feed.wait_for(topics.SUPERVISOR_STATUS, 3).active_controller == "hold"
+    step(4, answer=False)                           # waited for again
+    ros.spin_for(0.5)
+    assert feed.of(topics.COMMAND, 4) == []
+    lqti.wait_matched()
+    bad = ControlCommand(step=4, throttle=math.nan, elevator=0.0, controller="lqti")
+    lqti.publish(topics.LQTI_COMMAND, bad)          # rejected: counted, and the step is not waited on any longer
+    status = feed.wait_for(topics.SUPERVISOR_STATUS, 4)
+    assert status.active_controller == "hold" and "lqti rejected (" in status.reason, status.reason
+    assert node.rejected == {topics.LQTI_COMMAND.name: 1}
+    step(5)
+    assert feed.wait_for(topics.COMMAND, 5).controller == "lqti"
+
+
+def test_sim_node_aborts_the_run_when_its_supervisor_leaves_before_answering_step_0(ros, paper):
+    """Found in review: a supervisor gone after the first state but before its answer left the launch hanging."""
+    with apart(ros.domain_id, lambda ctx: SimNode(context=ctx, parameter_overrides=[
+            SIM_TIME, Parameter("scenario", value="paper"), Parameter("min_subscribers", value=1)])) as sim:
+        sim_node_loses_its_supervisor_at_step_0(ros, sim)
+
+
+def sim_node_loses_its_supervisor_at_step_0(ros, sim) -> None:
+    supervisor = Probe(ros, publish=(topics.COMMAND,), subscribe=(topics.UAV_STATE, topics.TOUCHDOWN),
+                       name="supervisor_probe")
+    supervisor.wait_matched()
+    supervisor.wait_for(topics.UAV_STATE, 0)       # the run has started
+    supervisor.node.destroy_publisher(supervisor.pubs.pop(topics.COMMAND.name))
+    result = supervisor.wait_for(topics.TOUCHDOWN, 0, what="the aborted result")
+    assert (result.outcome_name, result.reason) == ("aborted", "supervisor " + LEFT_AT.format(0))
+    ros.spin_until(lambda: sim.finished, what="the sim finished")        # it runs in a thread of its own
+    assert sim.plant.step == 0
 
 
 # ------------------------------------------------------------------------------------------------ 5: recorder dies
@@ -413,7 +683,8 @@ def test_two_recorded_runs_record_the_same_messages(tmp_path, domain_id):
     assert sorted(first) == sorted(second) == sorted(t.name for t in topics.RUN_TOPICS)
     for topic in sorted(first):
         a, b = first[topic], second[topic]
-        assert a, topic
+        # an oracle deck (the paper's) is neither measured nor predicted
+        assert a or topic in (topics.DECK_MEASUREMENT.name, topics.DECK_PREDICTION.name), topic
         assert len(a) == len(b), topic
         if topic == topics.MPC_DIAGNOSTICS.name:
             assert [t for t, _ in a] == [t for t, _ in b], topic

@@ -109,7 +109,7 @@ def test_the_plan_flies_only_the_nodes_the_scenario_needs(tmp_path):
     assert full.overrides[RECORDER.name]["output"] == str(full.mcap)
     sim = full.node_parameters(SIM)
     assert (sim["lock_step"], sim["real_time_factor"], sim["use_sim_time"]) == (False, 2.5, True)
-    assert sim["command_timeout"] == 5.0                          # the shipped params file underneath
+    assert sim["liveliness_lease"] == 5.0                         # the shipped params file underneath
     assert lqti.run_dir != full.run_dir and lqti.run_dir.is_dir() and full.run_dir.is_dir()
 
 

@@ -3,6 +3,7 @@
 supervisor_node:
   ros__parameters:
     use_sim_time: true
-    answer_timeout: 0.5      # s of WALL time to wait for a step's answers before taking them as missing
-                             # (in lock-step, sim time stands still while the graph waits)
-    startup_timeout: 3.0     # s of WALL time, the same for a sender not heard from yet (still connecting)
+    lock_step: true          # wait for every live node's answer (the launcher sets it with the sim's)
+    liveliness_lease: 5.0    # s of WALL time a controller may go without asserting its DDS liveliness before it is
+                             # lost (a pause shorter than that changes nothing); 0: unlimited (debugging)
+    real_time_answer_timeout: 0.1   # s of WALL time, real time only: a later answer is missing

@@ -7,4 +7,5 @@ sim_node:
     lock_step: true          # step only when the command answering the last state has arrived
     real_time_factor: 1.0    # real-time mode only: sim seconds per wall second, [0.01, 100]
     min_subscribers: 1       # lock-step start waits for this many UAV-state subscribers (the launcher sets it)
-    command_timeout: 5.0     # s of WALL time without the command answering a step (lock-step) before the run is aborted
+    liveliness_lease: 5.0    # s of WALL time the supervisor may go without asserting its DDS liveliness before it is
+                             # lost and the run aborted (a pause shorter than that changes nothing); 0: unlimited

@@ -3,7 +3,7 @@
     launch_landing [--scenario paper|FILE] [--controller lqti|lqti+mpc] [--single-process]
                    [--real-time [--real-time-factor F]] [--runs-dir DIR] [--no-record] [--no-report]
                    [--timeout S] [--config-dir DIR] [--live [PORT] [--live-hold S]]
-                   [--json]
+                   [--liveliness-lease S] [--debug] [--json]
 
 Prints the touchdown summary, the graph's speed, the recording's and the
 report's paths, and with --json the run as one JSON line last (null, never
@@ -49,6 +49,10 @@ def parser() -> argparse.ArgumentParser:
                    help=f"wall seconds to wait for the result (default {_DEFAULTS.timeout:g})")
     p.add_argument("--config-dir", type=Path, help="directory of params files (sim.yaml, lqti.yaml, ...) to use "
                                                    "instead of the shipped ones")
+    p.add_argument("--liveliness-lease", type=float, metavar="S",
+                   help="wall seconds a node may go without asserting its liveliness before it is lost "
+                        "(default: the params files', 5 s; a pause shorter than that changes nothing)")
+    p.add_argument("--debug", action="store_true", help=BY_NAME["debug"].doc)
     p.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
                    help=f"serve the run to Foxglove while it flies: Open connection -> ws://localhost:PORT "
                         f"(PORT default {LIVE_PORT})")
@@ -63,7 +67,8 @@ def options_from(args: argparse.Namespace) -> LaunchOptions:
                          lock_step=not args.real_time, real_time_factor=args.real_time_factor,
                          runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
                          live=args.live, live_hold=args.live_hold,
-                         timeout=args.timeout, config_dir=args.config_dir)
+                         timeout=args.timeout, config_dir=args.config_dir, liveliness_lease=args.liveliness_lease,
+                         debug=args.debug)
 
 
 def summary(run: LandingRun) -> str:

@@ -105,12 +105,16 @@ def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
 
 
 def node_overrides(spec: NodeSpec, scenario_ref: str, controller: str, lock_step: bool, real_time_factor: float,
-                   uav_subscribers: int, mcap: Path | None,
+                   uav_subscribers: int, mcap: Path | None, liveliness_lease: float | None = None,
                    live_port: int | None = None, live_hold: float = 0.0) -> dict:
-    """Parameters the launcher sets on top of the node's params file."""
+    """Parameters the launcher sets on top of the node's params file (the lease, if given, on the nodes that
+    judge others' liveliness: the sim and the supervisor; 0 is unlimited)."""
+    lease = {} if liveliness_lease is None else {"liveliness_lease": float(liveliness_lease)}
     if spec is SIM:
         return {"scenario": scenario_ref, "controller": controller, "lock_step": lock_step,
-                "real_time_factor": real_time_factor, "min_subscribers": uav_subscribers}
+                "real_time_factor": real_time_factor, "min_subscribers": uav_subscribers, **lease}
+    if spec is SUPERVISOR:
+        return {"lock_step": lock_step, **lease}
     if spec is RECORDER:
         return {"output": str(mcap), "exit_when_complete": True}
     if spec is LIVE_VIEW:

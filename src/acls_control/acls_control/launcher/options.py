@@ -9,10 +9,12 @@ the options are made, before anything is started.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from acls_graph.node.parameters import LIVELINESS_LEASE
 from acls_graph.spec import Setting, SpecError
+from acls_graph.topics import PUBLISHER_LEASE
 from acls_sim.nodes.sim_node import SETTINGS as SIM_SETTINGS
 from acls_sim.outcome import RunResult
 from acls_sim.scenario import Scenario
@@ -28,6 +30,9 @@ SETTINGS = (
     Setting("live", int, None, 0, 65535, doc="serve the run to Foxglove on this WebSocket port (None: no live view)"),
     Setting("live_hold", float, 0.0, 0.0, 3600.0, unit="s",
             doc="with the live view, hold the lock-step start until a viewer subscribes, at most this long"),
+    replace(LIVELINESS_LEASE, default=None, doc=LIVELINESS_LEASE.doc + " (None: the params files')"),
+    Setting("debug", bool, False, doc="unlimited liveliness lease: no node is ever taken as lost, so that one "
+                                      "can sit in a debugger's breakpoint (a node process that exits still is)"),
 )
 BY_NAME = {s.name: s for s in SETTINGS}
 
@@ -48,6 +53,8 @@ class LaunchOptions:
     domain_id: int | None = BY_NAME["domain_id"].default
     live: int | None = BY_NAME["live"].default              # live view port (the acls_sim live_view node)
     live_hold: float = BY_NAME["live_hold"].default
+    liveliness_lease: float | None = BY_NAME["liveliness_lease"].default    # s, for the sim and the supervisor
+    debug: bool = BY_NAME["debug"].default
     config_dir: Path | None = None                    # the user's params files instead of the shipped ones
 
     def __post_init__(self):
@@ -56,6 +63,9 @@ class LaunchOptions:
             if value is not None or setting.default is not None:
                 object.__setattr__(self, setting.name, setting.check(value))
         object.__setattr__(self, "runs_dir", Path(self.runs_dir))
+        if self.liveliness_lease is not None and 0.0 < self.liveliness_lease < PUBLISHER_LEASE:
+            raise SpecError("liveliness_lease", f"got {self.liveliness_lease!r}; allowed: 0 (unlimited) or at least "
+                                                f"{PUBLISHER_LEASE:g} s, the publishers' own lease")
         if self.config_dir is not None:
             object.__setattr__(self, "config_dir", Path(self.config_dir))
             if not self.config_dir.is_dir():

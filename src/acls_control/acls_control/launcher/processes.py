@@ -4,10 +4,16 @@ The nodes are started as `ros2 run` would start them (their executables in
 lib/<package>/, with --params-file and the launcher's -p overrides), each in
 its own session with its log in the run directory. A monitor node waits for
 the result on /acls/touchdown. A node that dies before the flight is under
-way stops the launch; under way, the graph's own guards take over (the
-supervisor holds and waves off without a controller, the sim aborts without a
-supervisor, the flight goes on without its recorder). At the end every node
-gets SIGINT (the recorder last, so that it finishes its file) and is waited for.
+way stops the launch, and so does the sim dying at any time. Under way, a node
+process that exits is a loss: the graph's own guards take over (the supervisor
+takes a lost controller's answers as missing, holds and waves off; the sim
+aborts the run without a supervisor; the flight goes on without its recorder),
+seeing it by DDS liveliness within the lease. Should the graph not go on
+(the sim's clock still, or no result after the supervisor exited) for
+`liveliness_lease` + LOSS_GRACE wall seconds after the exit (a process killed
+before DDS saw it alive, or --debug's unlimited lease), the launcher declares
+the run aborted itself, naming the node. At the end every node gets SIGINT
+(the recorder last, so that it finishes its file) and is waited for.
 """
 from __future__ import annotations
 
@@ -19,15 +25,17 @@ import sys
 import time
 from pathlib import Path
 
-from acls_sim.outcome import result_from_message
+from acls_graph.causes import lost, missing
+from acls_sim.outcome import result_from_message, run_result
 
-from .graph import RECORDER, SIM, GraphPlan, LaunchError, NodeSpec, config_path
+from .graph import RECORDER, SIM, SUPERVISOR, GraphPlan, LaunchError, NodeSpec, config_path
 from .options import LandingRun, LaunchOptions
 
 MODE = "one process per node"
 STARTUP_GRACE = 5.0       # s of wall time a node's death before the first step may precede the first /clock tick
 RECORDER_GRACE = 15.0     # s the recorder gets to finish its file by itself once the result is in
 STOP_GRACE = 10.0         # s every node gets to stop on SIGINT before it is killed
+LOSS_GRACE = 2.0          # s beyond the liveliness lease the graph gets to go on after a node process exited
 
 
 def executable(spec: NodeSpec) -> str:
@@ -77,8 +85,9 @@ class _Watch:
         self.processes, self.logs, self.mcap = processes, logs, mcap
         self.lost: set[str] = set()
         self.died_at: dict[str, float] = {}
+        self.exits: dict[str, tuple[float, int, int]] = {}     # node -> (wall time, exit code, step) of a loss
 
-    def check(self, under_way: bool) -> None:
+    def check(self, under_way: bool, step: int = 0) -> None:
         for name, process in self.processes.items():
             if process.poll() is None or name in self.lost:
                 continue
@@ -92,10 +101,31 @@ class _Watch:
             if starting and name != RECORDER.name:
                 continue
             self.lost.add(name)
+            if name != RECORDER.name:
+                self.exits[name] = (self.died_at[name], process.returncode, step)
             hint = (f"; recover what it wrote with: python -m acls_sim.recover {self.mcap}"
-                    if name == RECORDER.name else "")
-            print(f"warning: {name} exited with code {process.returncode} during the run{hint}\n"
+                    if name == RECORDER.name else "; the graph takes it as lost")
+            print(f"warning: {name} exited with code {process.returncode} during the run at step {step}{hint}\n"
                   + tail(self.logs[name], 5), file=sys.stderr)
+
+    def stalled(self, last_tick: float, grace: float) -> str | None:
+        """The reason to end the run, if a node exited and the graph has not gone on for `grace` since."""
+        now = time.perf_counter()
+        for name, (died, code, step) in self.exits.items():
+            # without its supervisor a real-time sim ticks on: only a result tells that the graph went on
+            since = died if name == SUPERVISOR.name else max(died, last_tick)
+            if now - since >= grace:
+                return missing(name, lost(step, f"process exited with code {code}"))
+        return None
+
+
+def loss_grace(plan: GraphPlan) -> float:
+    """Wall time the graph gets to see a node's exit by itself: the longest lease judging it, plus LOSS_GRACE."""
+    from acls_graph.node.parameters import LIVELINESS_LEASE
+
+    leases = [plan.node_parameters(spec).get(LIVELINESS_LEASE.name, LIVELINESS_LEASE.default)
+              for spec in plan.specs if spec in (SIM, SUPERVISOR)]
+    return max(leases, default=LIVELINESS_LEASE.default) + LOSS_GRACE
 
 
 def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
@@ -103,10 +133,12 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     import rclpy
     from rclpy.context import Context
     from rclpy.task import Future
+    from std_msgs.msg import Header
 
-    from acls_graph.node.qos import subscription
-    from acls_graph.node.runtime import make_executor, spin_until
+    from acls_graph.node.qos import publisher, subscription
+    from acls_graph.node.runtime import make_executor, spin_until, stamp, stamp_ns, step_duration_ns
     from acls_graph.topics import CLOCK, TOUCHDOWN
+    from acls_sim.nodes.convert import result_msg
 
     env = dict(os.environ)
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -121,8 +153,19 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     monitor = rclpy.create_node("launch_landing", context=context)
     result: Future = Future()
     subscription(monitor, TOUCHDOWN, lambda m: result.done() or result.set_result(m))
+    result_pub = publisher(monitor, TOUCHDOWN)      # only for a run the graph cannot end by itself
+    time_step = plan.scenario.simulation.time_step
+    step_ns = step_duration_ns(time_step)
     first_step: list[float] = []   # wall time the first /clock tick was seen: the flight starts
-    subscription(monitor, CLOCK, lambda m: first_step or first_step.append(time.perf_counter()))
+    clock = {"step": 0, "tick": 0.0}           # the latest /clock tick: its step and wall time
+
+    def on_clock(msg) -> None:
+        clock["tick"] = time.perf_counter()
+        clock["step"] = stamp_ns(msg.clock) // step_ns
+        if not first_step:
+            first_step.append(clock["tick"])
+
+    subscription(monitor, CLOCK, on_clock)
     executor = make_executor(context)
     executor.add_node(monitor)
     try:
@@ -133,10 +176,20 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
                     [executable(spec), *ros_args(spec, plan.overrides[spec.name], options.config_dir)], env=env,
                     stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         watch = _Watch(processes, logs, plan.mcap)
+        grace = loss_grace(plan)
         while not result.done():
             spin_until(executor, result, 0.2, context)
             if not result.done():
-                watch.check(under_way=bool(first_step))
+                watch.check(under_way=bool(first_step), step=clock["step"])
+                reason = watch.stalled(clock["tick"], grace)
+                if reason is not None:
+                    print(f"warning: {reason}, and the graph did not go on for {grace:g} s: the launcher ends "
+                          "the run", file=sys.stderr)
+                    aborted = run_result("aborted", reason, plan.scenario.controller.kind, None, None, time_step,
+                                         max(clock["step"] - 1, 0))
+                    msg = result_msg(Header(stamp=stamp(clock["step"], step_ns), frame_id="world"), aborted)
+                    result_pub.publish(msg)          # the sim stops, the recorder records the end
+                    result.set_result(msg)
             if time.perf_counter() > start + options.timeout:
                 raise LaunchError(f"no result within {options.timeout:g} s")
         end = time.perf_counter()

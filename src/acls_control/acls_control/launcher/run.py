@@ -46,8 +46,11 @@ def plan_graph(options: LaunchOptions) -> GraphPlan:
     uav_subscribers = sum(spec.reads_uav_state for spec in specs)
     if LIVE_VIEW in specs and options.live_hold > 0:
         uav_subscribers += 1       # it holds the start by subscribing to the UAV state once a viewer has
+    # --debug: unlimited, nothing is ever lost. One process is one DDS participant, inside which DDS asserts
+    # liveliness only with each message: there is no other process to lose, so nothing is judged either.
+    lease = 0.0 if options.debug or options.single_process else options.liveliness_lease
     overrides = {spec.name: node_overrides(spec, options.scenario, scenario.controller.kind, options.lock_step,
-                                           options.real_time_factor, uav_subscribers, mcap,
+                                           options.real_time_factor, uav_subscribers, mcap, lease,
                                            live_port=options.live, live_hold=options.live_hold)
                  for spec in specs}
     return GraphPlan(scenario, specs, parameters, overrides, run_dir, mcap)

@@ -5,6 +5,12 @@ answering step k has arrived, so the graph is deterministic and runs as fast
 as its nodes allow. Real-time mode: a wall timer steps the plant every Ts
 (divided by real_time_factor) with the latest command. The run stops when the
 supervisor publishes the run's result.
+
+Nothing waits on the wall clock for the supervisor: the sim judges it by DDS
+liveliness (`acls_graph.node.qos.LivelinessWatch`, lease `liveliness_lease`),
+and a supervisor that is lost (its liveliness lapsed, or it left the graph)
+ends the run as aborted, naming it and the step it was lost at ("supervisor
+lost (liveliness lapsed at step k)"); a slow or paused one is waited for.
 """
 from __future__ import annotations
 
@@ -15,8 +21,16 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
-from acls_graph.node.parameters import ParameterError, announce_parameters, declare_settings
-from acls_graph.node.qos import publisher, subscription
+from acls_graph.causes import lost, missing
+from acls_graph.node.parameters import (
+    LIVELINESS_LEASE,
+    LOCK_STEP,
+    ParameterError,
+    announce_parameters,
+    declare_settings,
+    liveliness_lease,
+)
+from acls_graph.node.qos import LivelinessWatch, publisher, subscription
 from acls_graph.node.runtime import guarded_subscription, run_node, stamp, step_duration_ns
 from acls_graph.spec import Setting
 from acls_graph.topics import CLOCK, COMMAND, DECK_MEASUREMENT, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
@@ -32,11 +46,10 @@ SETTINGS = (
     Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
     Setting("controller", str, "scenario", choices=("scenario", *CONTROLLERS),
             doc="controller to fly; 'scenario' keeps the scenario's"),
-    Setting("lock_step", bool, True, doc="advance only when the command answering the last state arrived"),
+    LOCK_STEP,
     Setting("real_time_factor", float, 1.0, 0.01, 100.0, doc="speed of the real-time mode"),
     Setting("min_subscribers", int, 1, 0, 100, doc="lock-step start waits for this many UAV-state subscribers"),
-    Setting("command_timeout", float, 5.0, 0.1, 3600.0, unit="s",
-            doc="lock-step: wall time without the command answering a step before the run is aborted"),
+    LIVELINESS_LEASE,
 )
 
 
@@ -67,17 +80,17 @@ class SimNode(Node):
         self.measurement_pub = publisher(self, DECK_MEASUREMENT) if self.measurement is not None else None
         self.scenario_pub = publisher(self, SCENARIO)
         self.scenario_pub.publish(scenario_msg(scenario))
-        self.command_sub = guarded_subscription(self, COMMAND, command_problem, self._on_command)
+        supervisor = LivelinessWatch(liveliness_lease(self, params["liveliness_lease"]), self._supervisor_lost,
+                                     lambda: None)
+        self.command_sub = guarded_subscription(self, COMMAND, command_problem, self._on_command,
+                                                liveliness=supervisor)
         subscription(self, TOUCHDOWN, self._on_result)
         self.result_pub = publisher(self, TOUCHDOWN)
-        self.command_timeout = params["command_timeout"]
-        self.last_published: float | None = None
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall = wall
         if self.lock_step:
             self._start_timer = self.create_timer(0.005, self._try_start, clock=wall)
-            self.create_timer(min(0.1, self.command_timeout / 2), self._check_command_timeout, clock=wall)
         else:
             period = scenario.simulation.time_step / params["real_time_factor"]
             self._publish_state()
@@ -93,28 +106,19 @@ class SimNode(Node):
             self._start_timer.cancel()
             self._publish_state()
 
-    def _check_command_timeout(self) -> None:
-        """A lock-step graph that stopped answering (the supervisor is gone) ends with an aborted result.
-
-        Counted from the first answered step on: the answer to step 0 waits for every process to have
-        connected (the supervisor's own start-up grace covers a controller that never comes).
-        """
-        if self.finished or self.last_published is None or self.plant.step == 0:
+    def _supervisor_lost(self, how: str) -> None:
+        """Without its supervisor the graph cannot go on: the run ends as aborted, naming it and the step."""
+        if self.finished:
             return
-        waited = self._wall.now().nanoseconds * 1e-9 - self.last_published
-        if waited < self.command_timeout:
-            return
-        reason = (f"no command answering step {self.plant.step} within {self.command_timeout:g} s wall "
-                  "(is the supervisor running?)")
+        self.finished = True
+        reason = missing("supervisor", lost(self.plant.step, how))
         result = run_result("aborted", reason, self.scenario.controller.kind, None, None, self.plant.time_step,
                             max(self.plant.step - 1, 0))
         header = Header(stamp=stamp(self.plant.step, self.step_ns), frame_id="world")
         self.result_pub.publish(result_msg(header, result))
         self.get_logger().error(reason)
-        self.finished = True
 
     def _publish_state(self) -> None:
-        self.last_published = self._wall.now().nanoseconds * 1e-9
         t = stamp(self.plant.step, self.step_ns)
         self.clock_pub.publish(ClockMsg(clock=t))
         self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied))

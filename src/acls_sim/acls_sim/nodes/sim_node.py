@@ -89,12 +89,9 @@ class SimNode(Node):
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall = wall
-        if self.lock_step:
-            self._start_timer = self.create_timer(0.005, self._try_start, clock=wall)
-        else:
-            period = scenario.simulation.time_step / params["real_time_factor"]
-            self._publish_state()
-            self._tick_timer = self.create_timer(period, self._tick, clock=wall)
+        # real time too starts once the graph is connected: else its first seconds pass unanswered
+        self._period = scenario.simulation.time_step / params["real_time_factor"]
+        self._start_timer = self.create_timer(0.005, self._try_start, clock=wall)
         self.get_logger().info(
             f"scenario {scenario.name!r}, controller {scenario.controller.kind}, "
             f"{'lock-step' if self.lock_step else 'real-time'}")
@@ -105,6 +102,8 @@ class SimNode(Node):
                 and self.uav_pub.get_subscription_count() >= self.min_subscribers):
             self._start_timer.cancel()
             self._publish_state()
+            if not self.lock_step:
+                self._tick_timer = self.create_timer(self._period, self._tick, clock=self._wall)
 
     def _supervisor_lost(self, how: str) -> None:
         """Without its supervisor the graph cannot go on: the run ends as aborted, naming it and the step."""

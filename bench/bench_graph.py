@@ -1,6 +1,7 @@
 """Benchmark of the node graph: lock-step real-time factor of the paper landing, the recorder's and live view's cost.
 
     scripts/run.sh python bench/bench_graph.py [--repeats 3] [--only recorder|live] [--graph one|per-node]
+                                               [--modes on scenario everything decoded]
 
 Flies the paper landing (lqti+mpc) through the launcher: all nodes in one
 process (EventsExecutor, and the single-threaded executor that older rclpy
@@ -12,10 +13,11 @@ The live view's table (no recorder, to show its cost alone) flies the same
 landing without it, with it and nobody watching, with it held until a viewer
 subscribed to the scenario alone (the hold's own wait: in one process the
 flight's wall time includes it), and with it held for a viewer subscribed to
-every channel and reading everything (tests/foxglove_client.py, in a process of
-its own as the Foxglove app would be). The runs are interleaved, so that a
-drift of the machine's load falls on every column alike; the ratios are real-time
-factors over the one without the live view.
+every channel (tests/foxglove_client.py, in a process of its own as the
+Foxglove app would be) that reads the bytes as they come, and for one that also
+decodes every frame in Python (whose own work shares the machine's two cores).
+The runs are interleaved, so that a drift of the machine's load falls on every
+row alike; the ratios are real-time factors over the one without the live view.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from acls_control.launcher import run_landing
@@ -33,7 +36,7 @@ from acls_graph.topics import SCENARIO
 
 VIEWER = Path(__file__).resolve().parent.parent / "tests" / "foxglove_client.py"
 LIVE_CASES = (("one process, EventsExecutor", True), ("one process per node", False))
-LIVE_MODES = ("off", "on", "scenario", "everything")     # no live view; nobody watching; viewer on ...
+LIVE_MODES = ("off", "on", "scenario", "everything", "decoded")   # no live view; nobody watching; a viewer on ...
 HOLD = 60.0              # s, longest the flight is held for the viewer
 
 CASES = (
@@ -49,14 +52,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def live_flight(mode: str, single: bool, runs_dir: Path, domain_id: int) -> float:
-    """One landing's real-time factor with the live view in this mode."""
+def live_flight(mode: str, single: bool, runs_dir: Path, domain_id: int) -> tuple[float, float]:
+    """One landing's real-time factor with the live view in this mode, and this process's CPU time for it."""
     port = _free_port()
     viewer = None
-    if mode in ("scenario", "everything"):
-        topics = ["--topics", SCENARIO.name] if mode == "scenario" else []
+    if mode != "off" and mode != "on":
+        topics = {"scenario": ["--topics", SCENARIO.name], "everything": ["--drain"], "decoded": []}[mode]
         viewer = subprocess.Popen([sys.executable, str(VIEWER), f"ws://127.0.0.1:{port}", "--seconds", str(HOLD),
                                    *topics], stdout=subprocess.DEVNULL)
+    cpu = time.process_time()
     try:
         run = run_landing("paper", "lqti+mpc", single_process=single, runs_dir=runs_dir, record=False, timeout=300,
                           domain_id=domain_id, live=None if mode == "off" else port,
@@ -66,25 +70,33 @@ def live_flight(mode: str, single: bool, runs_dir: Path, domain_id: int) -> floa
             viewer.terminate()
             viewer.wait()
     assert run.result["outcome"] == "touchdown"
-    return run.real_time_factor
+    return run.real_time_factor, time.process_time() - cpu
+
+
+LIVE_LABELS = {"off": "off", "on": "on, nobody watching", "scenario": "held for a viewer of the scenario alone",
+               "everything": "held for a viewer of every channel, draining", "decoded": "... decoding every frame"}
 
 
 def live_table(args, tmp: str) -> None:
-    print(f"live view (no recorder), interleaved; median of {args.repeats} runs")
-    print(f"{'graph':<30}{'live off':>10}{'on, nobody':>12}{'ratio':>7}{'held, viewer':>14}{'ratio':>7}"
-          f"{'viewer on all':>15}{'ratio':>7}{'vs held':>9}")
-    print(f"{'':<30}{'':>10}{'watching':>12}{'':>7}{'on scenario':>14}{'':>7}{'channels':>15}")
+    print(f"live view (no recorder), runs interleaved; median of {args.repeats} runs; ratio: over the live view off")
+    print(f"{'graph':<30}{'live view':<48}{'real-time factor':>17}{'ratio':>7}{'CPU s':>8}{'ratio':>7}")
     for label, single in LIVE_CASES:
         if args.graph and (args.graph == "one") != single:
             continue
-        factors = {mode: [] for mode in LIVE_MODES}
+        modes = [mode for mode in LIVE_MODES if mode == "off" or mode in args.modes]
+        factors, cpus = {mode: [] for mode in modes}, {mode: [] for mode in modes}
         for _ in range(args.repeats):
-            for mode in LIVE_MODES:
-                factors[mode].append(live_flight(mode, single, Path(tmp), args.domain_id))
+            for mode in modes:
+                factor, cpu = live_flight(mode, single, Path(tmp), args.domain_id)
+                factors[mode].append(factor)
+                cpus[mode].append(cpu)
         f = {mode: statistics.median(values) for mode, values in factors.items()}
-        print(f"{label:<30}{f['off']:>9.1f}x{f['on']:>11.1f}x{f['on'] / f['off']:>7.2f}{f['scenario']:>13.1f}x"
-              f"{f['scenario'] / f['off']:>7.2f}{f['everything']:>14.1f}x{f['everything'] / f['off']:>7.2f}"
-              f"{f['everything'] / f['scenario']:>9.2f}")
+        c = {mode: statistics.median(values) for mode, values in cpus.items()}
+        for n, mode in enumerate(modes):
+            # CPU: this process's, all the nodes' in one process (with start-up), the launcher's alone otherwise
+            cpu = f"{c[mode]:>8.2f}{c[mode] / c['off']:>7.2f}" if single else ""
+            print(f"{label if n == 0 else '':<30}{LIVE_LABELS[mode]:<48}{f[mode]:>16.1f}x{f[mode] / f['off']:>7.2f}"
+                  + cpu)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     parser.add_argument("--only", choices=("recorder", "live"), help="one table alone")
     parser.add_argument("--graph", choices=("one", "per-node"), help="the live view's table for one graph alone")
+    parser.add_argument("--modes", nargs="+", choices=LIVE_MODES, default=LIVE_MODES,
+                        help="the live view's rows (off is always flown: the ratios' reference)")
     args = parser.parse_args(argv)
     if args.only == "live":
         with tempfile.TemporaryDirectory() as tmp:

@@ -123,7 +123,7 @@ class Viewer:
 
 
 class StalledViewer:
-    """Handshake and a subscription to every advertised channel, then never a byte read again."""
+    """Handshake and a subscription to every advertised channel, then never a byte read again (or `drain`)."""
 
     def __init__(self, url: str, timeout: float = 20.0, receive_buffer: int = 4096):
         parsed = urlparse(url)
@@ -190,6 +190,20 @@ class StalledViewer:
             head = bytes([0x81, 0x80 | 126]) + struct.pack(">H", len(payload))
         self.sock.sendall(head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
 
+    def drain(self, seconds: float) -> int:
+        """Read and discard everything for `seconds` (a viewer that keeps up at no cost of its own); bytes read."""
+        self.sock.settimeout(0.2)
+        total, deadline = 0, time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            try:
+                chunk = self.sock.recv(1 << 20)
+            except TimeoutError:
+                continue
+            if not chunk:
+                break
+            total += len(chunk)
+        return total
+
     def close(self) -> None:
         self.sock.close()
 
@@ -199,7 +213,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("url")
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--topics", nargs="*", default=(), help="channels to subscribe to (default: all)")
+    parser.add_argument("--drain", action="store_true",
+                        help="subscribe to every channel and read the bytes without decoding the frames")
     args = parser.parse_args(argv)
+    if args.drain:
+        raw = StalledViewer(args.url, timeout=args.seconds, receive_buffer=1 << 20)
+        print("subscribed", flush=True)
+        print(f"received {raw.drain(args.seconds)} bytes", flush=True)
+        raw.close()
+        return 0
     viewer = Viewer(args.url, timeout=args.seconds)
     viewer.subscribe(*args.topics)
     print("subscribed", flush=True)

@@ -120,8 +120,11 @@ class LiveServer:
             t = log_time(entry, data)
             newest = max(newest, t)
             channel.log(data, log_time=t)
-            if latched is not None:
+            if latched is not None:      # the newest distinct ones, as many as the topic's writers keep
+                latched.pop(data, None)
                 latched[data] = t
+                while len(latched) > entry.qos.depth:
+                    latched.pop(next(iter(latched)))
         self.forwarded[topic] += len(messages)
         if entry.stamped and latched is None:
             self._time_ns = max(self._time_ns, newest)

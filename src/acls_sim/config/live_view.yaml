@@ -5,5 +5,5 @@ live_view:
     port: 8765                  # TCP port (0: any free port); the launcher's --live PORT sets it
     host: 127.0.0.1             # address to listen on (0.0.0.0: every interface, e.g. in Docker)
     refresh_period: 0.02        # s, wall time between two passes that forward what arrived
-    backlog: 4096               # messages queued per viewer; a slow viewer loses the oldest, the graph never waits
+    backlog: 16384              # messages queued per viewer; a slow viewer loses the oldest, the graph never waits
     hold: 0.0                   # s, hold the lock-step start until a viewer subscribes, at most this long (--live-hold)

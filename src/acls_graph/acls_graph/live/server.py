@@ -40,7 +40,7 @@ from .series import Series, SeriesDecoder, series_of
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
-DEFAULT_BACKLOG = 4096        # messages queued per viewer (about 3 s of every topic at a 30x lock-step flight)
+DEFAULT_BACKLOG = 16384       # messages queued per viewer (about 1 s of every topic at a 30x lock-step flight)
 STOP_WAIT = 1.0               # s, longest wait for the server to stop (a stalled viewer never lets it)
 SUBPROTOCOL = "foxglove.sdk.v1"
 

@@ -19,11 +19,14 @@ TRANSIENT_LOCAL, depth 1 per writer: late joiners such as a recorder or
 sees every tick; the nodes' own sim-time subscriptions are best effort and
 stay compatible.
 
-Lock-step publishers offer AUTOMATIC liveliness with a short lease
-(PUBLISHER_LEASE), so that DDS asserts every live writer several times a
-second whatever it publishes; the nodes that judge whether a sender is still
-there request a longer lease (the `liveliness_lease` parameter), and every
-other subscriber requests none, which accepts any offer.
+The answers a node is judged by (ANSWER_QOS: guidance, LQTI command, MPC
+diagnostics, deck prediction, the supervisor's command) are also offered with
+AUTOMATIC liveliness and a short lease (PUBLISHER_LEASE), so that DDS asserts
+every live writer several times a second whatever it publishes; the nodes that
+judge whether a sender is still there request a longer lease (the
+`liveliness_lease` parameter), and every other subscriber requests none, which
+accepts any offer. Other lock-step topics carry no lease (it costs DDS work on
+every message and nobody judges them).
 """
 from __future__ import annotations
 
@@ -51,7 +54,8 @@ class Qos:
     liveliness_lease: float | None = None    # s, AUTOMATIC liveliness lease; None: none (infinite)
 
 
-LOCK_STEP_QOS = Qos(HISTORY_DEPTH, durability="transient_local", liveliness_lease=PUBLISHER_LEASE)
+LOCK_STEP_QOS = Qos(HISTORY_DEPTH, durability="transient_local")
+ANSWER_QOS = Qos(HISTORY_DEPTH, durability="transient_local", liveliness_lease=PUBLISHER_LEASE)
 LATCHED_QOS = Qos(1, durability="transient_local")
 LATCHED_MANY_QOS = Qos(50, durability="transient_local")    # one latched message per node
 CLOCK_QOS = Qos(HISTORY_DEPTH)
@@ -86,16 +90,16 @@ PARAMETERS = Topic("/acls/parameters", "std_msgs/msg/String", LATCHED_MANY_QOS, 
                    stamped=False)    # YAML {node: ..., parameters: {...}}
 UAV_STATE = Topic("/acls/uav_state", "acls_msgs/msg/UavState", LOCK_STEP_QOS, Role.LOCK_STEP)
 DECK_STATE = Topic("/acls/deck_state", "acls_msgs/msg/DeckState", LOCK_STEP_QOS, Role.LOCK_STEP)
-GUIDANCE = Topic("/acls/guidance", "acls_msgs/msg/GlideSlopeGuidance", LOCK_STEP_QOS, Role.LOCK_STEP)
-LQTI_COMMAND = Topic("/acls/lqti/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP)
+GUIDANCE = Topic("/acls/guidance", "acls_msgs/msg/GlideSlopeGuidance", ANSWER_QOS, Role.LOCK_STEP)
+LQTI_COMMAND = Topic("/acls/lqti/command", "acls_msgs/msg/ControlCommand", ANSWER_QOS, Role.LOCK_STEP)
 MPC_COMMAND = Topic("/acls/mpc/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP)
-MPC_DIAGNOSTICS = Topic("/acls/mpc/diagnostics", "acls_msgs/msg/MpcDiagnostics", LOCK_STEP_QOS, Role.LOCK_STEP)
-COMMAND = Topic("/acls/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS,
+MPC_DIAGNOSTICS = Topic("/acls/mpc/diagnostics", "acls_msgs/msg/MpcDiagnostics", ANSWER_QOS, Role.LOCK_STEP)
+COMMAND = Topic("/acls/command", "acls_msgs/msg/ControlCommand", ANSWER_QOS,
                 Role.LOCK_STEP)       # the supervisor's choice, flown by the sim
 SUPERVISOR_STATUS = Topic("/acls/supervisor/status", "acls_msgs/msg/SupervisorStatus", LOCK_STEP_QOS,
                           Role.LOCK_STEP)
 DECK_MEASUREMENT = Topic("/acls/deck/measurement", "acls_msgs/msg/DeckMeasurement", LOCK_STEP_QOS, Role.LOCK_STEP)
-DECK_PREDICTION = Topic("/acls/deck/prediction", "acls_msgs/msg/DeckPrediction", LOCK_STEP_QOS, Role.LOCK_STEP)
+DECK_PREDICTION = Topic("/acls/deck/prediction", "acls_msgs/msg/DeckPrediction", ANSWER_QOS, Role.LOCK_STEP)
 TOUCHDOWN = Topic("/acls/touchdown", "acls_msgs/msg/TouchdownResult", LATCHED_QOS, Role.ONE_SHOT)
 
 RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, DECK_MEASUREMENT, DECK_PREDICTION, GUIDANCE,

@@ -10,10 +10,11 @@ What the live view reads from the graph, and how:
   (RELIABLE + TRANSIENT_LOCAL: a live view started late still gets them), so that a viewer that
   connects at any time is shown them;
 - every other topic only while a viewer is subscribed to it (or to a series made from it), BEST_EFFORT
-  and VOLATILE with the table's depth: compatible with the RELIABLE writers, and a reader that never
-  acknowledges, so it adds no acknowledgement traffic to the lock-step flight (a RELIABLE reader on
-  every topic cost the one-process flight about 18 % of its speed, a BEST_EFFORT one a few per cent, and
-  none costs nothing). A live view may therefore miss a message under load; the recording never does.
+  and VOLATILE with the table's depth, requesting no liveliness: compatible with the RELIABLE writers and
+  whatever lease they offer, and a reader that never acknowledges, so it adds no acknowledgement traffic
+  to the lock-step flight (a RELIABLE reader on every topic cost the one-process flight about 18 % of
+  its speed, a BEST_EFFORT one a few per cent, and none costs nothing). A live view may therefore miss
+  a message under load; the recording never does.
 
 A message's log time is its sim-time stamp (`recording.stamp_ns`) and 0 on the stampless
 one-shot topics, as in the recording, so the viewer's timeline is sim time.
@@ -21,7 +22,7 @@ one-shot topics, as in the recording, so the viewer's timeline is sim time.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from acls_graph.recording.scan import SCHEMA_ENCODING
 from acls_graph.recording.schema import full_type_name, schema_text
@@ -62,10 +63,11 @@ def always_read(topic: Topic) -> bool:
 
 
 def reader_qos(topic: Topic) -> Qos:
-    """The live view's reader: the table's QoS on one-shot topics, best effort and volatile on the others."""
+    """The live view's reader: the table's QoS on one-shot topics, best effort and volatile on the others; no
+    liveliness requirement (an infinite lease), so that it matches whatever lease a publisher offers."""
     if always_read(topic):
-        return topic.qos
-    return Qos(topic.qos.depth, reliability="best_effort", durability="volatile", history=topic.qos.history)
+        return replace(topic.qos, liveliness_lease=None)
+    return replace(topic.qos, reliability="best_effort", durability="volatile", liveliness_lease=None)
 
 
 def log_time(topic: Topic, data: bytes) -> int:

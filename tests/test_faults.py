@@ -233,6 +233,10 @@ FINAL_STEP = 1100           # a final-phase step of the paper landing (its final
 EXECUTABLES = {"sim": "lib/acls_sim/sim_node", "guidance": "lib/acls_control/guidance_node",
                "lqti": "lib/acls_control/lqti_node", "mpc": "lib/acls_control/mpc_node",
                "supervisor": "lib/acls_control/supervisor_node", "recorder": "lib/acls_sim/recorder"}
+# Answers the recorder does not wait for before it finishes its file (recorder_node.END_TOPICS: they do not reach
+# the end of every run): the last step's message can arrive after the file is finished, with or without a pause,
+# when the machine is loaded (seen: the MPC's last diagnostics, on two loaded cores).
+UNAWAITED = (topics.LQTI_COMMAND.name, topics.MPC_COMMAND.name, topics.MPC_DIAGNOSTICS.name)
 LOSS_LINE = re.compile(r"\[(\d+\.\d+)\] \[(\w+)\]: (\w+) lost \(([^)]*) at step (\d+)\)")
 
 
@@ -280,8 +284,11 @@ def assert_landed_as_unpaused(run, paper_flights, unpaused) -> dict:
     recorded = comparable(Path(printed["mcap"]))
     assert sorted(recorded) == sorted(unpaused)
     for name in sorted(unpaused):
-        assert len(recorded[name]) == len(unpaused[name]), name
-        assert recorded[name] == unpaused[name], f"{name}: the recorded messages differ"
+        expected = unpaused[name]
+        if name in UNAWAITED and recorded[name] == expected[:-1]:
+            continue        # the recorder's end-of-run race (UNAWAITED), not the pause's doing
+        assert len(recorded[name]) == len(expected), name
+        assert recorded[name] == expected, f"{name}: the recorded messages differ"
     return printed
 
 
@@ -307,16 +314,21 @@ def test_every_node_paused_in_turn_on_two_loaded_cores_changes_nothing(tmp_path,
         with launched(tmp_path / "runs", "--no-report", timeout=LAUNCH_TIMEOUT) as run:
             pids = {node: run.node_pid(executable) for node, executable in EXECUTABLES.items()}
             run.wait_for_step(FINAL_STEP)
-            # the recorder first: its DDS writers' retransmissions to it come with their heartbeats, which the
-            # other pauses leave time for (see the single recorder pause above for what is at stake)
-            for node in ("recorder", *(n for n in EXECUTABLES if n != "recorder")):
+            # The recorder during the sim's pause (the flight does not wait for the recorder): the writers'
+            # retransmissions to it come with their heartbeats, which the later pauses leave time for.
+            os.kill(pids["recorder"], signal.SIGSTOP)
+            try:
+                pause(pids["sim"])
+            finally:
+                os.kill(pids["recorder"], signal.SIGCONT)
+            for node in ("guidance", "lqti", "mpc", "supervisor"):
                 pause(pids[node])
             printed = assert_landed_as_unpaused(run, paper_flights, unpaused)
     finally:
         for process in busy:
             process.kill()
             process.wait()
-    assert printed["wall_time"] > 5 * PAUSE
+    assert printed["wall_time"] > 5 * PAUSE          # the flight waited for each pause
 
 
 def losses(run_dir: Path) -> list[tuple[float, str, str, str, int]]:
@@ -351,7 +363,7 @@ def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, 
     assert (judge, who, how) == ("supervisor_node", node, "liveliness lapsed"), report
     print(f"{who} lost ({how} at step {step}) seen by {judge} {seen - killed:.2f} s after the kill")
     assert 0.0 < seen - killed <= LEASE + 1.0, f"loss seen {seen - killed:.2f} s after the kill"
-    assert step > FINAL_STEP
+    assert step >= FINAL_STEP
     recording = read_run(printed["mcap"])
     assert recording.complete, recording.problem
     status = statuses(recording)

@@ -81,19 +81,21 @@ class LivelinessWatch:
             return None          # unlimited (debugging): no loss detection, not even discovery dropping it
         return SubscriptionEventCallbacks(liveliness=self._liveliness, matched=self._matched)
 
+    # The statuses' *_change fields add up every change since the last event taken (a match and an unmatch
+    # in between cancel out), so only the counts are read.
+
     def _liveliness(self, info) -> None:
         if info.alive_count > 0:
-            if not self.alive:
-                self.alive = True
-                if self.lost:
-                    self.lost = False
-                    self.on_back()
-        elif self.alive:
+            self.alive = True
+            if self.lost:
+                self.lost = False
+                self.on_back()
+        elif not self.lost and (self.alive or info.not_alive_count > 0):
             # not_alive counts lapsed writers; a writer that left the graph is only dropped from alive
             self._lose(LAPSED if info.not_alive_count > 0 else LEFT)
 
     def _matched(self, info) -> None:
-        if info.current_count == 0 and info.current_count_change < 0 and not self.lost:
+        if info.current_count == 0 and info.total_count > 0 and not self.lost:
             self._lose(LEFT)
 
     def _lose(self, how: str) -> None:

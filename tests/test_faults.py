@@ -422,13 +422,15 @@ def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path):
 
 @pytest.mark.slow
 def test_with_debug_nothing_is_lost_by_liveliness_and_the_launcher_ends_a_run_a_dead_node_stalls(tmp_path):
-    """--debug: an unlimited lease (a node may sit in a breakpoint); a node process that exits is still a loss,
-    which the launcher declares once the graph has not gone on for LOSS_GRACE."""
+    """--debug: an unlimited lease, so a node may sit in a breakpoint (stopped longer than the lease: waited
+    for, the wait logged); a node process that exits is still a loss, which the launcher declares once the
+    graph has not gone on for LOSS_GRACE."""
     scenario = scenario_file(tmp_path, "debug_killed", "lqti")
     with launched(tmp_path / "runs", "--no-report", "--debug", "--scenario", str(scenario),
                   timeout=LAUNCH_TIMEOUT) as run:
         lqti = run.node_pid(EXECUTABLES["lqti"])
         run.wait_for_step(100)
+        pause(lqti, LEASE + 2.0)
         killed = time.monotonic()
         os.kill(lqti, signal.SIGKILL)
         code = run.communicate()
@@ -443,6 +445,8 @@ def test_with_debug_nothing_is_lost_by_liveliness_and_the_launcher_ends_a_run_a_
     assert result["step"] == int(match[1]) - 1 >= 99
     assert LOSS_GRACE <= ended < LOSS_GRACE + 10.0, ended
     assert not losses(Path(printed["run_dir"])), "a loss by liveliness with an unlimited lease"
+    log = (Path(printed["run_dir"]) / "logs" / "supervisor_node.log").read_text()
+    assert re.search(r"step \d+: waiting \d+ s for lqti \(lock-step waits for live nodes.*lease unlimited\)", log), log
     recording = read_run(printed["mcap"])
     assert recording.complete, recording.problem
     assert result_from_message(recording.messages[topics.TOUCHDOWN.name][-1][1]).to_dict() == result

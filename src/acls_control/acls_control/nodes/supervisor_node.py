@@ -120,6 +120,7 @@ class SupervisorNode(Node):
         self.observed = -1                   # the last step whose states the core has observed
         self.losses: dict[str, Loss] = {}    # sender -> its latest loss
         self.waiting_since: float | None = None
+        self._stall_logs = 0                 # "still waiting" lines logged for the step waited for
         self.result = None                   # the TouchdownResult message once the run has ended
         self.finished = Future()    # done with the result: lets an executor spin until the run ends
         self.command_pub = publisher(self, COMMAND)
@@ -133,7 +134,7 @@ class SupervisorNode(Node):
                             judged=name in ("guidance", "lqti", "diagnostics"))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lock_step:
-            self.create_timer(STALL_LOG, self._log_stall, clock=self._wall)
+            self.create_timer(1.0, self._log_stall, clock=self._wall)
         else:
             self.create_timer(min(0.05, self.answer_timeout / 2), self._check_timeout, clock=self._wall)
         subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
@@ -219,11 +220,14 @@ class SupervisorNode(Node):
             self._advance(give_up=True)
 
     def _log_stall(self) -> None:
-        if (self.waiting_since is not None and self.run is not None and self.result is None
-                and self._now() - self.waiting_since >= STALL_LOG):
+        waited = 0.0 if self.waiting_since is None else self._now() - self.waiting_since
+        if waited < STALL_LOG:
+            self._stall_logs = 0
+        elif self.run is not None and self.result is None and waited >= STALL_LOG * (self._stall_logs + 1):
+            self._stall_logs = int(waited // STALL_LOG)
             msgs = self.pending.get(self.next_step, {})
             self.get_logger().info(
-                f"step {self.next_step}: waiting {self._now() - self.waiting_since:.0f} s for "
+                f"step {self.next_step}: waiting {waited:.0f} s for "
                 f"{', '.join(sorted(self._awaited(self.next_step, msgs))) or 'the states'} (lock-step waits for "
                 f"live nodes; one is lost only when its liveliness lapses, lease "
                 + ("unlimited" if self.lease is None else f"{self.lease:g} s") + ")")

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acls_sim.faults import FaultSchedule, faulted_samples
 from acls_sim.scenario import Scenario
 from acls_sim.sea_deck import DeckSample, SeaTrack, measurement_window
 
@@ -110,9 +111,11 @@ class DeckObserver:
         self.measurement = scenario.deck_measurement_model() if self.mode == "predicted" else None
         self.prior_history = scenario.deck_measurement.prior_history
         self.predictor = DeckPredictor(self.config) if self.mode == "predicted" else None
+        self.faults = FaultSchedule(scenario.faults, self.time_step)     # the sim's, on the measurement
 
     def arrivals(self, step: int) -> list[DeckSample]:
-        return self.measurement.arrivals(*measurement_window(step, self.time_step, self.prior_history))
+        arrivals = self.measurement.arrivals(*measurement_window(step, self.time_step, self.prior_history))
+        return faulted_samples(self.faults, step, arrivals)
 
     def observe(self, step: int) -> None:
         """The measurement samples that arrived during the step, to the predictor."""

@@ -15,16 +15,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from acls_graph.causes import not_solved
+from acls_graph.causes import injected, not_solved, rejected, without
+from acls_sim.faults import FaultSchedule
 from acls_sim.outcome import RunResult, Touchdown
 from acls_sim.plant import Plant
 from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
+from acls_sim.validation import command_values_problem, guidance_problem
 
 from .configuration import lqti_config, mpc_config, supervisor_config
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckObserver, mpc_input_from_estimate
 from .guidance import glide_slope_guidance
+from .injection import faulted_command, faulted_guidance, faulted_mpc
 from .lqti import LqtiController
 from .mpc import MpcController, MpcResult, mpc_input
 from .supervisor import RunSupervisor, StepInputs
@@ -88,6 +91,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         mpc = MpcController(model, carrier.heave, mpc_config(scenario))
 
     plant = Plant(scenario, model)
+    faults = FaultSchedule(scenario.faults, dt)
     observer = DeckObserver(scenario)
     oracle, reference = scenario.controller.deck == "oracle", scenario.controller.glide_slope_reference
     rows: dict[str, list[float]] = {name: [] for name in SERIES}
@@ -100,34 +104,54 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         observer.observe(k)
         estimate = observer.estimate(k, deck, carrier.ship_speed, forecast=not oracle and reference == "heaving")
         deck_reference = estimate.glide_slope_height(reference, deck.heave if oracle else None)
-        guidance = glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x, deck_reference,
-                                        estimate.ship_speed, gamma_r)
-        lqti_command = lqti.command(uav.perturbation, guidance.deviation)
-        result = None
-        if run.expects_mpc(guidance.time_to_go):
-            if estimate.forecast is None:
-                estimate = observer.estimate(k, deck, carrier.ship_speed)
-            if deck_forecaster is not None:
-                inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
-            elif oracle:
-                inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast)
-            else:
-                inputs = mpc_input_from_estimate(uav, estimate, plant.applied, k * dt)
-            result = mpc.solve(inputs)
-            if keep_mpc_results:
-                results.append(result)
-        unsolved = result is not None and result.command is None      # worded as the supervisor node words it
-        decision = run.decide(StepInputs(k, k * dt, guidance.time_to_go, guidance.deviation, lqti_command,
-                                         None if result is None else result.command, uav.perturbation,
-                                         estimate.status, {"mpc": not_solved(result.status_text)} if unsolved else {}))
+        guidance = faulted_guidance(faults, k, glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x,
+                                                                    deck_reference, estimate.ship_speed, gamma_r))
+        # each answer checked as its receiving node checks it; the causes worded as the supervisor node words them
+        causes: dict[str, str] = {}
+        problem = None if guidance is None else guidance_problem(guidance)
+        if guidance is None or problem is not None:
+            causes["guidance"] = injected("silent") if guidance is None else rejected(problem)
+            guidance = None
+        lqti_command = result = None
+        if guidance is not None:
+            lqti_command = faulted_command(faults, "lqti", k, lqti.command(uav.perturbation, guidance.deviation))
+            if run.expects_mpc(guidance.time_to_go):
+                if estimate.forecast is None:
+                    estimate = observer.estimate(k, deck, carrier.ship_speed)
+                if deck_forecaster is not None:
+                    inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
+                elif oracle:
+                    inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast)
+                else:
+                    inputs = mpc_input_from_estimate(uav, estimate, plant.applied, k * dt)
+                result = mpc.solve(inputs)
+                if keep_mpc_results:
+                    results.append(result)
+                result = faulted_mpc(faults, k, result)
+        for sender, answer in (("lqti", lqti_command), ("mpc", None if result is None else result.command)):
+            problem = None if answer is None else command_values_problem(answer)
+            if "silent" in faults.kinds(sender, k):
+                causes[sender] = injected("silent")
+            elif "guidance" in causes:
+                causes[sender] = without("guidance", causes["guidance"])
+            elif problem is not None:
+                causes[sender] = rejected(problem)
+        if "lqti" in causes:
+            lqti_command = None
+        mpc_command = None if result is None or "mpc" in causes else result.command
+        if result is not None and result.command is None and "mpc" not in causes:
+            causes["mpc"] = not_solved(result.status_text)
+        decision = run.decide(StepInputs(k, k * dt, None if guidance is None else guidance.time_to_go,
+                                         None if guidance is None else guidance.deviation, lqti_command,
+                                         mpc_command, uav.perturbation, estimate.status, causes))
         if run.result is not None:          # the climb-out has been flown for its duration
             break
         plant.advance(decision.command)
 
+        steering = (math.nan,) * 3 if guidance is None else (guidance.deviation, guidance.range, guidance.time_to_go)
         values = (k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
                   uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), deck.pitch, deck_reference,
-                  guidance.deviation, guidance.range,
-                  guidance.time_to_go, plant.applied[0], plant.applied[1], int(decision.mode),
+                  *steering, plant.applied[0], plant.applied[1], int(decision.mode),
                   result.status if result else 0, result.iterations if result else 0,
                   result.solve_time if result else math.nan, result.step_time if result else math.nan)
         for name, value in zip(SERIES, values, strict=True):

@@ -2,7 +2,7 @@
 
 A cause follows the sender's name in the supervisor's status, the run's result,
 the recording and the report ("mpc lost (liveliness lapsed at step 1083)",
-"mpc not solved (OSQP status maximum iterations reached)"), so the runner and the
+"mpc not solved (OSQP status maximum iterations reached)", "mpc silent (injected)"), so the runner and the
 node graph give the same reason for the same event, and different events never
 share a reason. ROS-free: the runner uses it too.
 """
@@ -17,9 +17,19 @@ def lost(step: int, how: str = LAPSED) -> str:
     return f"lost ({how} at step {step})"
 
 
+INJECTED_SOLVER_FAIL = "injected solver_fail"      # the MPC's status text on an injected solver failure
+
+
 def not_solved(status_text: str) -> str:
-    """An MPC step whose solver status was not 'solved' (no command handed on)."""
+    """An MPC step whose solver status was not 'solved' (no command handed on), or an injected failure."""
+    if status_text == INJECTED_SOLVER_FAIL:
+        return "not solved (injected solver_fail)"
     return f"not solved (OSQP status {status_text})"
+
+
+def injected(kind: str) -> str:
+    """A sender that sends nothing this step by the scenario's injected fault (acls_sim.faults)."""
+    return f"{kind} (injected)"
 
 
 def rejected(problem: str) -> str:

@@ -18,6 +18,7 @@ import numpy as np
 from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
 
 from .deck import Carrier, DeckState, HeaveModel
+from .faults import FaultSpec, check_faults, faults_to_dict
 from .sea_deck import DeckMeasurement, SeaDeck
 from .sea_spec import (
     DECK_MEASUREMENT_SETTINGS,
@@ -133,6 +134,7 @@ class Scenario:
     wave_off: WaveOffOptions = field(default_factory=WaveOffOptions)
     sea: SeaSpec = SeaSpec()
     deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
+    faults: tuple[FaultSpec, ...] = ()      # injected at exact sim times (acls_sim.faults)
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -168,10 +170,13 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario in its file form, so that `scenario_from_dict` gives it back exactly."""
-        return {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
+        data = {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
                 "simulation": asdict(self.simulation), "controller": asdict(self.controller),
                 "wave_off": asdict(self.wave_off), "sea": self.sea.to_dict(),
                 "deck_measurement": asdict(self.deck_measurement)}
+        if self.faults:         # only when there are any: a scenario without faults keeps its file form
+            data["faults"] = faults_to_dict(self.faults)
+        return data
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
@@ -179,7 +184,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     try:
         if not isinstance(data, Mapping):
             raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
-        allowed_top = {"name", *SECTIONS}
+        allowed_top = {"name", "faults", *SECTIONS}
         for key in data:
             if key not in allowed_top:
                 raise SpecError(str(key), "unknown section; allowed: " + ", ".join(sorted(allowed_top)))
@@ -203,6 +208,11 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         if sections["controller"]["deck"] == "predicted" and not sea.is_spectrum:
             raise SpecError("controller.deck", "got 'predicted'; allowed: 'oracle' with sea.kind 'paper_heave' "
                                                "(the paper's heave has no measurement to predict from)")
+        faults = check_faults(data.get("faults"))
+        for i, fault in enumerate(faults):
+            if fault.target == "deck_measurement" and sections["controller"]["deck"] != "predicted":
+                raise SpecError(f"faults[{i}].target", "got 'deck_measurement'; allowed: with controller.deck "
+                                                       "'predicted' only (nobody else reads the measurement)")
     except SpecError as error:
         raise ScenarioError(f"{source}: {error}") from None
     return Scenario(
@@ -214,6 +224,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         wave_off=WaveOffOptions(**sections["wave_off"]),
         sea=sea,
         deck_measurement=measurement,
+        faults=faults,
     )
 
 

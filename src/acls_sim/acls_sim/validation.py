@@ -52,6 +52,11 @@ def command_problem(msg) -> str | None:
     return range_problem(fields(msg, COMMAND_RANGES), COMMAND_RANGES)
 
 
+def command_values_problem(command) -> str | None:
+    """`command_problem` of [throttle, elevator] (the runner's command, as the receiving node checks it)."""
+    return range_problem(dict(zip(COMMAND_RANGES, map(float, command), strict=True)), COMMAND_RANGES)
+
+
 def guidance_problem(msg) -> str | None:
     for name in GUIDANCE_FIELDS:
         if not math.isfinite(getattr(msg, name)):

@@ -4,16 +4,19 @@ The deck is the true deck state (oracle) or the deck predictor's answer (predict
 anchored at the deck's height now (heaving) or its slowly varying mean (stabilised), as the scenario says.
 
 States that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
+The scenario's injected faults on the guidance are applied here (`acls_control.injection`).
 """
 from __future__ import annotations
 
 from rclpy.node import Node
 
 from acls_control.guidance import glide_slope_guidance
+from acls_control.injection import faulted_guidance
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
 from acls_graph.topics import GUIDANCE, SCENARIO, UAV_STATE
+from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import scenario_from_msg
 from acls_sim.validation import uav_state_problem
 
@@ -37,6 +40,7 @@ class GuidanceNode(Node):
     def _configure(self, scenario) -> None:
         c = scenario.controller
         self.glide_slope, self.reference, self.oracle = c.glide_slope, c.glide_slope_reference, c.deck == "oracle"
+        self.faults = FaultSchedule(scenario.faults, scenario.simulation.time_step)
         subscribe_deck(self, scenario, self.join)
         self.join.ready = True
         self.join.flush()
@@ -49,9 +53,10 @@ class GuidanceNode(Node):
         else:
             estimate = prediction_estimate(deck)
             height = estimate.glide_slope_height(self.reference)
-        g = glide_slope_guidance(uav.x, uav.altitude, uav.speed, estimate.x, height, estimate.ship_speed,
-                                 self.glide_slope)
-        self.pub.publish(guidance_msg(uav.header, step, g))
+        g = faulted_guidance(self.faults, step, glide_slope_guidance(uav.x, uav.altitude, uav.speed, estimate.x,
+                                                                     height, estimate.ship_speed, self.glide_slope))
+        if g is not None:       # None: silent by an injected fault
+            self.pub.publish(guidance_msg(uav.header, step, g))
 
 
 def main(args=None) -> int:

@@ -1,17 +1,20 @@
 """lqti_node: the LQ tracker with integral flying the glide slope; one command per step.
 
 Inputs that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
+The scenario's injected faults on the command are applied here (`acls_control.injection`).
 """
 from __future__ import annotations
 
 from rclpy.node import Node
 
+from acls_control.injection import faulted_command
 from acls_control.lqti import LqtiConfig, LqtiController
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
 from acls_graph.spec import Setting
 from acls_graph.topics import GUIDANCE, LQTI_COMMAND, SCENARIO, UAV_STATE
+from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import scenario_from_msg, uav_from_msg
 from acls_sim.uav import UavModel
 from acls_sim.validation import guidance_problem, uav_state_problem
@@ -52,13 +55,16 @@ class LqtiNode(Node):
 
     def _configure(self, scenario) -> None:
         self.lqti = LqtiController(UavModel(), self.config, scenario.simulation.time_step)
+        self.faults = FaultSchedule(scenario.faults, scenario.simulation.time_step)
         self.join.ready = True
         self.join.flush()
 
     def _on_step(self, step: int, msgs: dict) -> None:
         uav, guidance = msgs["uav"], msgs["guidance"]
-        command = self.lqti.command(uav_from_msg(uav).perturbation, guidance.deviation)
-        self.pub.publish(command_msg(uav.header, step, command, "lqti"))
+        command = faulted_command(self.faults, "lqti", step,
+                                  self.lqti.command(uav_from_msg(uav).perturbation, guidance.deviation))
+        if command is not None:     # None: silent by an injected fault
+            self.pub.publish(command_msg(uav.header, step, command, "lqti"))
 
 
 def main(args=None) -> int:

@@ -1,6 +1,8 @@
 """mpc_node: the landing MPC in the final phase; diagnostics every step it runs, a command only when solved.
 
 Inputs that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
+The scenario's injected faults on the MPC are applied here (`acls_control.injection`): an injected
+solver_fail is reported in the diagnostics (solved false, status text 'injected solver_fail').
 """
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ from rclpy.node import Node
 
 from acls_control.configuration import mpc_config, supervisor_config
 from acls_control.deck_knowledge import mpc_input_from_estimate, oracle_forecast, predictor_config
+from acls_control.injection import faulted_mpc
 from acls_control.mpc import MpcConfig, MpcController, mpc_input
 from acls_control.supervisor import in_final_phase
 from acls_graph.node.parameters import announce_parameters, declare_settings
@@ -15,6 +18,7 @@ from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
 from acls_graph.spec import Setting
 from acls_graph.topics import GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
+from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, scenario_from_msg, uav_from_msg
 from acls_sim.sea_deck import SeaTrack
 from acls_sim.uav import UavModel
@@ -56,6 +60,7 @@ class MpcNode(Node):
         sea = scenario.sea_deck()
         self.sea = None if sea is None else SeaTrack(sea, self.time_step)
         self.forecast_config = predictor_config(scenario)
+        self.faults = FaultSchedule(scenario.faults, self.time_step)
         subscribe_deck(self, scenario, self.join)
         self.join.ready = True
         self.join.flush()
@@ -70,7 +75,9 @@ class MpcNode(Node):
             inputs = mpc_input(state, deck_from_msg(deck), self.carrier, applied, t, forecast)
         else:
             inputs = mpc_input_from_estimate(state, prediction_estimate(deck), applied, t)
-        result = self.mpc.solve(inputs)
+        result = faulted_mpc(self.faults, step, self.mpc.solve(inputs))
+        if result is None:          # silent by an injected fault: no diagnostics, no command
+            return
         if result.command is not None:
             self.command_pub.publish(command_msg(uav.header, step, result.command, "mpc"))
         self.diagnostics_pub.publish(diagnostics_msg(uav.header, step, result))

@@ -37,7 +37,7 @@ from rclpy.task import Future
 
 from acls_control.configuration import supervisor_config
 from acls_control.supervisor import Mode, RunSupervisor, StepInputs
-from acls_graph.causes import late, lost, missing, not_solved, rejected, without
+from acls_graph.causes import injected, late, lost, missing, not_solved, rejected, without
 from acls_graph.node.parameters import (
     LIVELINESS_LEASE,
     LOCK_STEP,
@@ -61,6 +61,7 @@ from acls_graph.topics import (
     TOUCHDOWN,
     UAV_STATE,
 )
+from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import result_msg, scenario_from_msg, uav_from_msg
 from acls_sim.outcome import RunResult
 from acls_sim.validation import (
@@ -115,6 +116,7 @@ class SupervisorNode(Node):
         self.run: RunSupervisor | None = None
         self.predicted = False
         self.inputs: dict[str, tuple[str, ...]] = {"lqti": ("guidance",), "mpc": ("guidance",)}
+        self.faults = FaultSchedule((), 1.0)     # the scenario's injected faults: a silent sender is not waited for
         self.pending: dict[int, dict] = {}
         self.next_step = 0
         self.observed = -1                   # the last step whose states the core has observed
@@ -151,6 +153,7 @@ class SupervisorNode(Node):
         self.time_step = scenario.simulation.time_step
         self.run = RunSupervisor(supervisor_config(scenario), self.time_step, scenario.simulation.max_time)
         self.predicted = scenario.controller.deck == "predicted"
+        self.faults = FaultSchedule(scenario.faults, self.time_step)
         if self.predicted:          # the final phase waits for a converged deck prediction
             self.inputs = {"guidance": ("prediction",), "lqti": ("guidance",), "mpc": ("guidance", "prediction")}
             self._subscribe("prediction", DECK_PREDICTION, deck_prediction_problem, judged=True)
@@ -186,6 +189,8 @@ class SupervisorNode(Node):
         loss = self.losses.get(sender)
         if loss is not None and loss.covers(step):
             return loss.cause
+        if "silent" in self.faults.kinds(sender, step):
+            return injected("silent")
         for name in ANSWERS.get(sender, (sender,)):
             if isinstance(msgs.get(name), Rejected):
                 return rejected(msgs[name].problem)

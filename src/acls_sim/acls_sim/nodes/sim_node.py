@@ -34,6 +34,7 @@ from acls_graph.node.qos import LivelinessWatch, publisher, subscription
 from acls_graph.node.runtime import guarded_subscription, run_node, stamp, step_duration_ns
 from acls_graph.spec import Setting
 from acls_graph.topics import CLOCK, COMMAND, DECK_MEASUREMENT, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
+from acls_sim.faults import FaultSchedule, faulted_samples
 from acls_sim.outcome import run_result
 from acls_sim.plant import Plant
 from acls_sim.scenario import CONTROLLERS, ScenarioError, resolve_scenario
@@ -78,6 +79,7 @@ class SimNode(Node):
         # the deck as the ship measures it (a sea only): every step, the samples that arrived during it
         self.measurement = scenario.deck_measurement_model()
         self.measurement_pub = publisher(self, DECK_MEASUREMENT) if self.measurement is not None else None
+        self.faults = FaultSchedule(scenario.faults, scenario.simulation.time_step)    # on the measurement
         self.scenario_pub = publisher(self, SCENARIO)
         self.scenario_pub.publish(scenario_msg(scenario))
         supervisor = LivelinessWatch(liveliness_lease(self, params["liveliness_lease"]), self._supervisor_lost,
@@ -127,7 +129,8 @@ class SimNode(Node):
             window = measurement_window(self.plant.step, self.plant.time_step, prior)
             self.measurement_pub.publish(deck_measurement_msg(self.plant.step, t, self.plant.deck,
                                                               self.plant.carrier.ship_speed,
-                                                              self.measurement.arrivals(*window)))
+                                                              faulted_samples(self.faults, self.plant.step,
+                                                                              self.measurement.arrivals(*window))))
 
     def _on_command(self, msg: ControlCommand) -> None:
         command = np.array([msg.throttle, msg.elevator])

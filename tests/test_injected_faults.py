@@ -154,3 +154,56 @@ def test_the_graph_flies_each_fault_as_the_runner(tmp_path, domain_id, runner_fl
                                  timeout=60.0, domain_id=domain_id) for i in range(2 if name == "mpc_noise" else 1)]
     assert runs[0].result == runner_flights[name].result.to_dict()
     assert all(r.result == runs[0].result for r in runs)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_recording_shows_what_was_injected_and_when(tmp_path, domain_id):
+    """The recorded scenario carries the faults section; the supervisor's status names the injected cause on
+    exactly the steps of the window it flew (the MPC silent from 22.0 s: the LQTI flies, then the wave-off)."""
+    from acls_control import launcher
+    from acls_graph import topics
+    from acls_graph.recording import read_run
+
+    path = tmp_path / "mpc_silent.yaml"
+    path.write_text(yaml.safe_dump(with_faults({**KINDS["mpc_silent"][0], **WINDOW}), sort_keys=False))
+    run = launcher.run_landing(str(path), single_process=True, runs_dir=tmp_path / "runs", record=True,
+                               timeout=60.0, domain_id=domain_id)
+    recording = read_run(run.mcap)
+    (scenario,) = [yaml.safe_load(m.data) for _, m in recording.messages[topics.SCENARIO.name]]
+    assert scenario["faults"] == [{**KINDS["mpc_silent"][0], **WINDOW, "value": 0.0, "sigma": 0.0, "steps": 1,
+                                   "seed": 0}]
+    flown = [m.step for _, m in recording.messages[topics.SUPERVISOR_STATUS.name]
+             if m.reason == "lqti flies this step: mpc silent (injected)"]
+    assert flown == list(range(1100, 1109))          # the 10th step in a row waves off
+    assert not [m for _, m in recording.messages[topics.MPC_DIAGNOSTICS.name] if 1100 <= m.step <= 1109]
+
+
+def test_a_deck_measurement_dropout_is_flown_deterministically_and_changes_the_prediction():
+    from acls_control.runner import fly
+    from acls_sim.scenario import shipped_scenario
+
+    data = shipped_scenario("ss4_frigate").to_dict()
+    faulted = scenario_from_dict(dict(data, faults=[{"target": "deck_measurement", "kind": "dropout",
+                                                     "start": 0.0, "end": 0.0}]))
+    # step 0 carries the measured history before the approach: without it the prediction has not converged
+    first, again = fly(faulted), fly(faulted)
+    assert first.result == again.result
+    assert first.result != fly(scenario_from_dict(data)).result
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", [{"kind": "noise", "sigma": 0.5, "seed": 2, "start": 10.0, "end": 12.0},
+                                   {"kind": "dropout", "start": 0.0, "end": 0.0}])
+def test_the_graph_flies_a_deck_measurement_fault_as_the_runner(tmp_path, domain_id, fault):
+    from acls_control import launcher
+    from acls_control.runner import fly
+    from acls_sim.scenario import shipped_scenario
+
+    data = dict(shipped_scenario("ss4_frigate").to_dict(), faults=[{"target": "deck_measurement", **fault}])
+    path = tmp_path / "deck_fault.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    run = launcher.run_landing(str(path), single_process=True, runs_dir=tmp_path / "runs", record=False,
+                               timeout=60.0, domain_id=domain_id)
+    assert run.result == fly(scenario_from_dict(data)).result.to_dict()

@@ -151,7 +151,7 @@ def test_the_graph_flies_each_fault_as_the_runner(tmp_path, domain_id, runner_fl
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(dict(with_faults({**KINDS[name][0], **WINDOW}), name=name), sort_keys=False))
     runs = [launcher.run_landing(str(path), single_process=True, runs_dir=tmp_path / f"runs{i}", record=False,
-                                 timeout=60.0, domain_id=domain_id) for i in range(2 if name == "mpc_noise" else 1)]
+                                 timeout=60.0, domain_id=domain_id) for i in range(2)]
     assert runs[0].result == runner_flights[name].result.to_dict()
     assert all(r.result == runs[0].result for r in runs)
 

@@ -5,6 +5,10 @@ the glide-slope guidance; the LQTI (always) and, in the final phase, the MPC
 compute their commands; the supervisor picks one; the plant advances to k+1
 with it. `RunSupervisor` (shared with the supervisor node) ends the run:
 touchdown between two steps, the flown wave-off, or the time limit.
+The scenario's injected faults (`acls_sim.faults`) are applied to the guidance,
+the commands and the deck measurement where the nodes apply them, and each
+answer is checked as its receiving node checks it, so that a fault gives the
+node graph's result and reason.
 """
 from __future__ import annotations
 

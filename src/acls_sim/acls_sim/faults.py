@@ -85,11 +85,12 @@ def faults_to_dict(faults: Sequence[FaultSpec]) -> list[dict[str, Any]]:
 
 
 def first_step(time: float, time_step: float) -> int:
-    """The first step whose sim time is at or after `time` (1e-9 s tolerance: the file's decimals)."""
+    """The first step whose sim time is at or after `time` (to a millionth of a step: 22.0 s is step 1100)."""
     return math.ceil(time / time_step - 1e-6)
 
 
 def last_step(time: float, time_step: float) -> int:
+    """The last step whose sim time is at or before `time`."""
     return math.floor(time / time_step + 1e-6)
 
 

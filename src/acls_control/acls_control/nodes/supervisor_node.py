@@ -21,6 +21,8 @@ waited for. An answer that fails its check is missing too ("rejected (...)").
 Real time (`lock_step` false): late is late: an answer not in when the next
 step's states are, or `real_time_answer_timeout` wall seconds after its own
 step's states, is missing ("late (...)").
+A sender silent at a step by the scenario's injected faults (`acls_sim.faults`) is not waited for either,
+and neither are the senders that need its answer: "mpc silent (injected)".
 
 The core then falls back (an MPC step missing or not solved: the LQTI flies
 it), holds trim, and once no valid command has come for stale_wave_off_time

@@ -207,3 +207,20 @@ def test_the_graph_flies_a_deck_measurement_fault_as_the_runner(tmp_path, domain
     run = launcher.run_landing(str(path), single_process=True, runs_dir=tmp_path / "runs", record=False,
                                timeout=60.0, domain_id=domain_id)
     assert run.result == fly(scenario_from_dict(data)).result.to_dict()
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_graph_of_one_process_a_node_flies_injected_faults_as_the_runner(tmp_path):
+    """Across processes too: the guidance silent for 0.4 s (the LQTI and the MPC with it), then the MPC's
+    solver failing, land as the runner lands them."""
+    from acls_control.runner import fly
+    from harness import launched
+
+    faults = [{"target": "guidance", "kind": "silent", **WINDOW},
+              {"target": "mpc", "kind": "solver_fail", "start": 23.0, "end": 23.1}]
+    path = tmp_path / "two_faults.yaml"
+    path.write_text(yaml.safe_dump(dict(with_faults(*faults), name="two_faults"), sort_keys=False))
+    with launched(tmp_path / "runs", "--scenario", str(path), "--no-record", "--no-report") as run:
+        assert run.communicate() == 0, run.report()
+        assert run.printed["result"] == fly(scenario_from_dict(with_faults(*faults))).result.to_dict()

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import socket
 import statistics
 import subprocess
@@ -52,25 +53,36 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _cpu() -> float:
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 def live_flight(mode: str, single: bool, runs_dir: Path, domain_id: int) -> tuple[float, float]:
-    """One landing's real-time factor with the live view in this mode, and this process's CPU time for it."""
+    """One landing's real-time factor with the live view in this mode, and the CPU time of the graph's processes
+    (this one and the node processes it started and waited for; not the viewer's)."""
     port = _free_port()
     viewer = None
     if mode != "off" and mode != "on":
         topics = {"scenario": ["--topics", SCENARIO.name], "everything": ["--drain"], "decoded": []}[mode]
         viewer = subprocess.Popen([sys.executable, str(VIEWER), f"ws://127.0.0.1:{port}", "--seconds", str(HOLD),
                                    *topics], stdout=subprocess.DEVNULL)
-    cpu = time.process_time()
+    cpu = _cpu()
     try:
-        run = run_landing("paper", "lqti+mpc", single_process=single, runs_dir=runs_dir, record=False, timeout=300,
+        run = run_landing("paper", "lqti+mpc", single_process=single, runs_dir=runs_dir, record=False, timeout=120,
                           domain_id=domain_id, live=None if mode == "off" else port,
                           live_hold=HOLD if viewer is not None else 0.0)
+        cpu = _cpu() - cpu
+    except Exception:
+        for log in sorted(runs_dir.glob("*/logs/*.log"), key=lambda p: p.stat().st_mtime)[-8:]:
+            print(f"--- {log}", *log.read_text(errors="replace").splitlines()[-5:], sep="\n", file=sys.stderr)
+        raise
     finally:
         if viewer is not None:
             viewer.terminate()
             viewer.wait()
     assert run.result["outcome"] == "touchdown"
-    return run.real_time_factor, time.process_time() - cpu
+    return run.real_time_factor, cpu
 
 
 LIVE_LABELS = {"off": "off", "on": "on, nobody watching", "scenario": "held for a viewer of the scenario alone",
@@ -78,7 +90,8 @@ LIVE_LABELS = {"off": "off", "on": "on, nobody watching", "scenario": "held for 
 
 
 def live_table(args, tmp: str) -> None:
-    print(f"live view (no recorder), runs interleaved; median of {args.repeats} runs; ratio: over the live view off")
+    print(f"live view (no recorder), runs interleaved; median of {args.repeats} runs; ratio: over the live view off; "
+          f"CPU: the graph's processes, start-up included")
     print(f"{'graph':<30}{'live view':<48}{'real-time factor':>17}{'ratio':>7}{'CPU s':>8}{'ratio':>7}")
     for label, single in LIVE_CASES:
         if args.graph and (args.graph == "one") != single:
@@ -93,10 +106,8 @@ def live_table(args, tmp: str) -> None:
         f = {mode: statistics.median(values) for mode, values in factors.items()}
         c = {mode: statistics.median(values) for mode, values in cpus.items()}
         for n, mode in enumerate(modes):
-            # CPU: this process's, all the nodes' in one process (with start-up), the launcher's alone otherwise
-            cpu = f"{c[mode]:>8.2f}{c[mode] / c['off']:>7.2f}" if single else ""
             print(f"{label if n == 0 else '':<30}{LIVE_LABELS[mode]:<48}{f[mode]:>16.1f}x{f[mode] / f['off']:>7.2f}"
-                  + cpu)
+                  f"{c[mode]:>8.2f}{c[mode] / c['off']:>7.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ publishes nothing (no /acls/parameters), so a recording of the run is the same w
 """
 from __future__ import annotations
 
+import os
 import time
 
 import rclpy
@@ -116,7 +117,13 @@ class LiveViewNode(Node):
                 readers.destroy_node()
             super().destroy_node()
 
+NICENESS = 10       # a process of its own yields the two cores to the flight's processes: with a viewer of every
+                    # channel, 7 paired flights of one process per node ran at 0.90-1.07 of the speed without the
+                    # live view, 0.57-1.19 at niceness 0
+
+
 def main(args=None) -> int:
+    os.nice(NICENESS)
     return run_node(LiveViewNode, args)
 
 

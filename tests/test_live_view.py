@@ -60,6 +60,15 @@ def decoder_for(advertised: dict):
     return DecoderFactory().decoder_for(advertised["encoding"], schema)
 
 
+def values(msg):
+    """A decoded message (mcap-ros2-support's classes) as nested plain values, every field."""
+    if hasattr(msg, "__slots__"):
+        return {name: values(getattr(msg, name)) for name in msg.__slots__}
+    if isinstance(msg, (list, tuple)):
+        return [values(v) for v in msg]
+    return msg
+
+
 # ------------------------------------------------------------------------------------------ the server alone
 
 def test_every_run_topic_is_advertised_as_cdr_with_the_schema_the_recording_carries():
@@ -236,13 +245,15 @@ def test_a_viewer_receives_the_recorded_bytes_stamps_and_values(watched_landing)
             if (topic.name, m.log_time) not in recorded:     # the controllers' answers after the end step
                 assert topic in graph.CONTROLLER_TOPICS, (topic.name, m.log_time)
                 continue
-            assert m.payload == recorded[(topic.name, m.log_time)]
-            live, file = decode(m.payload), decode(recorded[(topic.name, m.log_time)])
+            # The bytes DDS handed over: the recorded ones, padded to a multiple of 4 when they crossed processes
+            # (Fast DDS pads the serialized payload it sends; a reader in the publisher's process gets it as is).
+            file_bytes = recorded[(topic.name, m.log_time)]
+            assert m.payload[:len(file_bytes)] == file_bytes and not m.payload[len(file_bytes):].strip(b"\0")
+            assert len(m.payload) - len(file_bytes) < 4
+            live, file = decode(m.payload), decode(file_bytes)
             stamp = live.clock if topic is graph.CLOCK else live.header.stamp
             assert stamp.sec * 10**9 + stamp.nanosec == m.log_time
-            for field in ("altitude", "throttle", "elevator", "step"):
-                if hasattr(file, field):
-                    assert getattr(live, field) == getattr(file, field)
+            assert values(live) == values(file)
 
 
 @pytest.mark.ros
@@ -296,3 +307,4 @@ def test_a_replayed_run_feeds_the_live_view(watched_landing, domain_id):
         ros.spin_until(all_arrived, timeout=30.0, what="the replayed UAV states at the viewer")
         viewer.close()
     assert [(m.log_time, m.payload) for m in viewer.of(graph.UAV_STATE.name)] == recorded
+

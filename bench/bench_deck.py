@@ -6,7 +6,7 @@ Frigate (175 m hull), head seas, 15 kn, touchdown point 70 m aft, the deck
 measured at 20 Hz with 5 cm / 5 cm/s noise and 50 ms latency (the shipped
 ss5_frigate scenario, its sea state changed for SS4 and SS6). For each sea
 state and seed the predictor first has the scenario's prior history of
-measurement (300 s), then flies `duration` s of 50 Hz control steps: each step
+measurement (`deck_measurement.prior_history`, 120 s), then flies `duration` s of 50 Hz control steps: each step
 hands it the measurements that arrived and asks for the forecast (timed: the
 per-step cost). Once a second the forecast at 1-6 s ahead is compared with the
 true deck, and so is holding the newest measurement. Printed: RMS error over the
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     dt = 0.02
     head = "".join(f"{h:>7.0f} s" for h in HORIZONS)
     print(f"Deck prediction, frigate 70 m aft, head seas 15 kn, 5 cm noise, 50 ms latency; {args.seeds} seeds x "
-          f"{args.duration:g} s after 300 s of history")
+          f"{args.duration:g} s after {scenario_for('SS5', 1).deck_measurement.prior_history:g} s of history")
     print(f"RMS error / deck std at{head}")
     costs = []
     for sea_state in SEA_STATES:

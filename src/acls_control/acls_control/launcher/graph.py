@@ -34,7 +34,6 @@ class NodeSpec:
     class_name: str
     config: str          # params file in the package's share/<package>/config/
     reads_uav_state: bool = True     # the sim's lock-step start waits for every such subscriber
-    own_process: bool = False        # a process of its own also when the other nodes share one
 
     def node_class(self):
         return getattr(importlib.import_module(self.module), self.class_name)
@@ -57,8 +56,7 @@ SUPERVISOR = NodeSpec("supervisor_node", "acls_control", "supervisor_node", "acl
 RECORDER = NodeSpec("recorder", "acls_sim", "recorder", "acls_sim.nodes.recorder_node", "RecorderNode",
                     "recorder.yaml")
 LIVE_VIEW = NodeSpec("live_view", "acls_sim", "live_view", "acls_sim.nodes.live_view_node", "LiveViewNode",
-                     "live_view.yaml", reads_uav_state=False,    # subscribes only while a viewer watches
-                     own_process=True)    # a viewer's work (DDS delivery, its server) off the flight's interpreter
+                     "live_view.yaml", reads_uav_state=False)    # subscribes only while a viewer watches
 NODES = (SIM, DECK_PREDICTOR, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER, LIVE_VIEW)
 
 

@@ -49,7 +49,7 @@ from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
 from acls_graph import topics
-from acls_graph.node.qos import message_class, publisher
+from acls_graph.node.qos import message_class
 from acls_graph.node.runtime import stamp, step_duration_ns
 from acls_graph.recording import read_run, recover
 from acls_sim.nodes.convert import scenario_msg
@@ -457,6 +457,13 @@ def test_with_debug_nothing_is_lost_by_liveliness_and_the_launcher_ends_a_run_a_
 LEFT_AT = "lost (left the graph at step {})"
 
 
+def leave(g, probe: Probe) -> None:
+    """The probe's node leaves the graph (its publishers, their liveliness companions included, go with it)."""
+    g.executor.remove_node(probe.node)
+    g.nodes.remove(probe.node)
+    probe.node.destroy_node()
+
+
 @contextlib.contextmanager
 def apart(domain_id: int, make_node):
     """A node in a context of its own, spun in a thread: its own DDS participant, as in a process of its own
@@ -486,7 +493,8 @@ def test_supervisor_node_a_lost_controller_is_missing_from_that_step_and_rejoins
 def supervisor_node_loses_and_regains_the_lqti(ros, scenario, node) -> None:
     feed = Probe(ros, publish=(topics.SCENARIO, topics.UAV_STATE, topics.DECK_STATE, topics.GUIDANCE),
                  subscribe=(topics.COMMAND, topics.SUPERVISOR_STATUS))
-    lqti = Probe(ros, publish=(topics.LQTI_COMMAND,), name="lqti_probe")
+    probes = {"lqti": Probe(ros, publish=(topics.LQTI_COMMAND,), name="lqti_probe")}
+    lqti = probes["lqti"]
     feed.wait_matched()
     lqti.wait_matched()
     feed.publish(topics.SCENARIO, scenario_msg(scenario))
@@ -500,7 +508,7 @@ def supervisor_node_loses_and_regains_the_lqti(ros, scenario, node) -> None:
         if answer:
             msg = ControlCommand(header=uav.header, step=k, state_stamp=uav.header.stamp, throttle=command[0],
                                  elevator=command[1], controller="lqti")
-            lqti.publish(topics.LQTI_COMMAND, msg)
+            probes["lqti"].publish(topics.LQTI_COMMAND, msg)
         approach.plant.advance(approach.plant.applied)
         return uav
 
@@ -509,13 +517,13 @@ def supervisor_node_loses_and_regains_the_lqti(ros, scenario, node) -> None:
     step(1, answer=False)                          # a live LQTI that is late: waited for, not given up on
     ros.spin_for(1.0)
     assert feed.of(topics.COMMAND, 1) == [] and node.next_step == 1
-    lqti.node.destroy_publisher(lqti.pubs.pop(topics.LQTI_COMMAND.name))     # it leaves the graph
+    leave(ros, lqti)                                # it leaves the graph
     status = feed.wait_for(topics.SUPERVISOR_STATUS, 1, what="step 1 decided without the lost LQTI")
     assert status.active_controller == "hold"
     assert status.reason == "holding trim for 0.02 s: lqti " + LEFT_AT.format(1)
     step(2, answer=False)                           # lost: not waited for
     assert feed.wait_for(topics.SUPERVISOR_STATUS, 2).reason == "holding trim for 0.04 s: lqti " + LEFT_AT.format(1)
-    lqti.pubs[topics.LQTI_COMMAND.name] = publisher(lqti.node, topics.LQTI_COMMAND)   # back
+    lqti = probes["lqti"] = Probe(ros, publish=(topics.LQTI_COMMAND,), name="lqti_probe")     # back
     ros.spin_until(lambda: node.losses["lqti"].until is not None, what="the LQTI back at the supervisor")
     assert node.losses["lqti"].until == 4          # back while step 3 was waited for: expected from step 4 on
     step(3, answer=False)
@@ -541,12 +549,13 @@ def test_sim_node_aborts_the_run_when_its_supervisor_leaves_before_answering_ste
 
 
 def sim_node_loses_its_supervisor_at_step_0(ros, sim) -> None:
-    supervisor = Probe(ros, publish=(topics.COMMAND,), subscribe=(topics.UAV_STATE, topics.TOUCHDOWN),
-                       name="supervisor_probe")
+    supervisor = Probe(ros, publish=(topics.COMMAND,), subscribe=(topics.UAV_STATE,), name="supervisor_probe")
+    watcher = Probe(ros, subscribe=(topics.TOUCHDOWN,), name="watcher")
     supervisor.wait_matched()
+    watcher.wait_matched()
     supervisor.wait_for(topics.UAV_STATE, 0)       # the run has started
-    supervisor.node.destroy_publisher(supervisor.pubs.pop(topics.COMMAND.name))
-    result = supervisor.wait_for(topics.TOUCHDOWN, 0, what="the aborted result")
+    leave(ros, supervisor)
+    result = watcher.wait_for(topics.TOUCHDOWN, 0, what="the aborted result")
     assert (result.outcome_name, result.reason) == ("aborted", "supervisor " + LEFT_AT.format(0))
     ros.spin_until(lambda: sim.finished, what="the sim finished")        # it runs in a thread of its own
     assert sim.plant.step == 0

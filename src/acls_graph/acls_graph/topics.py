@@ -19,14 +19,14 @@ TRANSIENT_LOCAL, depth 1 per writer: late joiners such as a recorder or
 sees every tick; the nodes' own sim-time subscriptions are best effort and
 stay compatible.
 
-The answers a node is judged by (ANSWER_QOS: guidance, LQTI command, MPC
-diagnostics, deck prediction, the supervisor's command) are also offered with
-AUTOMATIC liveliness and a short lease (PUBLISHER_LEASE), so that DDS asserts
-every live writer several times a second whatever it publishes; the nodes that
-judge whether a sender is still there request a longer lease (the
-`liveliness_lease` parameter), and every other subscriber requests none, which
-accepts any offer. Other lock-step topics carry no lease (it costs DDS work on
-every message and nobody judges them).
+A node is judged to be still there by DDS liveliness. Each answer a node is
+judged by (JUDGED: guidance, LQTI command, MPC diagnostics, deck prediction,
+the supervisor's command) has a companion topic (`liveliness_topic`) on which
+its publisher's process keeps an idle writer offering AUTOMATIC liveliness
+with a short lease (PUBLISHER_LEASE): DDS asserts it several times a second
+while the process runs, and the judges request a longer lease there (the
+`liveliness_lease` parameter). The answers themselves carry no lease: a
+reader requesting one does DDS work on every message.
 """
 from __future__ import annotations
 
@@ -41,6 +41,7 @@ class Role(enum.Enum):
     CLOCK = "clock"            # sim time, one tick per step
     LOCK_STEP = "lock_step"    # one message per step, stamped with the step's sim time
     ONE_SHOT = "one_shot"      # latched, once per run (or once per node)
+    LIVELINESS = "liveliness"  # no messages: its writer's DDS liveliness stands for a judged topic's publisher
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ class Qos:
 
 
 LOCK_STEP_QOS = Qos(HISTORY_DEPTH, durability="transient_local")
-ANSWER_QOS = Qos(HISTORY_DEPTH, durability="transient_local", liveliness_lease=PUBLISHER_LEASE)
+LIVELINESS_QOS = Qos(1, liveliness_lease=PUBLISHER_LEASE)
 LATCHED_QOS = Qos(1, durability="transient_local")
 LATCHED_MANY_QOS = Qos(50, durability="transient_local")    # one latched message per node
 CLOCK_QOS = Qos(HISTORY_DEPTH)
@@ -90,16 +91,16 @@ PARAMETERS = Topic("/acls/parameters", "std_msgs/msg/String", LATCHED_MANY_QOS, 
                    stamped=False)    # YAML {node: ..., parameters: {...}}
 UAV_STATE = Topic("/acls/uav_state", "acls_msgs/msg/UavState", LOCK_STEP_QOS, Role.LOCK_STEP)
 DECK_STATE = Topic("/acls/deck_state", "acls_msgs/msg/DeckState", LOCK_STEP_QOS, Role.LOCK_STEP)
-GUIDANCE = Topic("/acls/guidance", "acls_msgs/msg/GlideSlopeGuidance", ANSWER_QOS, Role.LOCK_STEP)
-LQTI_COMMAND = Topic("/acls/lqti/command", "acls_msgs/msg/ControlCommand", ANSWER_QOS, Role.LOCK_STEP)
+GUIDANCE = Topic("/acls/guidance", "acls_msgs/msg/GlideSlopeGuidance", LOCK_STEP_QOS, Role.LOCK_STEP)
+LQTI_COMMAND = Topic("/acls/lqti/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP)
 MPC_COMMAND = Topic("/acls/mpc/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP)
-MPC_DIAGNOSTICS = Topic("/acls/mpc/diagnostics", "acls_msgs/msg/MpcDiagnostics", ANSWER_QOS, Role.LOCK_STEP)
-COMMAND = Topic("/acls/command", "acls_msgs/msg/ControlCommand", ANSWER_QOS,
+MPC_DIAGNOSTICS = Topic("/acls/mpc/diagnostics", "acls_msgs/msg/MpcDiagnostics", LOCK_STEP_QOS, Role.LOCK_STEP)
+COMMAND = Topic("/acls/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS,
                 Role.LOCK_STEP)       # the supervisor's choice, flown by the sim
 SUPERVISOR_STATUS = Topic("/acls/supervisor/status", "acls_msgs/msg/SupervisorStatus", LOCK_STEP_QOS,
                           Role.LOCK_STEP)
 DECK_MEASUREMENT = Topic("/acls/deck/measurement", "acls_msgs/msg/DeckMeasurement", LOCK_STEP_QOS, Role.LOCK_STEP)
-DECK_PREDICTION = Topic("/acls/deck/prediction", "acls_msgs/msg/DeckPrediction", ANSWER_QOS, Role.LOCK_STEP)
+DECK_PREDICTION = Topic("/acls/deck/prediction", "acls_msgs/msg/DeckPrediction", LOCK_STEP_QOS, Role.LOCK_STEP)
 TOUCHDOWN = Topic("/acls/touchdown", "acls_msgs/msg/TouchdownResult", LATCHED_QOS, Role.ONE_SHOT)
 
 RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, DECK_MEASUREMENT, DECK_PREDICTION, GUIDANCE,
@@ -107,3 +108,13 @@ RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, DECK_MEASUREME
 BY_NAME = {t.name: t for t in RUN_TOPICS}
 # the controllers' answers to the states: a run's recording ends them at the result's step
 CONTROLLER_TOPICS = (DECK_PREDICTION, GUIDANCE, LQTI_COMMAND, MPC_COMMAND, MPC_DIAGNOSTICS, COMMAND)
+# the answers whose senders are judged by liveliness (see the module docstring)
+JUDGED = frozenset(t.name for t in (GUIDANCE, LQTI_COMMAND, MPC_DIAGNOSTICS, DECK_PREDICTION, COMMAND))
+
+
+def liveliness_topic(topic: Topic) -> Topic | None:
+    """The companion of a judged topic, whose idle writer's liveliness stands for the topic's publisher; None
+    for a topic nobody is judged by."""
+    if topic.name not in JUDGED:
+        return None
+    return Topic(f"{topic.name}/alive", "std_msgs/msg/Empty", LIVELINESS_QOS, Role.LIVELINESS, stamped=False)

@@ -1,14 +1,17 @@
 """The topic table's QoS values as rclpy profiles (the only place that maps them), and publisher liveliness.
 
-Publishers offer the table's QoS, liveliness lease included (lock-step topics:
-AUTOMATIC, a short lease, so that DDS asserts every live writer often). A plain
-subscription requests no liveliness at all, which accepts any publisher (the
-recorder, replay, tools and tests stay compatible whatever a writer offers). A
-subscription that judges whether its publishers are still there (the supervisor
-for the controllers, the sim for the supervisor) requests a longer lease and
-watches DDS's own events (`LivelinessWatch`): a publisher whose liveliness
-lapses (a killed or hung process, or one paused for longer than the lease) or
-that leaves the graph is lost. Nothing here runs a wall-clock timer of ours.
+Publishers offer the table's QoS; a plain subscription requests no liveliness
+at all, which accepts any publisher (the recorder, replay, tools and tests stay
+compatible whatever a writer offers). A publisher of a judged topic
+(`acls_graph.topics.JUDGED`) also creates the idle writer of its companion
+topic (`liveliness_topic`), offering AUTOMATIC liveliness with a short lease.
+A subscription that judges whether its publishers are still there (the
+supervisor for the controllers, the sim for the supervisor) requests a longer
+lease on the companion and watches DDS's own events there (`LivelinessWatch`):
+a publisher whose liveliness lapses (a killed or hung process, or one paused
+for longer than the lease) or that leaves the graph is lost. The companion
+carries no messages, so judging costs nothing per message; nothing here runs a
+wall-clock timer of ours.
 """
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from acls_graph.causes import LAPSED, LEFT
-from acls_graph.topics import Qos, Topic
+from acls_graph.topics import Qos, Topic, liveliness_topic
 
 _RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}
 _DURABILITY = {"volatile": DurabilityPolicy.VOLATILE, "transient_local": DurabilityPolicy.TRANSIENT_LOCAL}
@@ -64,9 +67,10 @@ def message_class(type_name: str):
 class LivelinessWatch:
     """Whether the publishers of one subscription are there, from DDS liveliness and matching events.
 
-    `lease` (s; None: unlimited, nothing is ever lost) is what the subscription requests: a publisher is lost
-    once it has not asserted its liveliness for that long (DDS's lease, on the wall clock; the publishers
-    assert every 2/3 of their own, shorter, lease), or when it leaves the graph. `on_lost(how)` is called
+    `lease` (s; None: unlimited, nothing is ever lost) is what the judging subscription requests on the
+    companion topic: a publisher is lost once its process has not asserted its liveliness for that long (DDS's
+    lease, on the wall clock; the companion writers assert every 2/3 of their own, shorter, lease), or when it
+    leaves the graph. `on_lost(how)` is called
     with `acls_graph.causes.LAPSED` or `LEFT` once the last publisher is lost; `on_back()` when one is alive
     again. A publisher killed before its first assertion is seen when discovery drops it (LEFT).
     """
@@ -75,6 +79,11 @@ class LivelinessWatch:
         self.lease, self.on_lost, self.on_back = lease, on_lost, on_back
         self.alive = False       # a publisher has been seen alive and not lost since
         self.lost = False
+        self.companion = None    # the subscription to the companion topic, once made
+
+    def matched(self) -> bool:
+        """A publisher is matched on the companion topic too (or nothing is judged): its loss will be seen."""
+        return self.lease is None or (self.companion is not None and self.companion.get_publisher_count() > 0)
 
     def callbacks(self) -> SubscriptionEventCallbacks | None:
         if self.lease is None:
@@ -104,14 +113,20 @@ class LivelinessWatch:
 
 
 def publisher(node, topic: Topic):
+    """The topic's publisher (and, for a judged topic, its companion's idle writer, which the node keeps)."""
+    companion = liveliness_topic(topic)
+    if companion is not None:
+        node.create_publisher(message_class(companion.type_name), companion.name, offered_qos(companion))
     return node.create_publisher(message_class(topic.type_name), topic.name, offered_qos(topic))
 
 
 def subscription(node, topic: Topic, callback, raw: bool = False, liveliness: LivelinessWatch | None = None):
-    """A subscription with the table's QoS; with `liveliness`, requesting its lease and reporting to it."""
-    if liveliness is None or liveliness.lease is None:
-        qos, events = topic_qos(topic), None
-    else:
-        qos, events = profile(replace(topic.qos, liveliness_lease=liveliness.lease)), liveliness.callbacks()
-    return node.create_subscription(message_class(topic.type_name), topic.name, callback, qos, raw=raw,
-                                    event_callbacks=events)
+    """A subscription with the table's QoS; with `liveliness`, its publishers judged on the companion topic."""
+    if liveliness is not None and liveliness.lease is not None:
+        companion = liveliness_topic(topic)
+        if companion is None:
+            raise ValueError(f"{topic.name}: nobody is judged by it (acls_graph.topics.JUDGED)")
+        liveliness.companion = node.create_subscription(
+            message_class(companion.type_name), companion.name, lambda _: None,
+            profile(replace(companion.qos, liveliness_lease=liveliness.lease)), event_callbacks=liveliness.callbacks())
+    return node.create_subscription(message_class(topic.type_name), topic.name, callback, topic_qos(topic), raw=raw)

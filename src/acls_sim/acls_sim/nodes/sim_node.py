@@ -82,10 +82,10 @@ class SimNode(Node):
         self.faults = FaultSchedule(scenario.faults, scenario.simulation.time_step)    # on the measurement
         self.scenario_pub = publisher(self, SCENARIO)
         self.scenario_pub.publish(scenario_msg(scenario))
-        supervisor = LivelinessWatch(liveliness_lease(self, params["liveliness_lease"]), self._supervisor_lost,
-                                     lambda: None)
+        self.supervisor = LivelinessWatch(liveliness_lease(self, params["liveliness_lease"]), self._supervisor_lost,
+                                          lambda: None)
         self.command_sub = guarded_subscription(self, COMMAND, command_problem, self._on_command,
-                                                liveliness=supervisor)
+                                                liveliness=self.supervisor)
         subscription(self, TOUCHDOWN, self._on_result)
         self.result_pub = publisher(self, TOUCHDOWN)
 
@@ -99,8 +99,8 @@ class SimNode(Node):
             f"{'lock-step' if self.lock_step else 'real-time'}")
 
     def _try_start(self) -> None:
-        """First state once the supervisor and the state's subscribers are matched (discovery waited for)."""
-        if (self.command_sub.get_publisher_count() >= 1
+        """First state once the supervisor (its liveliness too) and the state's subscribers are matched."""
+        if (self.command_sub.get_publisher_count() >= 1 and self.supervisor.matched()
                 and self.uav_pub.get_subscription_count() >= self.min_subscribers):
             self._start_timer.cancel()
             self._publish_state()

@@ -11,8 +11,9 @@ the flight, start-up excluded) side by side, and the start-up time.
 
 The live view's table (no recorder, to show its cost alone) flies the same
 landing without it, with it and nobody watching, with it held until a viewer
-subscribed to the scenario alone (the hold's own wait: in one process the
-flight's wall time includes it), and with it held for a viewer subscribed to
+subscribed to the scenario alone (the hold's own wait, tens of milliseconds
+once the viewer's process is up: in one process the flight's wall time
+includes it), and with it held for a viewer subscribed to
 every channel (tests/foxglove_client.py, in a process of its own as the
 Foxglove app would be) that reads the bytes as they come, and for one that also
 decodes every frame in Python (whose own work shares the machine's two cores).
@@ -66,7 +67,8 @@ def live_flight(mode: str, single: bool, runs_dir: Path, domain_id: int) -> tupl
     if mode != "off" and mode != "on":
         topics = {"scenario": ["--topics", SCENARIO.name], "everything": ["--drain"], "decoded": []}[mode]
         viewer = subprocess.Popen([sys.executable, str(VIEWER), f"ws://127.0.0.1:{port}", "--seconds", str(HOLD),
-                                   *topics], stdout=subprocess.DEVNULL)
+                                   *topics], stdout=subprocess.PIPE, text=True)
+        viewer.stdout.readline()        # its imports done: it connects as soon as the server is up
     cpu = _cpu()
     try:
         run = run_landing("paper", "lqti+mpc", single_process=single, runs_dir=runs_dir, record=False, timeout=120,

@@ -182,3 +182,35 @@ def test_deterministic_and_independent_of_how_often_it_is_asked():
             results[k] = (forecast, again)
     for forecast, again in results.values():
         assert np.array_equal(forecast.height, again.height) and np.array_equal(forecast.rate, again.rate)
+
+
+def predictor_state(p: DeckPredictor) -> list:
+    return [p._raw, p._y, p._theta, p._offset, p._P, p._residual_var, p._signal, p._newest, p._processed,
+            p._blocks, p._updates, p.accepted, p.rejected, p._last_height, p._gap_end]
+
+
+def test_a_bulk_feed_is_the_same_predictor_as_one_sample_at_a_time():
+    """add_many (the prior history at step 0, each step's arrivals) equals add one by one, bit for bit, also
+    across an outage, a refused sample and a sample out of order."""
+    _, measurement = sea_and_measurement()
+    one, bulk = DeckPredictor(), DeckPredictor()
+    windows = [(-120.0, 0.0)] + [(k * 0.02, (k + 1) * 0.02) for k in range(3000)]
+    for n, (start, end) in enumerate(windows):
+        samples = measurement.arrivals(start, end)
+        if 1000 <= n < 1040:              # a 0.8 s outage: longer than a block
+            samples = []
+        if n == 1500 and samples:         # a sample that is not finite
+            samples = [dataclasses.replace(samples[0], height=math.nan), *samples[1:]]
+        if n == 2000 and samples:         # one sent again: not newer than the last
+            samples = [*samples, samples[-1]]
+        for s in samples:
+            one.add(s.time, s.height, s.rate, s.pitch)
+        if samples:
+            bulk.add_many(*np.array([(s.time, s.height, s.rate, s.pitch) for s in samples]).T)
+        if n in (0, 999, 1040, 1100, 1501, 2001, 3000):
+            for a, b in zip(predictor_state(one), predictor_state(bulk), strict=True):
+                assert (a is None and b is None) or np.array_equal(np.asarray(a, dtype=float),
+                                                                   np.asarray(b, dtype=float), equal_nan=True), n
+            t = end
+            assert np.array_equal(one.forecast(t).height, bulk.forecast(t).height)
+    assert one.rejected == 2 and one.status(3000 * 0.02).converged

@@ -74,8 +74,8 @@ def oracle_forecast(sea: SeaTrack, step: int, config: PredictorConfig) -> DeckFo
 
 def feed(predictor: DeckPredictor, samples) -> None:
     """Every sample to the predictor, oldest first; it refuses (and counts) what is not finite or not newer."""
-    for s in samples:
-        predictor.add(s.time, s.height, s.rate, s.pitch)
+    if samples:
+        predictor.add_many(*np.array([(s.time, s.height, s.rate, s.pitch) for s in samples]).T)
 
 
 def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed: float,

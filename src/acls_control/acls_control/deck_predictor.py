@@ -147,6 +147,38 @@ class DeckPredictor:
         self._processed = max(self._processed, done)
         return True
 
+    def add_many(self, time: np.ndarray, height: np.ndarray, rate: np.ndarray, pitch: np.ndarray) -> int:
+        """Measurements oldest first, exactly as `add` one by one would take them; the number accepted.
+
+        A run of consecutive, finite samples (the prior history at the start, 2400 of them) goes in a block at
+        a time: the model sees the same block means in the same order, but without `add`'s per-sample work.
+        """
+        time, height = np.asarray(time, dtype=float), np.asarray(height, dtype=float)
+        n = len(time)
+        index = np.rint(time * self.config.measurement_rate_hz).astype(np.int64) if n else time
+        consecutive = (n > 1 and bool(np.all(np.diff(index) == 1))
+                       and (self._newest is None or int(index[0]) == self._newest + 1)
+                       and all(np.all(np.isfinite(v)) for v in (time, height, rate, pitch)))
+        if not consecutive:
+            return sum(self.add(*values) for values in zip(time, height, rate, pitch, strict=True))
+        k, first = self.config.block, int(index[0])
+        if self._newest is None:
+            self._processed = first // k - 1
+        written = first                    # the next index to write into the ring
+        for block in range(self._processed + 1, (first + n) // k):
+            end = (block + 1) * k          # this block's last measurement is end - 1
+            self._raw[np.arange(written, end) % self._raw_len] = height[written - first:end - first]
+            written = end
+            self._model_sample(block)
+        last = first + n
+        tail = np.arange(max(written, last - self._raw_len), last)
+        self._raw[tail % self._raw_len] = height[tail - first]
+        self._newest = last - 1
+        self._last_height = float(height[-1])
+        self.accepted += n
+        self._processed = max(self._processed, last // k - 1)
+        return n
+
     def _block_mean(self, last_index: int, count: int) -> np.ndarray:
         """Means of `count` consecutive blocks of measurements ending at `last_index`, oldest first (nan: empty)."""
         k = self.config.block

@@ -106,6 +106,8 @@ class FaultSchedule:
 
     def active(self, target: str, step: int) -> tuple[int, ...]:
         """The indices of the faults on `target` active at `step`, in the section's order."""
+        if not self.faults:
+            return ()
         return tuple(i for i, (f, (a, b)) in enumerate(zip(self.faults, self.windows, strict=True))
                      if f.target == target and a <= step <= b)
 
@@ -128,6 +130,8 @@ class FaultSchedule:
         if values is None:
             return None
         true = np.array(values, dtype=float)
+        if not self.faults:          # nothing injected in this run: no history needed
+            return true
         history = self._history[target]
         previous = history[-1] if history else None
         history.append(true)

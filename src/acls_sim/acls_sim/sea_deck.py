@@ -31,6 +31,9 @@ class DeckTruth(Protocol):
     def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(height m, vertical rate m/s, pitch rad) of the touchdown point at sim time(s) t."""
 
+    def evaluate_grid(self, start: float, spacing: float, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`evaluate` at t = start + k * spacing, k = 0..count-1."""
+
 
 class SeaDeck:
     """Touchdown point of a ship under way in a long-crested random sea (z up, pitch bow-up, SI units)."""
@@ -54,6 +57,11 @@ class SeaDeck:
     def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(height m, vertical rate m/s, pitch rad) at sim time(s) t; arrays take the shape of t."""
         value, rate = self._deck.evaluate(t)
+        return value[0], rate[0], value[1]
+
+    def evaluate_grid(self, start: float, spacing: float, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`evaluate` at t = start + k * spacing, k = 0..count-1 (how the sim's blocks of instants are made)."""
+        value, rate = self._deck.evaluate_grid(start, spacing, count)
         return value[0], rate[0], value[1]
 
     def state(self, x: float, t: float) -> DeckState:
@@ -113,10 +121,10 @@ class DeckMeasurement:
         if b not in self._blocks:
             if len(self._blocks) > 8:
                 self._blocks.clear()
-            time = (b * self.BLOCK + np.arange(self.BLOCK)) / self.rate_hz
             stream = np.random.SeedSequence(self.seed, spawn_key=(b + 2**31,))
             noise = np.random.default_rng(stream).standard_normal((self.BLOCK, 3))
-            self._blocks[b] = np.stack(self.truth.evaluate(time), axis=-1) + noise * self._scale
+            truth = self.truth.evaluate_grid(b * self.BLOCK / self.rate_hz, 1.0 / self.rate_hz, self.BLOCK)
+            self._blocks[b] = np.stack(truth, axis=-1) + noise * self._scale
         return self._blocks[b]
 
     def _index_before(self, t: float) -> int:
@@ -160,8 +168,8 @@ class SeaTrack:
         if b not in self._blocks:
             if len(self._blocks) > 4:
                 self._blocks.pop(min(self._blocks))
-            steps = b * self.BLOCK + np.arange(self.BLOCK)
-            self._blocks[b] = np.stack(self.sea.evaluate(steps * self.time_step), axis=-1)
+            grid = self.sea.evaluate_grid(b * self.BLOCK * self.time_step, self.time_step, self.BLOCK)
+            self._blocks[b] = np.stack(grid, axis=-1)
         return self._blocks[b]
 
     def at_steps(self, steps: np.ndarray) -> np.ndarray:

@@ -13,7 +13,8 @@ seeing it by DDS liveliness within the lease. Should the graph not go on
 `liveliness_lease` + LOSS_GRACE wall seconds after the exit (a process killed
 before DDS saw it alive, or --debug's unlimited lease), the launcher declares
 the run aborted itself, naming the node. At the end every node gets SIGINT
-(the recorder last, so that it finishes its file) and is waited for.
+and leaves once its readers have what it sent; the recorder then finishes
+its file by itself (or on SIGINT after RECORDER_GRACE).
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ from .options import LandingRun, LaunchOptions
 MODE = "one process per node"
 STARTUP_GRACE = 5.0       # s of wall time a node's death before the first step may precede the first /clock tick
 RECORDER_GRACE = 15.0     # s the recorder gets to finish its file by itself once the result is in
-STOP_GRACE = 10.0         # s every node gets to stop on SIGINT before it is killed
+STOP_GRACE = 12.0         # s every node gets to stop on SIGINT (its flush included) before it is killed
 LOSS_GRACE = 2.0          # s beyond the liveliness lease the graph gets to go on after a node process exited
 
 
@@ -194,6 +195,9 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
                 raise LaunchError(f"no result within {options.timeout:g} s")
         end = time.perf_counter()
         flight_start = first_step[0] if first_step else start
+        # The nodes leave first, each once its readers have acknowledged what it sent (a recorder that was
+        # stopped for a while gets the re-sends); then the recorder has every topic at its end or left.
+        stop({name: process for name, process in processes.items() if name != RECORDER.name})
         if RECORDER.name in processes and RECORDER.name not in watch.lost:
             try:
                 processes[RECORDER.name].wait(timeout=RECORDER_GRACE)

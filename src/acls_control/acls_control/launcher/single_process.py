@@ -2,8 +2,8 @@
 
 The nodes are the same classes their executables run, given the same
 parameters (params file, the launcher's overrides, sim time). The executor
-spins until the supervisor declares the result, then until the recorder has
-the run's end; every node is destroyed and the context shut down, so that
+spins until the supervisor declares the result; the other nodes leave, and it
+spins until the recorder has the run's end; every node is destroyed and the context shut down, so that
 landings can follow one another in one process.
 """
 from __future__ import annotations
@@ -23,9 +23,10 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     """Construct every node of the plan in this process, spin them to the result, destroy them."""
     import rclpy
     from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from acls_graph.node.runtime import make_executor, spin_until
+    from acls_graph.node.runtime import leave, make_executor, spin_until
 
     context = Context()
     rclpy.init(context=context, domain_id=options.domain_id)
@@ -48,6 +49,14 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             raise LaunchError(f"no result within {options.timeout:g} s")
         wall = time.perf_counter() - start
         if recorder is not None:
+            # The other nodes leave (their messages acknowledged, the recorder sees their publishers go), off
+            # any executor: an executor would still run callbacks it had queued for them.
+            executor.shutdown()
+            for name in [name for name in nodes if name != RECORDER.name]:
+                leave(nodes.pop(name))
+            # a wait-set executor takes what the recorder was sent before, signalled to the old one or not
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(recorder)
             spin_until(executor, recorder.completed, RECORDER_GRACE, context)
             recorder.finish()
         return LandingRun(plan.scenario, result_from_message(supervisor.result), plan.run_dir, plan.mcap, wall,

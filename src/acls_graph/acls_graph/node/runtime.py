@@ -7,17 +7,22 @@ is deterministic whatever the scheduling.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from acls_graph.topics import Topic
 
 from .parameters import ParameterError
 from .qos import LivelinessWatch, subscription
+
+FLUSH_TIMEOUT = 8.0     # s a leaving node waits for its readers' acknowledgements (re-sends come with heartbeats, 3 s)
 
 
 def step_duration_ns(time_step: float) -> int:
@@ -87,20 +92,19 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_until(executor, future, timeout_sec: float | None = None, context=None) -> bool:
-    """Spin until the future is done (None: until shutdown) or the timeout; True if it is done.
+def spin_until(executor, future, timeout_sec: float | None = None, context=None,
+               stopped: Callable[[], bool] = lambda: False) -> bool:
+    """Spin until the future is done (None: until shutdown or `stopped()`) or the timeout; True if it is done.
 
     Spins in slices: rclpy's EventsExecutor busy-waits in spin() and in an
     unbounded spin_until_future_complete and then misses SIGINT, while bounded
     slices sleep and stay interruptible.
     """
-    import time
-
     from rclpy.task import Future
 
     future = future if future is not None else Future()
     deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
-    while rclpy.ok(context=context) and not future.done():
+    while rclpy.ok(context=context) and not future.done() and not stopped():
         remaining = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
         if remaining <= 0:
             break
@@ -108,16 +112,54 @@ def spin_until(executor, future, timeout_sec: float | None = None, context=None)
     return future.done()
 
 
+def flush(node, timeout: float = FLUSH_TIMEOUT) -> list[str]:
+    """Wait until every reader has acknowledged what the node's publishers sent, `timeout` wall seconds at most in
+    all; the topics still unacknowledged then.
+
+    A node leaving the graph takes what its readers have not acknowledged with it: a reader that was stopped
+    for a while (the recorder in a debugger) gets what it missed as reliable re-sends, and only while the
+    writer is there.
+    """
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout
+    pending = []
+    for publisher in list(node.publishers):
+        if not publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic()))):
+            pending.append(publisher.topic_name)
+    return pending
+
+
+def leave(node, timeout: float = FLUSH_TIMEOUT) -> None:
+    """Flush the node's publishers (saying what was not acknowledged), then destroy it."""
+    try:
+        pending = flush(node, timeout)
+        if pending:
+            node.get_logger().warning(f"leaving with messages not acknowledged within {timeout:g} s on "
+                                      f"{', '.join(sorted(pending))} (a reader stopped or gone)")
+    finally:
+        node.destroy_node()
+
+
 def run_node(node_class, args=None) -> int:
-    """main() of a node process: init, construct (a bad parameter is an error naming it), spin, clean up."""
-    rclpy.init(args=args)    # rclpy's own handlers turn SIGINT and SIGTERM into a clean shutdown
+    """main() of a node process: init, construct (a bad parameter is an error naming it), spin, leave.
+
+    SIGINT and SIGTERM end the spin with the context still up, so that the node can flush its publishers
+    before it goes (rclpy's own handlers would shut the context down first; a KeyboardInterrupt raised
+    inside a callback would be caught and logged by the executor). The spin's bounded waits see the
+    signal within half a second.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signals = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, frame: signals.append(number))
     node = None
     code = 0
     try:
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        spin_until(executor, None)
+        spin_until(executor, None, stopped=lambda: bool(signals))
     except ParameterError as error:
         print(f"error: {error}", file=sys.stderr)
         code = 2
@@ -127,8 +169,12 @@ def run_node(node_class, args=None) -> int:
         if rclpy.ok():         # a shutdown racing the executor's wait ends as an RCLError: a normal end
             raise
     finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)     # a second Ctrl-C cuts the flush short
         if node is not None:
-            node.destroy_node()
+            if rclpy.ok() and code == 0:
+                leave(node)
+            else:
+                node.destroy_node()
         rclpy.try_shutdown()
     return code
 

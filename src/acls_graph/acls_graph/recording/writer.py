@@ -77,13 +77,16 @@ class RunWriter:
     order once they are more than 1 s of sim time older than the latest clock tick;
     stampless messages with the same log time on one topic are ordered by their bytes
     (several publishers' arrival order is not reproducible); `held_topics` are written only
-    at finish. `finish()` writes the rest and the metadata, and closes the file.
+    at finish; nothing is written before each of `awaited_topics` has brought its first message
+    (the scenario: a late joiner's latched copy can come after seconds of a fast lock-step run, and
+    would then land out of place). `finish()` writes the rest and the metadata, and closes the file.
     """
 
     def __init__(self, path: str | os.PathLike, topics: Iterable[Topic], *, library: str = LIBRARY,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, compression: CompressionType = CompressionType.ZSTD,
-                 held_topics: Iterable[str] = ()):
+                 held_topics: Iterable[str] = (), awaited_topics: Iterable[str] = ()):
         self.path = Path(path)
+        self._awaited = set(awaited_topics)
         # Topics written only at finish: one-shot messages from many publishers (the nodes' parameters)
         # arrive whenever discovery lets them, sometimes after writing has begun; held back, they land in
         # the same place of the file whatever their timing.
@@ -151,12 +154,16 @@ class RunWriter:
         tiebreak = self._arrival if entry.stamped else (data, self._arrival)
         self._arrival += 1
         self.added[topic] += 1
+        due = topic in self._awaited        # the last awaited one in: what is due can be written
+        self._awaited.discard(topic)
         if topic in self._held_topics:
             self._held.append((log_time, topic, tiebreak, data))
             return log_time
         heapq.heappush(self._heap, (log_time, topic, tiebreak, data))
         if entry.role is Role.CLOCK and stamp is not None and stamp > self._clock_ns:
             self._clock_ns = stamp
+            due = True
+        if due and not self._awaited:
             self._drain(self._clock_ns - STAMP_FLUSH_LAG_NS)
         return log_time
 

@@ -9,6 +9,16 @@ controllers' answers to states after the result's step are dropped at
 finish, so that repeated runs record the same messages however long the
 graph kept running after the end.
 
+The run counts as completely recorded (`completed`) once the result is in and
+every lock-step topic has either reached the run's end or lost its last
+publisher. The flight does not wait for the recorder, so a recorder that was
+stopped for a while (a debugger, a swap storm) gets what it missed as the
+writers' reliable re-sends, which come with their heartbeats: it waits for
+them as long as the writer is there. A topic that ends early (a node silenced
+or lost, the MPC never reached) is complete when its publishers have left,
+and nodes leave only once their readers have acknowledged what they sent
+(`acls_graph.node.runtime.flush`).
+
 The file is finished (summary, footer) and rosbag2's metadata.yaml written beside
 it on `destroy_node()`, and by `main` on Ctrl-C (SIGINT) and SIGTERM, so the
 directory is a readable bag after either (`ros2 bag info DIR`).
@@ -20,6 +30,7 @@ from pathlib import Path
 
 import rclpy
 import yaml
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -40,9 +51,10 @@ SETTINGS = RECORDER_SETTINGS
 DEFAULT_TIME_STEP = 0.02
 # the controllers' answers to the states: dropped after the run's last step
 CONTROLLER_TOPICS = tuple(t.name for t in graph.CONTROLLER_TOPICS)
-# lock-step topics whose message for the end step must be in before the run counts as completely recorded
-END_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.DECK_MEASUREMENT.name,
-              graph.DECK_PREDICTION.name, graph.GUIDANCE.name, graph.COMMAND.name, graph.SUPERVISOR_STATUS.name)
+# topics whose message for the end step must be in (while they have a publisher) before the run counts as
+# completely recorded
+END_TOPICS = tuple(t.name for t in graph.RUN_TOPICS if t.role in (graph.Role.CLOCK, graph.Role.LOCK_STEP))
+END_CHECK_PERIOD = 0.1      # s of wall time between checks for publishers gone, once the result is in
 # published with each state (the end step's state included), not in answer to one
 STATE_TOPICS = (graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.DECK_MEASUREMENT.name)
 
@@ -66,20 +78,23 @@ class RecorderNode(Node):
         self.settings = declare_settings(self, RECORDER_SETTINGS)
         self.output = Path(self.settings["output"]).expanduser().resolve()
         self._topics = {t.name: t for t in graph.RUN_TOPICS}
-        self.writer = RunWriter(self.output, graph.RUN_TOPICS, held_topics=(graph.PARAMETERS.name,))
+        self.writer = RunWriter(self.output, graph.RUN_TOPICS, held_topics=(graph.PARAMETERS.name,),
+                                awaited_topics=(graph.SCENARIO.name,))
         self.scenario_yaml: str | None = None
         self.result = None             # acls_msgs/TouchdownResult once it has arrived
         # done (True) once the result and, on each END_TOPICS topic that carried messages, the message for
         # the result's step have arrived; done (False) at finish if that never happened
         self.completed = Future()
         self._latest_ns: dict[str, int] = {}
+        self._end_check = None         # a wall-clock timer, once the result is in
+        self._gone: set[str] = set()   # END_TOPICS without a publisher at the last check, drained since
         try:
-            self._subscriptions = [
-                self.create_subscription(message_class(topic.type_name), topic.name,
-                                         lambda data, name=topic.name: self._on_message(name, data),
-                                         topic_qos(topic), raw=True)
-                for topic in graph.RUN_TOPICS]
-            self.get_logger().info(f"recording {len(self._subscriptions)} topics to {self.output}")
+            self._by_topic = {
+                topic.name: self.create_subscription(message_class(topic.type_name), topic.name,
+                                                     lambda data, name=topic.name: self._on_message(name, data),
+                                                     topic_qos(topic), raw=True)
+                for topic in graph.RUN_TOPICS}
+            self.get_logger().info(f"recording {len(self._by_topic)} topics to {self.output}")
         except BaseException:          # e.g. Ctrl-C while starting: main never gets the node to finish
             self.writer.finish()
             raise
@@ -119,14 +134,42 @@ class RecorderNode(Node):
             self.result = deserialize_message(data, message_class(graph.TOUCHDOWN.type_name))
             self.writer.end_step_filter = self._end_filter()
             self.get_logger().info(f"run ended: {self.result.outcome_name} at step {self.result.step}")
-        if self.result is not None and not self.completed.done() and self._end_recorded():
+            if self._end_check is None:
+                # on the wall clock: sim time stands still once the run has ended
+                self._end_check = self.create_timer(END_CHECK_PERIOD, self._check_end,
+                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._check_end(seen_gone=False)
+
+    def _check_end(self, seen_gone: bool = True) -> None:
+        if self.result is None or self.completed.done():
+            return
+        if seen_gone:
+            gone = [topic for topic in END_TOPICS if self.count_publishers(topic) == 0]
+            self._gone = set()
+            for topic in gone:
+                self._drain(topic)
+                self._gone.add(topic)       # only once drained: a message taken meanwhile checks the end too
+        if self._end_recorded(self._gone):
             self.completed.set_result(True)
             if self.settings["exit_when_complete"]:
                 self.finish()
                 rclpy.try_shutdown(context=self.context)   # main's spin returns; the process exits
 
-    def _end_recorded(self) -> bool:
-        """Every topic that carried messages has reached the end of the run.
+    def _drain(self, topic: str) -> None:
+        """Take what a topic's subscription still holds: with its publishers gone, nothing else is to come.
+
+        The executor takes one message per subscription and wait, so a recorder catching up holds thousands.
+        """
+        subscription = self._by_topic[topic]
+        while not self.writer.finished:
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+            if taken is None:
+                return
+            self._on_message(topic, taken[0])
+
+    def _end_recorded(self, left: set[str]) -> bool:
+        """Every END_TOPICS topic has reached the end of the run, or its publishers have `left`.
 
         The run ends with the state after the result's step (clock, UAV and deck state, and the
         supervisor's final status answering it); the controllers' topics end at the result's step. An
@@ -138,8 +181,13 @@ class RecorderNode(Node):
         after = set(STATE_TOPICS)
         if self.result.outcome_name != "aborted":
             after.add(graph.SUPERVISOR_STATUS.name)
-        return all(latest >= (end_ns + step_ns if topic in after else end_ns)
-                   for topic, latest in self._latest_ns.items())
+
+        def ended(topic: str) -> bool:
+            if topic not in self._latest_ns:        # nothing sent, or nothing to send
+                return topic in left or self.count_publishers(topic) == 0
+            return topic in left or self._latest_ns[topic] >= (end_ns + step_ns if topic in after else end_ns)
+
+        return all(ended(topic) for topic in END_TOPICS)
 
     def _end_filter(self):
         return end_of_run_filter(int(self.result.step), _time_step(self.scenario_yaml), CONTROLLER_TOPICS)

@@ -233,10 +233,6 @@ FINAL_STEP = 1100           # a final-phase step of the paper landing (its final
 EXECUTABLES = {"sim": "lib/acls_sim/sim_node", "guidance": "lib/acls_control/guidance_node",
                "lqti": "lib/acls_control/lqti_node", "mpc": "lib/acls_control/mpc_node",
                "supervisor": "lib/acls_control/supervisor_node", "recorder": "lib/acls_sim/recorder"}
-# Answers the recorder does not wait for before it finishes its file (recorder_node.END_TOPICS: they do not reach
-# the end of every run): the last step's message can arrive after the file is finished, with or without a pause,
-# when the machine is loaded (seen: the MPC's last diagnostics, on two loaded cores).
-UNAWAITED = (topics.LQTI_COMMAND.name, topics.MPC_COMMAND.name, topics.MPC_DIAGNOSTICS.name)
 LOSS_LINE = re.compile(r"\[(\d+\.\d+)\] \[(\w+)\]: (\w+) lost \(([^)]*) at step (\d+)\)")
 
 
@@ -285,8 +281,6 @@ def assert_landed_as_unpaused(run, paper_flights, unpaused) -> dict:
     assert sorted(recorded) == sorted(unpaused)
     for name in sorted(unpaused):
         expected = unpaused[name]
-        if name in UNAWAITED and recorded[name] == expected[:-1]:
-            continue        # the recorder's end-of-run race (UNAWAITED), not the pause's doing
         assert len(recorded[name]) == len(expected), name
         assert recorded[name] == expected, f"{name}: the recorded messages differ"
     return printed

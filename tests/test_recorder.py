@@ -545,3 +545,36 @@ def test_recorder_process_leaves_a_complete_bag_on_signal(ros, tmp_path, signum)
     assert run.metadata["run"]["result_received"] == "false"
     counts = check_bag_against_mcap(tmp_path, path)
     assert counts[topics.UAV_STATE.name] == STEPS and counts[topics.TOUCHDOWN.name] == 0
+
+
+# --------------------------------------------------------------------------------------------- the end rule
+
+def test_a_run_is_complete_when_every_lock_step_topic_is_at_its_end_or_gone():
+    """RunEnd: the states one step past the result's step, the answers at it; a lagging topic holds the run
+    open while its publisher is there, and not once it has left; a silent topic nobody publishes does not."""
+    from acls_graph.recording.run_end import END_TOPICS, RunEnd
+
+    dt, end_step = 0.02, 100
+    ns = [round(k * dt * 1e9) for k in range(end_step + 2)]
+    published = {t for t in END_TOPICS if t not in (topics.DECK_MEASUREMENT.name, topics.DECK_PREDICTION.name)}
+    end = RunEnd()
+    for topic in published:
+        last = end_step + 1 if topic in (topics.CLOCK.name, topics.UAV_STATE.name, topics.DECK_STATE.name,
+                                         topics.SUPERVISOR_STATUS.name) else end_step
+        for k in range(last + 1):
+            end.saw(topic if topic != topics.LQTI_COMMAND.name or k < 60 else "-", ns[k])   # LQTI stops at 59
+    def has_publishers(topic):
+        return topic in published
+    assert not end.complete(end_step, dt, False, set(), has_publishers)     # LQTI's re-sends still to come
+    assert end.complete(end_step, dt, False, {topics.LQTI_COMMAND.name}, has_publishers)     # LQTI has left
+    for k in range(60, end_step + 1):
+        end.saw(topics.LQTI_COMMAND.name, ns[k])
+    assert end.complete(end_step, dt, False, set(), has_publishers)
+    # without the supervisor's final status the run is complete only if it was aborted
+    short = RunEnd()
+    for topic, times in end.latest_ns.items():
+        short.saw(topic, ns[end_step] if topic == topics.SUPERVISOR_STATUS.name else times)
+    assert not short.complete(end_step, dt, False, set(), has_publishers)
+    assert short.complete(end_step, dt, True, set(), has_publishers)
+    # a topic with a publisher that never sent (the MPC never asked) holds the run until it leaves
+    assert not end.complete(end_step, dt, False, set(), lambda topic: True)

@@ -194,7 +194,7 @@ class DeckPredictor:
         buffer); the RLS takes it when its regressors are all there."""
         c = self.config
         y = math.nan if block is None else float(self._block_mean((block + 1) * c.block - 1, 1)[0])
-        self._y = np.roll(self._y, -1)
+        self._y[:-1] = self._y[1:]
         self._y[-1] = y
         if not math.isfinite(y):
             return

@@ -148,7 +148,16 @@ class HarmonicSum:
         """
         key = (spacing, count)
         if key not in self._grids:
-            self._grids[key] = np.exp(1j * np.multiply.outer(spacing * np.arange(count), self.frequency))
+            # exp(j w k spacing) by doubling: rows k + m are rows k times exp(j w m spacing), one complex
+            # exponential per component and doubling instead of one per component and instant
+            powers = np.empty((count, len(self.frequency)), dtype=complex)
+            powers[0] = 1.0
+            filled = 1
+            while filled < count:
+                more = min(filled, count - filled)
+                powers[filled:filled + more] = powers[:more] * np.exp(1j * spacing * filled * self.frequency)
+                filled += more
+            self._grids[key] = powers
         both = (self._grids[key] @ (self._with_rate * np.exp(1j * self.frequency * start)[:, np.newaxis])).real
         return both[:, :self.signals].T, both[:, self.signals:].T
 

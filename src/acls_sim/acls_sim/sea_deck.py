@@ -134,11 +134,12 @@ class DeckMeasurement:
     def samples(self, first: int, last: int) -> list[DeckSample]:
         """Samples first..last (inclusive) of the measurement grid, oldest first."""
         out = []
-        for i in range(first, last + 1):
-            b = i // self.BLOCK
-            height, rate, pitch = self._block(b)[i - b * self.BLOCK]
-            time = i / self.rate_hz
-            out.append(DeckSample(i, time, time + self.latency, float(height), float(rate), float(pitch)))
+        for b in range(first // self.BLOCK, last // self.BLOCK + 1) if first <= last else ():
+            lo, hi = max(first, b * self.BLOCK), min(last, (b + 1) * self.BLOCK - 1)
+            rows = self._block(b)[lo - b * self.BLOCK:hi - b * self.BLOCK + 1].tolist()
+            for i, (height, rate, pitch) in enumerate(rows, lo):
+                time = i / self.rate_hz
+                out.append(DeckSample(i, time, time + self.latency, height, rate, pitch))
         return out
 
     def arrivals(self, t_start: float, t_end: float) -> list[DeckSample]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -28,6 +29,13 @@ B_U = np.array([
 ])
 
 
+def _read_only(values) -> np.ndarray:
+    """A vector computed once per (frozen) instance and shared by every caller: nobody may change it."""
+    array = np.array(values, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
 @dataclass(frozen=True)
 class Trim:
     """Approach trim at 100 kt (paper section 2.1)."""
@@ -43,9 +51,9 @@ class Trim:
         """gamma_trim = theta - alpha: about -3.08 deg, a 3 deg descent."""
         return self.theta - self.alpha
 
-    @property
+    @cached_property
     def inputs(self) -> np.ndarray:
-        return np.array([self.throttle, self.elevator])
+        return _read_only([self.throttle, self.elevator])
 
 
 @dataclass(frozen=True)
@@ -57,13 +65,13 @@ class InputLimits:
     elevator_min: float = math.radians(-20.0)
     elevator_max: float = math.radians(20.0)
 
-    @property
+    @cached_property
     def lower(self) -> np.ndarray:
-        return np.array([self.throttle_min, self.elevator_min])
+        return _read_only([self.throttle_min, self.elevator_min])
 
-    @property
+    @cached_property
     def upper(self) -> np.ndarray:
-        return np.array([self.throttle_max, self.elevator_max])
+        return _read_only([self.throttle_max, self.elevator_max])
 
     def clip(self, inputs: np.ndarray) -> np.ndarray:
         """Absolute inputs held inside the limits."""

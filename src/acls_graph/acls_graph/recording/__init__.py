@@ -10,6 +10,7 @@ One job per module:
 - `bag`: metadata.yaml beside the file (rosbag2 format 9), and which file a run path means
 - `recover`: a truncated run rewritten as a finished bag
 - `replay`: what a replay publishes (topics, order, QoS)
+- `run_end`: when a recorded run is complete (every lock-step topic at the run's end, or gone)
 
 Every reader takes the run's MCAP file or its directory.
 """

@@ -1,0 +1,102 @@
+"""When a recorded run is complete: the end step from the result, and every lock-step topic at it or gone.
+
+The run's result (acls_msgs/TouchdownResult) names its last decided step k. The run
+then ends with the states after step k (clock, UAV and deck state, deck measurement)
+and, unless it was aborted, the supervisor's final status answering them; the
+controllers' answers end at step k. A topic that ends early (a node silenced, lost, or
+never asked, like an MPC that never reached its final phase) is complete once its
+publishers have left the graph: nodes leave only after their readers acknowledged what
+they sent, and the recorder takes what its subscription still holds before it counts
+the topic as left. Plain data in, a yes or no out: the recorder node asks, the rule
+lives here.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import yaml
+
+from acls_graph import topics as graph
+
+from .writer import end_of_run_filter
+
+DEFAULT_TIME_STEP = 0.02
+# every topic with a message per step: the run is completely recorded once each is at the end (or gone)
+END_TOPICS = tuple(t.name for t in graph.RUN_TOPICS if t.role in (graph.Role.CLOCK, graph.Role.LOCK_STEP))
+# published with each state (the end step's state included), not in answer to one
+STATE_TOPICS = frozenset((graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name,
+                          graph.DECK_MEASUREMENT.name))
+
+
+def scenario_time_step(scenario_yaml: str | None) -> float:
+    """The scenario's simulation.time_step from its YAML text (the default when absent or unreadable)."""
+    if not scenario_yaml:
+        return DEFAULT_TIME_STEP
+    try:
+        data = yaml.safe_load(scenario_yaml)
+        value = float((data.get("simulation") or {}).get("time_step", DEFAULT_TIME_STEP))
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+        return DEFAULT_TIME_STEP
+    return value if value > 0 else DEFAULT_TIME_STEP
+
+
+class RunEnd:
+    """The newest log time seen per end topic, and whether the run's end is all in."""
+
+    def __init__(self, topics: Iterable[str] = END_TOPICS):
+        self.topics = tuple(topics)
+        self.latest_ns: dict[str, int] = {}
+
+    def saw(self, topic: str, log_time: int) -> None:
+        if topic in self.topics:
+            self.latest_ns[topic] = max(log_time, self.latest_ns.get(topic, log_time))
+
+    def complete(self, end_step: int, time_step: float, aborted: bool, left: set[str],
+                 has_publishers: Callable[[str], bool]) -> bool:
+        """Every end topic has reached the end of a run whose last decided step is `end_step`, or it has
+        `left` (publishers gone, subscription drained); a topic that never carried a message counts as ended
+        when nobody publishes it. An aborted run may have no final status (the sim aborts when the
+        supervisor is silent)."""
+        step_ns = round(time_step * 1e9)
+        end_ns = round(end_step * time_step * 1e9) - step_ns // 2     # half a step: stamp rounding
+        after = STATE_TOPICS if aborted else STATE_TOPICS | {graph.SUPERVISOR_STATUS.name}
+
+        def ended(topic: str) -> bool:
+            if topic in left:
+                return True
+            if topic not in self.latest_ns:
+                return not has_publishers(topic)
+            return self.latest_ns[topic] >= (end_ns + step_ns if topic in after else end_ns)
+
+        return all(ended(topic) for topic in self.topics)
+
+
+def parameters_node(text: str) -> str | None:
+    """The node a /acls/parameters message's YAML names ("unknown" without a name); None if not a mapping."""
+    try:
+        return str(yaml.safe_load(text).get("node", "unknown"))
+    except (yaml.YAMLError, AttributeError):
+        return None
+
+
+# the controllers' answers to the states: dropped after the run's last step
+CONTROLLER_TOPICS = tuple(t.name for t in graph.CONTROLLER_TOPICS)
+
+
+def end_filter(end_step: int, scenario_yaml: str | None) -> Callable[[str, int], bool]:
+    """The RunWriter filter dropping the controllers' answers to states after the run's last decided step."""
+    return end_of_run_filter(end_step, scenario_time_step(scenario_yaml), CONTROLLER_TOPICS)
+
+
+def run_record(scenario_yaml: str | None, result) -> tuple[dict[str, str], Callable[[str, int], bool] | None]:
+    """The file's `run` metadata record and, once the result (a TouchdownResult) is in, the end filter."""
+    run = {"recorder": "acls", "profile": "ros2", "format": "1",
+           "topics": ",".join(sorted(t.name for t in graph.RUN_TOPICS)),
+           "time_step": repr(scenario_time_step(scenario_yaml)),
+           "scenario_received": str(scenario_yaml is not None).lower(),
+           "result_received": str(result is not None).lower()}
+    if result is None:
+        return run, None
+    keep = end_filter(int(result.step), scenario_yaml)
+    run.update(outcome=result.outcome_name, end_step=str(int(result.step)), end_stamp_ns=str(keep.end_ns))
+    return run, keep

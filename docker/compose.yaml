@@ -33,3 +33,8 @@ services:
     <<: *node
     # starts stepping once the five other nodes subscribe to the UAV state
     command: ros2 run acls_sim sim_node --ros-args -p use_sim_time:=true -p scenario:=paper -p min_subscribers:=5
+  live_view:
+    <<: *node
+    # the run on Foxglove's WebSocket protocol: Foxglove -> Open connection -> ws://localhost:8765
+    profiles: ["live"]            # docker compose --profile live ... up
+    command: ros2 run acls_sim live_view --ros-args -p use_sim_time:=true -p port:=8765

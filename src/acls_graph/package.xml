@@ -18,6 +18,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- recording: pip only (no rosdep key used; pinned in requirements-core.txt): mcap, rosbags -->
+  <!-- live view (acls_graph.live, the live_view node): pip only, pinned in requirements-core.txt: foxglove-sdk -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -72,10 +72,16 @@ def oracle_forecast(sea: SeaTrack, step: int, config: PredictorConfig) -> DeckFo
     return DeckForecast(grid, np.asarray(height), np.asarray(rate), np.zeros(points), True)
 
 
+BULK_FEED = 20      # samples above which a feed goes in blocks (the prior history at step 0: 2400)
+
+
 def feed(predictor: DeckPredictor, samples) -> None:
     """Every sample to the predictor, oldest first; it refuses (and counts) what is not finite or not newer."""
-    if samples:
+    if len(samples) > BULK_FEED:
         predictor.add_many(*np.array([(s.time, s.height, s.rate, s.pitch) for s in samples]).T)
+    else:                       # a step's one or two samples: the arrays would cost more than they save
+        for s in samples:
+            predictor.add(s.time, s.height, s.rate, s.pitch)
 
 
 def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed: float,

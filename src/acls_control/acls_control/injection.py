@@ -21,6 +21,8 @@ GUIDANCE_NUMBERS = tuple(f.name for f in dataclasses.fields(Guidance))
 
 def faulted_guidance(faults: FaultSchedule, step: int, guidance: Guidance) -> Guidance | None:
     """The guidance sent at `step` (None: silent)."""
+    if not faults.faults:
+        return guidance
     values = faults.apply("guidance", step, np.array([getattr(guidance, n) for n in GUIDANCE_NUMBERS]))
     return None if values is None else Guidance(*map(float, values))
 

@@ -56,7 +56,8 @@ def is_ros(module: str) -> bool:
 def test_the_core_covers_the_cores_and_the_ros_free_parts_of_acls_graph():
     names = {module_name(p) for p in CORE_MODULES}
     assert {"acls_sim.uav", "acls_sim.outcome", "acls_control.mpc", "acls_control.runner",
-            "acls_graph.topics", "acls_graph.spec", "acls_graph.recording"} <= names, sorted(names)
+            "acls_control.step_answers", "acls_graph.topics", "acls_graph.spec", "acls_graph.recording",
+            "acls_graph.recording.replay"} <= names, sorted(names)
     assert not any(n.startswith(("acls_graph.node", "acls_sim.nodes", "acls_control.nodes")) for n in names)
 
 

@@ -516,7 +516,7 @@ def supervisor_node_loses_and_regains_the_lqti(ros, scenario, node) -> None:
     assert feed.wait_for(topics.COMMAND, 0).controller == "lqti"
     step(1, answer=False)                          # a live LQTI that is late: waited for, not given up on
     ros.spin_for(1.0)
-    assert feed.of(topics.COMMAND, 1) == [] and node.next_step == 1
+    assert feed.of(topics.COMMAND, 1) == [] and node.answers.next_step == 1
     leave(ros, lqti)                                # it leaves the graph
     status = feed.wait_for(topics.SUPERVISOR_STATUS, 1, what="step 1 decided without the lost LQTI")
     assert status.active_controller == "hold"
@@ -524,8 +524,8 @@ def supervisor_node_loses_and_regains_the_lqti(ros, scenario, node) -> None:
     step(2, answer=False)                           # lost: not waited for
     assert feed.wait_for(topics.SUPERVISOR_STATUS, 2).reason == "holding trim for 0.04 s: lqti " + LEFT_AT.format(1)
     lqti = probes["lqti"] = Probe(ros, publish=(topics.LQTI_COMMAND,), name="lqti_probe")     # back
-    ros.spin_until(lambda: node.losses["lqti"].until is not None, what="the LQTI back at the supervisor")
-    assert node.losses["lqti"].until == 4          # back while step 3 was waited for: expected from step 4 on
+    ros.spin_until(lambda: node.answers.losses["lqti"].until is not None, what="the LQTI back at the supervisor")
+    assert node.answers.losses["lqti"].until == 4          # back while step 3 was waited for: expected from step 4 on
     step(3, answer=False)
     assert feed.wait_for(topics.SUPERVISOR_STATUS, 3).active_controller == "hold"
     step(4, answer=False)                           # waited for again

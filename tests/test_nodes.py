@@ -375,11 +375,12 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
     publish_states(1)
     publish_guidance(1)
     probe.publish(topics.LQTI_COMMAND, command(1, 0.5, 0.1, "lqti"))
-    ros.spin_until(lambda: {"uav", "deck", "guidance", "lqti"} <= node.pending.get(1, {}).keys(),
+    ros.spin_until(lambda: {"uav", "deck", "guidance", "lqti"} <= node.answers.pending.get(1, {}).keys(),
                    what="step 1 without the MPC at the supervisor")
     probe.publish(topics.MPC_DIAGNOSTICS, diagnostics(1, True))
-    ros.spin_until(lambda: "diagnostics" in node.pending.get(1, {}), what="step 1 diagnostics at the supervisor")
-    assert node.next_step == 1 and probe.of(topics.COMMAND, 1) == []      # solved: waits for the MPC command
+    ros.spin_until(lambda: "diagnostics" in node.answers.pending.get(1, {}),
+                   what="step 1 diagnostics at the supervisor")
+    assert node.answers.next_step == 1 and probe.of(topics.COMMAND, 1) == []      # solved: waits for the MPC command
     probe.publish(topics.MPC_COMMAND, command(1, 0.8, -0.05, "mpc"))
     out = probe.wait_for(topics.COMMAND, 1)
     assert (out.throttle, out.elevator, out.controller) == (0.8, -0.05, "mpc")
@@ -422,7 +423,7 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
     ros.spin_for(QUIET)
     assert probe.steps(topics.COMMAND) == [0, 1, 2]
     assert probe.steps(topics.SUPERVISOR_STATUS) == [0, 1, 2, 3] and len(probe.of(topics.TOUCHDOWN)) == 1
-    assert node.finished.done() and node.next_step == 3
+    assert node.finished.done() and node.answers.next_step == 3
 
 
 # ------------------------------------------------------------------------------------------------ sim

@@ -1,5 +1,6 @@
-"""Supervisor core: phase switch, fallback, hold, wave-off, the touchdown found inside the step, and how the
-runner's flights end (wave-off flown for its duration, time limit); the graph's side is tests/test_faults.py."""
+"""Supervisor core: phase switch, fallback, hold, wave-off, the touchdown found inside the step, how the
+runner's flights end (wave-off flown for its duration, time limit), and the supervisor node's waiting for each
+step's answers (acls_control.step_answers, without ROS); the graph's side is tests/test_faults.py."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -7,11 +8,25 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from acls_control.configuration import supervisor_config
+from acls_control.guidance import Guidance
 from acls_control.runner import fly
-from acls_control.supervisor import Mode, StepInputs, Supervisor, SupervisorConfig
-from acls_graph.causes import lost, not_solved
+from acls_control.step_answers import (
+    Back,
+    Decided,
+    DiagnosticsAnswer,
+    Ended,
+    Lost,
+    Rejected,
+    Stall,
+    StepAnswers,
+    UavAnswer,
+)
+from acls_control.supervisor import Mode, RunSupervisor, StepInputs, Supervisor, SupervisorConfig
+from acls_graph.causes import LAPSED, LEFT, lost, not_solved, without
+from acls_sim.faults import FaultSchedule, FaultSpec
 from acls_sim.outcome import detect_touchdown
-from acls_sim.uav import UavModel
+from acls_sim.uav import UavModel, UavState
 from harness import first_index
 
 LQTI, MPC = np.array([0.3, 0.1]), np.array([0.8, 0.2])
@@ -218,3 +233,177 @@ def test_a_run_without_touchdown_ends_at_max_time_with_no_touchdown_values(paper
     result = f.result.to_dict()
     assert result["step"] == steps - 1 and result["time"] == pytest.approx((steps - 1) * scenario.simulation.time_step)
     assert result["x"] is result["vertical_error"] is result["mode_switch_step"] is None
+
+
+# ------------------------------------------------------------------------------------------------ the node's waiting
+# acls_control.step_answers without ROS: what a step waits for, what counts as missing, when it is decided (the
+# node around it: tests/test_nodes.py and tests/test_faults.py)
+
+class Wall:
+    """A steady clock the test moves by hand."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def step_answers(scenario, lock_step=True, faults=()):
+    wall = Wall()
+    answers = StepAnswers(lock_step, 0.1, wall)
+    dt = scenario.simulation.time_step
+    events = answers.configure(RunSupervisor(supervisor_config(scenario), dt, scenario.simulation.max_time),
+                               scenario.controller.deck == "predicted", FaultSchedule(faults, dt))
+    assert events == []
+    return answers, wall
+
+
+def states(answers, k, uav_x=300.0):
+    """Step k's states, the UAV well short of the deck (no touchdown); the UAV state's tag is `k`."""
+    uav = UavAnswer(UavState(np.zeros(4), uav_x - k, 20.0), tag=k)
+    return answers.add("uav", k, uav) + answers.add("deck", k, (0.0, 5.0))
+
+
+def guidance(t_go=20.0):
+    return Guidance(deviation=0.0, range=300.0, line_of_sight_angle=0.05, horizontal_range=300.0,
+                    height_above_deck=15.0, time_to_go=t_go, glide_slope_angle=0.05)
+
+
+def decided(events):
+    """The decisions among the events, by step."""
+    return {e.step: e.decision for e in events if isinstance(e, Decided)}
+
+
+def fly_step(answers, k, t_go=20.0, lqti=LQTI):
+    return states(answers, k) + answers.add("guidance", k, guidance(t_go)) + answers.add("lqti", k, lqti)
+
+
+def test_lock_step_waits_for_every_expected_live_answer_however_long(paper):
+    answers, wall = step_answers(paper)
+    assert states(answers, 0) == [] and answers.add("guidance", 0, guidance(t_go=5.0)) == []
+    wall.now += 3600.0                                  # lock-step: the wall clock decides nothing
+    assert answers.give_up_late() == [] and answers.add("lqti", 0, LQTI) == []      # the final phase: the MPC too
+    assert answers.add("diagnostics", 0, DiagnosticsAnswer(True, "solved")) == []   # solved: its command follows
+    (event,) = answers.add("mpc", 0, MPC)
+    assert isinstance(event, Decided) and event.step == 0 and event.tag == 0 and event.time_to_go == 5.0
+    assert event.decision.controller == "mpc" and answers.next_step == 1
+    # an unsolved MPC step does not wait for a command: the LQTI flies it, naming the solver's status
+    states(answers, 1)
+    answers.add("guidance", 1, guidance(t_go=4.98))
+    answers.add("lqti", 1, LQTI)
+    decision = decided(answers.add("diagnostics", 1, DiagnosticsAnswer(False, "maximum iterations reached")))[1]
+    assert decision.controller == "lqti"
+    assert decision.reason == f"lqti flies this step: mpc {not_solved('maximum iterations reached')}"
+
+
+def test_answers_that_come_before_the_scenario_are_kept():
+    from acls_sim.scenario import shipped_scenario
+
+    scenario = shipped_scenario("paper").with_controller("lqti")
+    answers = StepAnswers(True, 0.1, Wall())
+    assert fly_step(answers, 0) == []
+    events = answers.configure(RunSupervisor(supervisor_config(scenario), 0.02, 120.0), False, FaultSchedule((), 0.02))
+    assert decided(events)[0].controller == "lqti"
+
+
+def test_a_lost_senders_answers_count_as_missing_from_the_step_the_loss_was_seen(paper):
+    answers, _ = step_answers(paper.with_controller("lqti"))
+    assert decided(fly_step(answers, 0))[0].controller == "lqti"
+    states(answers, 1)
+    assert answers.add("guidance", 1, guidance()) == []            # waits for the live LQTI
+    events = answers.lose("lqti", LEFT)
+    assert events[0] == Lost("lqti", 1, lost(1, LEFT))
+    hold = decided(events)[1]                                      # step 1 decided without it, at once
+    assert hold.controller == "hold" and hold.reason == f"holding trim for 0.02 s: lqti {lost(1, LEFT)}"
+    assert answers.add("lqti", 1, LQTI) == [] and answers.add("lqti", 2, LQTI) == []      # dropped: it is lost
+    states(answers, 2)
+    assert decided(answers.add("guidance", 2, guidance()))[2].controller == "hold"        # not waited for
+
+
+def test_a_sender_back_is_waited_for_again_from_the_next_step(paper):
+    answers, _ = step_answers(paper.with_controller("lqti"))
+    fly_step(answers, 0)
+    states(answers, 1)
+    answers.add("guidance", 1, guidance())
+    assert decided(answers.lose("lqti", LEFT))[1].controller == "hold"
+    states(answers, 2)                                             # step 2 waits for its guidance ...
+    assert answers.back("lqti") == [Back("lqti", 2, 3)]            # ... when the LQTI is back
+    assert answers.add("lqti", 2, LQTI) == []                      # the step waited for still counts it missing
+    assert decided(answers.add("guidance", 2, guidance()))[2].controller == "hold"
+    states(answers, 3)
+    assert answers.add("guidance", 3, guidance()) == []            # step 3 waits for it again
+    assert decided(answers.add("lqti", 3, LQTI))[3].controller == "lqti"
+    assert answers.losses["lqti"].until == 3
+
+
+def test_a_lost_guidance_takes_the_answers_that_need_it_with_it(paper):
+    answers, _ = step_answers(paper.with_controller("lqti"))
+    fly_step(answers, 0)
+    states(answers, 1)
+    assert answers.add("lqti", 1, LQTI) == []                      # an LQTI answer without the guidance's ...
+    decision = decided(answers.lose("guidance", LAPSED))[1]
+    assert decision.controller == "hold"                           # ... is not flown
+    assert decision.reason == f"holding trim for 0.02 s: guidance {lost(1)}"
+    assert answers.cause("lqti", 1, {}) == without("guidance", lost(1))
+
+
+def test_a_rejected_answer_is_not_waited_for_and_becomes_the_cause(paper):
+    answers, _ = step_answers(paper.with_controller("lqti"))
+    states(answers, 0)
+    answers.add("guidance", 0, guidance())
+    decision = decided(answers.add("lqti", 0, Rejected("throttle not finite")))[0]
+    assert decision.controller == "hold"
+    assert decision.reason == "holding trim for 0.00 s: lqti rejected (throttle not finite)"
+
+
+def test_a_sender_silent_by_injection_is_not_waited_for_nor_are_those_that_need_it(paper):
+    silent = FaultSpec("guidance", "silent", start=0.02, end=0.02)          # step 1
+    answers, _ = step_answers(paper.with_controller("lqti"), faults=(silent,))
+    fly_step(answers, 0)
+    decision = decided(states(answers, 1))[1]
+    assert decision.reason == "holding trim for 0.02 s: guidance silent (injected)"
+    assert answers.cause("lqti", 1, {}) == without("guidance", "silent (injected)")
+
+
+def test_real_time_gives_up_on_answers_not_in_by_the_timeout_or_the_next_states(paper):
+    answers, wall = step_answers(paper.with_controller("lqti"), lock_step=False)
+    states(answers, 0)
+    answers.add("guidance", 0, guidance())
+    wall.now += 0.099
+    assert answers.give_up_late() == []
+    wall.now += 0.001
+    hold = decided(answers.give_up_late())[0]
+    assert hold.reason == "holding trim for 0.00 s: lqti late (not in within 0.1 s wall or before the next state, " \
+                          "real-time mode)"
+    states(answers, 1)
+    answers.add("guidance", 1, guidance())
+    assert decided(states(answers, 2))[1].controller == "hold"     # step 2's states: step 1's LQTI is late
+    assert answers.add("lqti", 1, LQTI) == [] and answers.next_step == 2                  # too late: dropped
+
+
+def test_lock_step_reports_a_stall_every_five_seconds_naming_what_it_waits_for(paper):
+    answers, wall = step_answers(paper.with_controller("lqti"))
+    states(answers, 0)
+    wall.now += 4.9
+    assert answers.stall() is None
+    wall.now += 0.2
+    assert answers.stall() == Stall(0, pytest.approx(5.1), ["guidance", "lqti"])
+    assert answers.stall() is None                                 # once per five seconds
+    answers.add("guidance", 0, guidance())
+    wall.now += 5.0
+    assert answers.stall().awaited == ["lqti"]
+
+
+def test_the_run_ends_at_the_states_past_the_deck_and_nothing_is_taken_after(paper):
+    answers, _ = step_answers(paper.with_controller("lqti"))
+    answers.add("uav", 0, UavAnswer(UavState(np.zeros(4), 1.0, 5.5), tag="s0"))
+    answers.add("deck", 0, (0.0, 5.0))
+    answers.add("guidance", 0, guidance(0.05))
+    assert decided(answers.add("lqti", 0, LQTI))[0].controller == "lqti"
+    (ended,) = answers.add("uav", 1, UavAnswer(UavState(np.zeros(4), -1.0, 5.4), tag="s1")) + answers.add(
+        "deck", 1, (0.0, 5.0))
+    assert isinstance(ended, Ended) and ended.step == 1 and ended.tag == "s1" and ended.mode is Mode.TOUCHDOWN
+    assert ended.result.outcome == "touchdown" and 0.0 < ended.touchdown_time < 0.02
+    assert answers.add("guidance", 1, guidance()) == [] and answers.lose("lqti", LAPSED) == []
+    assert answers.pending[1].keys() == {"uav", "deck"}

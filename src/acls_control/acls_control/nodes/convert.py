@@ -1,5 +1,5 @@
 """Controller-side messages (deck prediction, guidance, commands, MPC diagnostics, supervisor status) from the
-cores' values, and back."""
+cores' values, and back (the supervisor's answers: `acls_control.step_answers`)."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,7 +9,9 @@ from acls_control.deck_forecast import DeckForecast
 from acls_control.deck_knowledge import DeckEstimate
 from acls_control.guidance import Guidance
 from acls_control.mpc import MpcResult
+from acls_control.step_answers import DiagnosticsAnswer, PredictionAnswer, UavAnswer
 from acls_control.supervisor import Decision
+from acls_sim.nodes.convert import uav_from_msg
 
 
 def guidance_msg(header, step: int, g: Guidance) -> GlideSlopeGuidance:
@@ -18,6 +20,11 @@ def guidance_msg(header, step: int, g: Guidance) -> GlideSlopeGuidance:
     msg.horizontal_range, msg.height_above_deck = g.horizontal_range, g.height_above_deck
     msg.time_to_go, msg.glide_slope_angle = g.time_to_go, g.glide_slope_angle
     return msg
+
+
+def guidance_from_msg(msg: GlideSlopeGuidance) -> Guidance:
+    return Guidance(msg.deviation, msg.range, msg.line_of_sight_angle, msg.horizontal_range, msg.height_above_deck,
+                    msg.time_to_go, msg.glide_slope_angle)
 
 
 def command_msg(header, step: int, command: np.ndarray, controller: str) -> ControlCommand:
@@ -44,6 +51,23 @@ def diagnostics_msg(header, step: int, r: MpcResult) -> MpcDiagnostics:
         msg.planned_throttle = p.throttle.tolist()
         msg.planned_elevator = p.elevator.tolist()
     return msg
+
+
+def uav_answer(msg) -> UavAnswer:
+    """The UAV state as the supervisor waits for it, tagged with its header (the supervisor's answers carry it)."""
+    return UavAnswer(uav_from_msg(msg), msg.header)
+
+
+def deck_answer(msg) -> tuple[float, float]:
+    return msg.x, msg.heave
+
+
+def diagnostics_answer(msg: MpcDiagnostics) -> DiagnosticsAnswer:
+    return DiagnosticsAnswer(msg.solved, msg.solver_status_text)
+
+
+def prediction_answer(msg: DeckPrediction) -> PredictionAnswer:
+    return PredictionAnswer(msg.converged, msg.status)
 
 
 def status_msg(header, step: int, decision: Decision, time_to_go: float) -> SupervisorStatus:

@@ -9,7 +9,7 @@ One job per module:
 - `reader`: `read_run`, the messages decoded from the file's own schemas (rosbags)
 - `bag`: metadata.yaml beside the file (rosbag2 format 9), and which file a run path means
 - `recover`: a truncated run rewritten as a finished bag
-- `replay`: what a replay publishes (topics, order, QoS)
+- `replay`: what a replay publishes (topics, order, QoS) and when (`ReplayPacer`)
 
 Every reader takes the run's MCAP file or its directory.
 """
@@ -18,15 +18,24 @@ from .errors import RunFileError
 from .qos import offered_qos_profiles, parse_offered_qos
 from .reader import Run, file_typestore, read_run
 from .recover import recover
-from .replay import RawMessage, ReplayPlan, ReplayTopic, UnknownTopicError, plan_replay
+from .replay import (
+    Endpoints,
+    RawMessage,
+    ReplayPacer,
+    ReplayPlan,
+    ReplayTopic,
+    UnknownTopicError,
+    plan_replay,
+    topic_names,
+)
 from .scan import ChannelInfo, Scan, scan
 from .schema import is_stamped, schema_text, type_hash, typestore
 from .writer import DEFAULT_CHUNK_SIZE, RunWriter, end_of_run_filter, stamp_ns
 
 __all__ = [
-    "METADATA_FILE", "DEFAULT_CHUNK_SIZE", "ChannelInfo", "RawMessage", "ReplayPlan", "ReplayTopic", "Run",
-    "RunFileError", "RunWriter", "Scan", "bag_metadata", "end_of_run_filter", "file_typestore",
+    "METADATA_FILE", "DEFAULT_CHUNK_SIZE", "ChannelInfo", "Endpoints", "RawMessage", "ReplayPacer", "ReplayPlan",
+    "ReplayTopic", "Run", "RunFileError", "RunWriter", "Scan", "bag_metadata", "end_of_run_filter", "file_typestore",
     "is_stamped", "offered_qos_profiles", "parse_offered_qos", "plan_replay", "read_bag_metadata", "read_run",
-    "recover", "resolve_run", "scan", "schema_text", "stamp_ns", "type_hash", "typestore", "UnknownTopicError",
-    "write_bag_metadata",
+    "recover", "resolve_run", "scan", "schema_text", "stamp_ns", "topic_names", "type_hash", "typestore",
+    "UnknownTopicError", "write_bag_metadata",
 ]

@@ -67,7 +67,8 @@ def fig_cdfs(columns, cells: list[tuple[int, str]], controllers: list[tuple[int,
         ax_v.set_ylabel("fraction of touchdowns")
         ax_v.set_xlabel("m")
         ax_s.set_xlabel("m/s")
-        ax_v.legend(fontsize=7, loc="lower right")
+        if ax_v.get_legend_handles_labels()[0]:      # a cell without touchdowns draws no curve
+            ax_v.legend(fontsize=7, loc="lower right")
     return _save(fig, out, "cdf.png")
 
 

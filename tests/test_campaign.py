@@ -200,3 +200,20 @@ def test_percentiles_pick_the_dangerous_tail():
     high, low = percentiles(values, "high"), percentiles(values, "low")
     assert high["max"] == 100.0 and low["min"] == 1.0 and high["p50"] == low["p50"]
     assert high["p99"] > high["p95"] > high["p50"] > low["p5"] > low["p1"]
+
+
+def test_a_pitching_ship_moves_the_ramp_and_the_hook_to_ramp_clearance(paper):
+    """The ramp lies 70 m aft of the aim point: a stern pitched up (bow down) brings it up toward the hook, a
+    stern pitched down takes it away; the touchdown itself (at the aim point) does not change."""
+    import dataclasses
+
+    from acls_control.runner import fly
+    flight = fly(paper.with_controller("lqti+mpc"))
+    level = score_flight(flight)
+    for pitch_deg in (-1.0, 1.0):
+        series = {**flight.series, "deck_pitch": np.full_like(flight.series["deck_pitch"], math.radians(pitch_deg))}
+        pitched = score_flight(dataclasses.replace(flight, series=series))
+        assert (pitched["hook_to_ramp"] < level["hook_to_ramp"]) == (pitch_deg < 0.0), pitch_deg
+        assert abs(abs(pitched["hook_to_ramp"] - level["hook_to_ramp"]) - 1.2) < 0.05      # 70 m x 1 deg
+        assert pitched["vertical_error"] == level["vertical_error"]
+        assert pitched["touchdown_x_on_deck"] == level["touchdown_x_on_deck"]

@@ -15,10 +15,11 @@ Touchdown point along the deck, `touchdown_x_on_deck`: where the hook first meet
   horizontal range at the first instant the hook's height above the deck reached zero,
   found in the flight's series by interpolation inside the step (exact: within a forward
   Euler step every position moves linearly).
-Hook-to-ramp clearance: the hook's height above the deck at the instant the UAV passes
-the ramp's x (horizontal range = ramp_distance), interpolated inside the step. The deck is
-rigid in heave: every deck point moves with the aim point's height (the series carries no
-ship pitch; a pitching ship would move the ramp by its lever arm).
+Hook-to-ramp clearance: the hook's height above the ramp at the instant the UAV passes the
+ramp's x (horizontal range = ramp_distance), interpolated inside the step. The ramp moves
+with the aim point and with the ship's pitch by its distance aft, z_ramp = z_aim - d theta
+(pitch bow-up; the small-angle model the ship's RAOs use for the touchdown point): a stern
+pitched up by 1 deg raises a ramp 70 m aft by 1.2 m, a third of the field's clearance.
 
 A landing is a bolter when the hook meets the deck beyond the last wire, a ramp strike when
 its clearance at the ramp is negative (any outcome: a low wave-off can strike it too), a
@@ -94,7 +95,7 @@ METRICS = (
     Column("touchdown_x_on_deck", FLOAT, "m", "where the hook meets the deck, from the aim point, forward"),
     Column("distance_to_target_wire", FLOAT, "m", "touchdown_x_on_deck minus the target wire's position"),
     Column("wire", INT, "", "wire the hook catches (first at or forward of the touchdown point), 0: none"),
-    Column("hook_to_ramp", FLOAT, "m", "hook height above the deck as the UAV passes the ramp"),
+    Column("hook_to_ramp", FLOAT, "m", "hook height above the ramp (heave and pitch) as the UAV passes it"),
     Column("bolter", BOOL, "", "touchdown beyond the last wire"),
     Column("ramp_strike", BOOL, "", "hook below the deck at the ramp"),
     Column("hard_landing", BOOL, "", "touchdown sink rate above the limit"),
@@ -148,7 +149,11 @@ def score_flight(flight, geometry: DeckGeometry = DeckGeometry()) -> dict[str, A
     if td is not None:          # the aim point itself closes the series
         hook = np.append(hook, td.vertical_error - geometry.hook_offset)
         horizontal = np.append(horizontal, 0.0)
-    row["hook_to_ramp"] = first_crossing(horizontal, geometry.ramp_distance, hook)
+    pitch = s["deck_pitch"]
+    if pitch.size < hook.size:      # the aim point appended: the ramp lies far behind by then
+        pitch = np.append(pitch, pitch[-1] if pitch.size else 0.0)
+    above_ramp = hook + geometry.ramp_distance * pitch
+    row["hook_to_ramp"] = first_crossing(horizontal, geometry.ramp_distance, above_ramp)
     row["ramp_strike"] = bool(row["hook_to_ramp"] < 0.0)   # NaN (never passed the ramp) is not a strike
 
     limits = InputLimits()

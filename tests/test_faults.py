@@ -338,6 +338,14 @@ def statuses(recording) -> list:
     return sorted((m for _, m in recording.messages[topics.SUPERVISOR_STATUS.name]), key=lambda m: m.step)
 
 
+def assert_answered_until_killed(answered: list[int], first: int, lost_at: int) -> None:
+    """Every step from `first` answered, in order, until the kill. A SIGKILLed writer takes what its readers
+    had not acknowledged with it (it cannot flush): the recorder, lagging the flight on a loaded machine,
+    may miss the last answer or two the supervisor still had (seen once with a third busy process)."""
+    assert answered == list(range(first, first + len(answered)))
+    assert lost_at - 3 <= answered[-1] <= lost_at - 1, (answered[-1], lost_at)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("node", ["lqti", "mpc"])
 def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, node):
@@ -366,7 +374,7 @@ def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, 
     if node == "lqti":
         # trim held from the step of the loss until stale_wave_off_time (2 s of sim time) has passed, then wave-off
         answered = [m.step for _, m in recording.messages[topics.LQTI_COMMAND.name]]
-        assert answered == list(range(step))                    # it answered every step until it was killed
+        assert_answered_until_killed(answered, 0, step)
         wave_off = step - 1 + int(round(2.0 / dt))
         assert {s.active_controller for s in status[step:wave_off]} == {"hold"}
         assert status[step].reason == f"holding trim for 0.02 s: {lost_as}"
@@ -374,7 +382,7 @@ def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, 
     else:
         # the LQTI flies the steps without the MPC; the 10th in a row waves off
         answered = [m.step for _, m in recording.messages[topics.MPC_DIAGNOSTICS.name]]
-        assert answered == list(range(result["mode_switch_step"], step))
+        assert_answered_until_killed(answered, result["mode_switch_step"], step)
         wave_off = step + 9
         assert {s.active_controller for s in status[step:wave_off]} == {"lqti"}
         assert {s.reason for s in status[step:wave_off]} == {f"lqti flies this step: {lost_as}"}

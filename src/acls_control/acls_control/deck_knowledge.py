@@ -108,13 +108,16 @@ class DeckObserver:
     forecast whenever it is computed, so the runner computes it only when it is read.
     """
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, sea: SeaTrack | None = None):
+        """`sea`: the plant's own track of the scenario's sea deck, so that its blocks are summed once."""
         self.mode = scenario.controller.deck
         self.time_step = scenario.simulation.time_step
         self.config = predictor_config(scenario)
-        sea = scenario.sea_deck()
-        self.sea = None if sea is None else SeaTrack(sea, self.time_step)
-        self.measurement = scenario.deck_measurement_model() if self.mode == "predicted" else None
+        if sea is None and (deck := scenario.sea_deck()) is not None:
+            sea = SeaTrack(deck, self.time_step)
+        self.sea = sea
+        self.measurement = (scenario.deck_measurement_model(None if sea is None else sea.sea)
+                            if self.mode == "predicted" else None)
         self.prior_history = scenario.deck_measurement.prior_history
         self.predictor = DeckPredictor(self.config) if self.mode == "predicted" else None
         self.faults = FaultSchedule(scenario.faults, self.time_step)     # the sim's, on the measurement

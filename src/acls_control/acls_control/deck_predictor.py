@@ -155,7 +155,7 @@ class DeckPredictor:
         """
         time, height = np.asarray(time, dtype=float), np.asarray(height, dtype=float)
         n = len(time)
-        index = np.rint(time * self.config.measurement_rate_hz).astype(np.int64) if n else time
+        index = np.rint(time * self.config.measurement_rate_hz).astype(np.int64)
         consecutive = (n > 1 and bool(np.all(np.diff(index) == 1))
                        and (self._newest is None or int(index[0]) == self._newest + 1)
                        and all(np.all(np.isfinite(v)) for v in (time, height, rate, pitch)))

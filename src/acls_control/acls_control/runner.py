@@ -96,7 +96,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
 
     plant = Plant(scenario, model)
     faults = FaultSchedule(scenario.faults, dt)
-    observer = DeckObserver(scenario)
+    observer = DeckObserver(scenario, plant.sea)
     oracle, reference = scenario.controller.deck == "oracle", scenario.controller.glide_slope_reference
     rows: dict[str, list[float]] = {name: [] for name in SERIES}
     results: list[MpcResult] = []
@@ -120,7 +120,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         if guidance is not None:
             lqti_command = faulted_command(faults, "lqti", k, lqti.command(uav.perturbation, guidance.deviation))
             if run.expects_mpc(guidance.time_to_go):
-                if estimate.forecast is None:
+                if deck_forecaster is None and estimate.forecast is None:
                     estimate = observer.estimate(k, deck, carrier.ship_speed)
                 if deck_forecaster is not None:
                     inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))

@@ -146,12 +146,11 @@ def score_flight(flight, geometry: DeckGeometry = DeckGeometry()) -> dict[str, A
     hook = s["altitude"] - geometry.hook_offset - s["deck_heave"]
     horizontal = s["x"] - s["deck_x"]
     td = flight.touchdown if flight.outcome == "touchdown" else None
+    pitch = s["deck_pitch"]
     if td is not None:          # the aim point itself closes the series
         hook = np.append(hook, td.vertical_error - geometry.hook_offset)
         horizontal = np.append(horizontal, 0.0)
-    pitch = s["deck_pitch"]
-    if pitch.size < hook.size:      # the aim point appended: the ramp lies far behind by then
-        pitch = np.append(pitch, pitch[-1] if pitch.size else 0.0)
+        pitch = np.append(pitch, pitch[-1] if pitch.size else 0.0)     # the ramp lies far behind by then
     above_ramp = hook + geometry.ramp_distance * pitch
     row["hook_to_ramp"] = first_crossing(horizontal, geometry.ramp_distance, above_ramp)
     row["ramp_strike"] = bool(row["hook_to_ramp"] < 0.0)   # NaN (never passed the ramp) is not a strike

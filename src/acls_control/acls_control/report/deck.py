@@ -118,7 +118,7 @@ def _difference(a: float | None, b: float | None) -> float | None:
 
 def deck_row(run: RunData) -> dict:
     """The run's deck entries of the touchdown table (None where the run has no such value); {} on no prediction."""
-    errors = prediction_errors(run) if run.has_deck_prediction else None
+    errors = prediction_errors(run)
     if errors is None:
         return {}
     row = {"deck_predictions": int(len(errors.origin)),
@@ -231,7 +231,7 @@ def fig_deck_error(runs: list[RunData], out_dir: Path) -> str:
     fig, axes = _figure(2, height=3.4, sharex=False)
     scored = []
     for run, color in zip(runs, run_colors(runs), strict=True):
-        errors = prediction_errors(run) if run.has_deck_prediction else None
+        errors = prediction_errors(run)
         if errors is None:
             continue
         scored.append(errors)

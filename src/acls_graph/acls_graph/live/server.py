@@ -81,7 +81,6 @@ class LiveServer:
         self._listener = _Listener()
         self._time_ns = -1          # newest sim time forwarded
         self._told_ns = -1          # newest sim time told to viewers
-        self.forwarded: dict[str, int] = dict.fromkeys(self.topics, 0)
         self._server = foxglove.start_server(
             name=name, host=host, port=port, capabilities=[Capability.Time], server_listener=self._listener,
             context=self._context, message_backlog_size=backlog)
@@ -125,13 +124,13 @@ class LiveServer:
                 latched[data] = t
                 while len(latched) > entry.qos.depth:
                     latched.pop(next(iter(latched)))
-        self.forwarded[topic] += len(messages)
         if entry.stamped and latched is None:
             self._time_ns = max(self._time_ns, newest)
-        for s in self.series.get(topic, ()):
-            if self.watched(s.name):
-                decoded = self._decoder.decode(bytes(messages[-1]), entry.type_name)
-                self._sdk[s.name].log(s.message(decoded), log_time=log_time(entry, bytes(messages[-1])))
+        watched = [s for s in self.series.get(topic, ()) if self.watched(s.name)]
+        if watched:                     # the newest message (data, t from the loop above) feeds its series
+            decoded = self._decoder.decode(data, entry.type_name)
+            for s in watched:
+                self._sdk[s.name].log(s.message(decoded), log_time=t)
 
     def refresh(self) -> None:
         """Send the latched messages to new subscribers of their channel, and tell viewers the sim time."""

@@ -85,9 +85,7 @@ class LivelinessWatch:
         """A publisher is matched on the companion topic too (or nothing is judged): its loss will be seen."""
         return self.lease is None or (self.companion is not None and self.companion.get_publisher_count() > 0)
 
-    def callbacks(self) -> SubscriptionEventCallbacks | None:
-        if self.lease is None:
-            return None          # unlimited (debugging): no loss detection, not even discovery dropping it
+    def callbacks(self) -> SubscriptionEventCallbacks:
         return SubscriptionEventCallbacks(liveliness=self._liveliness, matched=self._matched)
 
     # The statuses' *_change fields add up every change since the last event taken (a match and an unmatch

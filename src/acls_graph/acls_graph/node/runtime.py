@@ -179,6 +179,14 @@ def run_node(node_class, args=None) -> int:
     return code
 
 
+def take_raw(subscription) -> bytes | None:
+    """One message's CDR bytes taken from a raw subscription's reader, as the executor's own take does (rclpy
+    keeps no public take); None when it holds none."""
+    with subscription.handle:
+        got = subscription.handle.take_message(subscription.msg_type, True)
+    return None if got is None else got[0]
+
+
 def subscribe_once(node, topic: Topic, on_message: Callable) -> None:
     """Call on_message(msg) for the first message of a latched one-shot topic (e.g. the scenario) only."""
     state = {"done": False}

@@ -13,6 +13,7 @@ lives here.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from functools import cache
 
 import yaml
 
@@ -28,6 +29,7 @@ STATE_TOPICS = frozenset((graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STA
                           graph.DECK_MEASUREMENT.name))
 
 
+@cache          # asked on every message once the result is in; the scenario text does not change
 def scenario_time_step(scenario_yaml: str | None) -> float:
     """The scenario's simulation.time_step from its YAML text (the default when absent or unreadable)."""
     if not scenario_yaml:

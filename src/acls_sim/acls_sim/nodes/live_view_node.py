@@ -29,7 +29,7 @@ from rclpy.node import Node
 from acls_graph.live import DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LiveServer, reader_qos
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, profile
-from acls_graph.node.runtime import run_node
+from acls_graph.node.runtime import run_node, take_raw
 from acls_graph.spec import Setting
 from acls_graph.topics import UAV_STATE
 
@@ -77,12 +77,10 @@ class LiveViewNode(Node):
 
     @staticmethod
     def _take(subscription) -> list[bytes]:
-        # What the executor's own take does (rclpy keeps no public batch take); a subscription of a node
-        # that no executor spins keeps its messages in its reader's history until taken here.
+        # a subscription of a node that no executor spins keeps its messages in its reader until taken here
         taken = []
-        with subscription.handle:
-            while (got := subscription.handle.take_message(subscription.msg_type, True)) is not None:
-                taken.append(got[0])
+        while (data := take_raw(subscription)) is not None:
+            taken.append(data)
         return taken
 
     def refresh(self) -> None:

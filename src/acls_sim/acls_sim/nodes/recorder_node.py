@@ -34,6 +34,7 @@ from rclpy.task import Future
 from acls_graph import topics as graph
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, topic_qos
+from acls_graph.node.runtime import take_raw
 from acls_graph.recording import RunWriter, write_bag_metadata
 from acls_graph.recording.run_end import RunEnd, end_filter, parameters_node, run_record, scenario_time_step
 from acls_graph.spec import Setting
@@ -132,13 +133,8 @@ class RecorderNode(Node):
 
         The executor takes one message per subscription and wait, so a recorder catching up holds thousands.
         """
-        subscription = self._by_topic[topic]
-        while not self.writer.finished:
-            with subscription.handle:
-                taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
-            if taken is None:
-                return
-            self._on_message(topic, taken[0])
+        while not self.writer.finished and (data := take_raw(self._by_topic[topic])) is not None:
+            self._on_message(topic, data)
 
     def finish(self) -> None:
         """Write the rest, the metadata and the summary; close the file; write metadata.yaml. Idempotent."""

@@ -111,7 +111,6 @@ class ReplayNode(Node):
         if not self.complete:
             self.get_logger().warning(
                 f"{plan.path} is an INCOMPLETE recording ({plan.problem}); replaying what is readable")
-        self.total = len(plan.queue)
         if not plan.queue:
             raise ReplayError(f"{self.input}: no message selected (topics {list(self.selected_topics) or 'all'}, "
                               f"start {s['start_time']:g} s, end {s['end_time']:g} s)")
@@ -135,6 +134,11 @@ class ReplayNode(Node):
         pace = "as fast as subscribers acknowledge" if self.rate == 0 else f"at rate {self.rate:g}"
         self.get_logger().info(f"replaying {self.total} messages on {len(self.publishers_by_topic)} topics "
                                f"({self.pacer.span:.2f} s of sim time) from {self.input} {pace}")
+
+    @property
+    def total(self) -> int:
+        """Messages selected for the replay."""
+        return self.pacer.total
 
     def _tick(self) -> None:
         if self.finished.done() or not self.pacer.tick():

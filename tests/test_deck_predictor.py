@@ -200,7 +200,7 @@ def test_a_bulk_feed_is_the_same_predictor_as_one_sample_at_a_time():
         if 1000 <= n < 1040:              # a 0.8 s outage: longer than a block
             samples = []
         if n == 1500 and samples:         # a sample that is not finite
-            samples = [dataclasses.replace(samples[0], height=math.nan), *samples[1:]]
+            samples = [samples[0]._replace(height=math.nan), *samples[1:]]
         if n == 2000 and samples:         # one sent again: not newer than the last
             samples = [*samples, samples[-1]]
         for s in samples:

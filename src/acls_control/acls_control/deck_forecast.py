@@ -27,7 +27,7 @@ class DeckForecast:
         n = len(self.time)
         if n < 2 or any(len(a) != n for a in (self.height, self.rate, self.std)):
             raise ValueError("deck forecast: time, height, rate and std need the same length, at least 2")
-        if np.any(np.diff(self.time) <= 0.0):
+        if (self.time[1:] <= self.time[:-1]).any():
             raise ValueError("deck forecast: time must increase")
 
     @property

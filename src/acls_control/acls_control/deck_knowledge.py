@@ -18,7 +18,7 @@ so both give the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -78,7 +78,8 @@ BULK_FEED = 20      # samples above which a feed goes in blocks (the prior histo
 def feed(predictor: DeckPredictor, samples) -> None:
     """Every sample to the predictor, oldest first; it refuses (and counts) what is not finite or not newer."""
     if len(samples) > BULK_FEED:
-        predictor.add_many(*np.array([(s.time, s.height, s.rate, s.pitch) for s in samples]).T)
+        _, time, _, height, rate, pitch = np.array(samples).T
+        predictor.add_many(time, height, rate, pitch)
     else:                       # a step's one or two samples: the arrays would cost more than they save
         for s in samples:
             predictor.add(s.time, s.height, s.rate, s.pitch)
@@ -88,8 +89,8 @@ def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed:
                        forecast: bool = True) -> DeckEstimate:
     status = predictor.status(t)
     mean = status.mean_height if math.isfinite(status.mean_height) else 0.0
-    return DeckEstimate(x, ship_speed, predictor.forecast(t) if forecast else None, mean, status.converged,
-                        status.reason)
+    return DeckEstimate(x, ship_speed, predictor.forecast(t, status.converged) if forecast else None, mean,
+                        status.converged, status.reason)
 
 
 def mpc_input_from_estimate(uav, estimate: DeckEstimate, last_command: np.ndarray, time: float) -> MpcInput:
@@ -130,6 +131,19 @@ class DeckObserver:
         """The measurement samples that arrived during the step, to the predictor."""
         if self.predictor is not None:
             feed(self.predictor, self.arrivals(step))
+
+    def with_forecast(self, step: int, estimate: DeckEstimate) -> DeckEstimate:
+        """`estimate` (this step's) with its forecast, computed now if it was asked without."""
+        if estimate.forecast is not None:
+            return estimate
+        t = step * self.time_step
+        if self.predictor is not None:
+            forecast = self.predictor.forecast(t, estimate.converged)
+        elif self.sea is not None:
+            forecast = oracle_forecast(self.sea, step, self.config)
+        else:
+            return estimate
+        return replace(estimate, forecast=forecast)
 
     def estimate(self, step: int, deck, ship_speed: float, forecast: bool = True) -> DeckEstimate:
         t = step * self.time_step

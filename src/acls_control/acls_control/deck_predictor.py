@@ -42,12 +42,11 @@ deck's measured spread as its standard deviation.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
-from scipy.interpolate import PPoly
 from scipy.linalg import hankel
 from scipy.signal import lfilter
 
@@ -100,8 +99,8 @@ class DeckPredictor:
         self._newest: int | None = None                 # index of the newest accepted measurement
         self._processed = 0                             # model samples made up to this block
         self._y = np.full(p + 1, np.nan)                # newest model samples, oldest first
-        self._theta = np.zeros(p)
-        self._offset = 0.0                              # intercept c of y_j = c + sum a_i y_{j-i}
+        self._coefficients = np.zeros(p + 1)            # [a_1 .. a_p, c] of y_j = c + sum a_i y_{j-i}
+        self._phi = np.ones(p + 1)                      # the regressors [y_{j-1} .. y_{j-p}, 1]
         self._P = np.eye(p + 1) * 1e3
         self._residual_var = math.nan
         self._signal = (math.nan, math.nan)              # slow mean and variance of the model samples
@@ -110,6 +109,7 @@ class DeckPredictor:
         self.accepted = 0
         self.rejected = 0
         self._cache: tuple | None = None
+        self._grid_offsets = c.grid_step * np.arange(round(c.horizon / c.grid_step) + 1)
         self._model_cache: tuple | None = None
         self._last_height = math.nan
         self._gap_end: int | None = None                  # index ending the last outage longer than a block
@@ -118,13 +118,15 @@ class DeckPredictor:
     def add(self, time: float, height: float, rate: float = 0.0, pitch: float = 0.0) -> bool:
         """One measurement taken at sim `time`; False (and counted) if refused."""
         try:
-            values = [float(v) for v in (time, height, rate, pitch)]
+            time, height = float(time), float(height)
+            finite = (math.isfinite(time) and math.isfinite(height) and math.isfinite(float(rate))
+                      and math.isfinite(float(pitch)))
         except (TypeError, ValueError):
-            values = [math.nan]
-        if not all(math.isfinite(v) for v in values):
+            finite = False
+        if not finite:
             self.rejected += 1
             return False
-        index = round(values[0] * self.config.measurement_rate_hz)
+        index = round(time * self.config.measurement_rate_hz)
         if self._newest is not None and index <= self._newest:
             self.rejected += 1
             return False
@@ -136,9 +138,9 @@ class DeckPredictor:
                 self._gap_end = index
             for missing in range(max(self._newest + 1, index - self._raw_len), index):
                 self._raw[missing % self._raw_len] = np.nan
-        self._raw[index % self._raw_len] = values[1]
+        self._raw[index % self._raw_len] = height
         self._newest = index
-        self._last_height = values[1]
+        self._last_height = height
         self.accepted += 1
         done = (index + 1) // k - 1                 # the newest block whose last measurement is due
         oldest_held = (index - self._raw_len) // k + 1
@@ -182,9 +184,14 @@ class DeckPredictor:
     def _block_mean(self, last_index: int, count: int) -> np.ndarray:
         """Means of `count` consecutive blocks of measurements ending at `last_index`, oldest first (nan: empty)."""
         k = self.config.block
-        idx = np.arange(last_index - count * k + 1, last_index + 1)
-        values = self._raw[idx % self._raw_len].reshape(count, k)
+        first = (last_index - count * k + 1) % self._raw_len
+        if first + count * k <= self._raw_len:      # not across the ring's end: a view
+            values = self._raw[first:first + count * k].reshape(count, k)
+        else:
+            values = self._raw[np.arange(first, first + count * k) % self._raw_len].reshape(count, k)
         valid = np.isfinite(values)
+        if valid.all():
+            return values.sum(axis=1) / k
         n = valid.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(n > 0, np.where(valid, values, 0.0).sum(axis=1) / n, np.nan)
@@ -209,15 +216,14 @@ class DeckPredictor:
             mean += alpha * (y - mean)
             var += alpha * ((y - mean) ** 2 - var)
         self._signal = (mean, var)
-        phi = np.append(self._y[-2::-1], 1.0)          # newest lag first, then the intercept's regressor
-        if not np.all(np.isfinite(phi)):
+        phi = self._phi
+        phi[:-1] = self._y[-2::-1]                      # newest lag first, then the intercept's regressor
+        if not np.isfinite(phi).all():
             return
-        coefficients = np.append(self._theta, self._offset)
-        error = y - phi @ coefficients
+        error = y - phi @ self._coefficients
         p_phi = self._P @ phi
         gain = p_phi / (c.forgetting + phi @ p_phi)
-        coefficients = coefficients + gain * error
-        self._theta, self._offset = coefficients[:-1], float(coefficients[-1])
+        self._coefficients = self._coefficients + gain * error
         self._P = (self._P - np.outer(gain, p_phi)) / c.forgetting
         self._P = 0.5 * (self._P + self._P.T)
         self._updates += 1
@@ -228,6 +234,14 @@ class DeckPredictor:
             weight = 1.0 / min(settled, window)
             self._residual_var = error * error if settled == 1 else (
                 self._residual_var + weight * (error * error - self._residual_var))
+
+    @property
+    def _theta(self) -> np.ndarray:
+        return self._coefficients[:-1]
+
+    @property
+    def _offset(self) -> float:
+        return float(self._coefficients[-1])
 
     # -- output ------------------------------------------------------------------------------------------
     def status(self, t: float) -> PredictorStatus:
@@ -247,17 +261,18 @@ class DeckPredictor:
         return PredictorStatus(reason == "", reason, self.accepted, self.rejected, history, self._signal[0],
                                math.sqrt(self._residual_var) if math.isfinite(self._residual_var) else math.nan)
 
-    def forecast(self, t: float) -> DeckForecast:
-        """The deck on the grid t, t + grid_step, ... t + horizon (sim time)."""
+    def forecast(self, t: float, converged: bool | None = None) -> DeckForecast:
+        """The deck on the grid t, t + grid_step, ... t + horizon (sim time); `converged`: `status(t).converged`
+        if the caller has asked already."""
         c = self.config
-        grid = t + c.grid_step * np.arange(round(c.horizon / c.grid_step) + 1)
-        status = self.status(t)
-        if not status.converged:
+        grid = t + self._grid_offsets
+        if not (self.status(t).converged if converged is None else converged):
             return self._hold(grid)
-        (curve, slope), variance, origin = self._path()
+        path, variance, origin = self._path()
         lead = (grid - origin) * c.sample_rate_hz
-        std = np.sqrt(np.interp(lead, np.arange(len(variance)), variance))
-        return DeckForecast(grid, curve(lead + _PAST), slope(lead + _PAST) * c.sample_rate_hz, std, True)
+        std = np.sqrt(np.interp(lead, self._variance_steps, variance))
+        height, slope = _evaluate(path, lead + _PAST)
+        return DeckForecast(grid, height, slope * c.sample_rate_hz, std, True)
 
     def _hold(self, grid: np.ndarray) -> DeckForecast:
         height = self._last_height if self._newest is not None else 0.0
@@ -266,9 +281,9 @@ class DeckPredictor:
         n = len(grid)
         return DeckForecast(grid, np.full(n, height), np.zeros(n), np.full(n, std), False)
 
-    def _path(self) -> tuple[tuple[PPoly, PPoly], np.ndarray, float]:
-        """The forecast from the newest measurement: its interpolant and slope over model samples counted from
-        _PAST before the origin, the variance per model step of lead, and the origin (newest block's centre)."""
+    def _path(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The forecast from the newest measurement: its interpolant's coefficients over model samples counted
+        from _PAST before the origin, the variance per model step of lead, and the origin (newest block's centre)."""
         if self._cache is not None and self._cache[0] == self._newest:
             return self._cache[1:]
         c = self.config
@@ -292,6 +307,7 @@ class DeckPredictor:
         impulse[0] = 1.0
         psi = lfilter([1.0], a, impulse)
         variance = self._residual_var * np.concatenate([[0.0], np.cumsum(psi * psi)])
+        self._variance_steps = np.arange(len(variance))
         self._model_cache = (self._updates, a, hankel(self._theta), variance)
         return self._model_cache[1:]
 
@@ -303,13 +319,31 @@ _LAGRANGE = np.array([[-1 / 6, 1 / 2, -1 / 2, 1 / 6], [1 / 2, -1.0, 1 / 2, 0.0],
                       [0.0, 1.0, 0.0, 0.0]])
 
 
-def _interpolant(values: np.ndarray) -> tuple[PPoly, PPoly]:
-    """Piecewise cubic through equally spaced values (position in samples) and its slope.
+def _interpolant(values: np.ndarray) -> np.ndarray:
+    """Piecewise cubic through equally spaced values (position in samples): (4, intervals) coefficients of
+    u^3, u^2, u, 1 on the intervals [1, 2], [2, 3], ... (u the position inside the interval).
 
     Local four-point cubics rather than a scipy interpolating spline: the spline's solve (70-200 us) would
     be paid at every measurement, 20 times a second; this costs a few us and errs by (w dt)^4 / 40, about
     0.1 % of the deck's amplitude at 2 Hz.
     """
-    coefficients = _LAGRANGE @ sliding_window_view(values, 4).T
-    curve = PPoly(coefficients, np.arange(1.0, len(values) - 1.0))
-    return curve, curve.derivative()
+    return _LAGRANGE @ values[_windows(len(values))].T
+
+
+@functools.cache
+def _windows(length: int) -> np.ndarray:
+    """Indices (length - 3, 4) of the four samples around each interval (a sliding window, as one gather)."""
+    return np.arange(length - 3)[:, None] + np.arange(4)
+
+
+def _evaluate(coefficients: np.ndarray, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The piecewise cubic and its slope at positions (in samples), extended by the end intervals beyond them.
+
+    The sum in ascending powers, as scipy's PPoly evaluates it (the same numbers to the last bit), without
+    PPoly's per-call overhead: the MPC reads a forecast every step of the final phase.
+    """
+    interval = np.minimum(np.maximum(np.floor(position).astype(np.intp) - 1, 0), coefficients.shape[1] - 1)
+    u = position - (interval + 1.0)
+    c3, c2, c1, c0 = coefficients[:, interval]
+    u2 = u * u
+    return c0 + c1 * u + c2 * u2 + c3 * (u2 * u), c1 + (2.0 * c2) * u + (3.0 * c3) * u2

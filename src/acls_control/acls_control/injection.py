@@ -36,6 +36,8 @@ def faulted_mpc(faults: FaultSchedule, step: int, result: MpcResult) -> MpcResul
     """The MPC's answer at `step`: None when silent (no diagnostics, no command); an injected solver failure
     is reported unsolved with its own status text; otherwise its command faulted (a silent command: no
     answer at all, as the diagnostics say a command follows)."""
+    if not faults.faults:
+        return result
     if faults.silent("mpc", step):
         return None
     if faults.solver_fails(step):

@@ -94,17 +94,16 @@ class LqtiController:
         self.config = config
         self.dt = dt
         self.gains = lqti_gains(model, config)
-        self._G_z_inv = np.linalg.inv(self.gains.G_z)
+        self._K = self.gains.K                  # on [x_p, integral]
+        # Back-calculation: G_z (z* - z) = unsaturated - saturated is the integral change that would have
+        # produced the saturated command; the integral is pulled toward z* with time constant T_aw.
+        self._back_calculation = np.linalg.inv(self.gains.G_z) / config.anti_windup_time
         self.integral = np.zeros(2)
 
     def command(self, perturbation: np.ndarray, deviation: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt."""
-        x_p = np.array([perturbation[0], perturbation[1], perturbation[2], perturbation[3], deviation])
-        unsaturated = self.model.trim.inputs - self.gains.G_p @ x_p - self.gains.G_z @ self.integral
+        unsaturated = self.model.trim.inputs - self._K @ np.concatenate((perturbation, (deviation,), self.integral))
         saturated = self.model.limits.clip(unsaturated)
-        error = np.array([perturbation[0], deviation])
-        # Back-calculation: G_z (z* - z) = unsaturated - saturated is the integral change
-        # that would have produced the saturated command.
-        correction = self._G_z_inv @ (unsaturated - saturated) / self.config.anti_windup_time
-        self.integral = self.integral + (error + correction) * self.dt
+        error = np.array((perturbation[0], deviation))
+        self.integral = self.integral + (error + self._back_calculation @ (unsaturated - saturated)) * self.dt
         return saturated

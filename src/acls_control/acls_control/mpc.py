@@ -197,7 +197,8 @@ class NodeGrid:
 class LandingQp:
     """The condensed QP of one step: minimise 0.5 U'PU + q'U + constant, lower <= U <= upper.
 
-    Also in least-squares form, J = |M U - b|^2, for solvers that take that.
+    Also in least-squares form, J = |M U - b|^2 with M = [output_matrix; increment_matrix] and
+    b = [output_vector; increment_vector], for solvers that take that (`lsq_matrix`, `lsq_vector`).
     Range and altitude at the nodes are range_altitude + range_altitude_forced @ U.
     """
 
@@ -206,17 +207,34 @@ class LandingQp:
     constant: float
     lower: np.ndarray
     upper: np.ndarray
-    lsq_matrix: np.ndarray
-    lsq_vector: np.ndarray
+    output_matrix: np.ndarray           # (M, 2M) weighted outputs at nodes 1..M
+    output_vector: np.ndarray
+    increment_matrix: np.ndarray        # (2M, 2M) weighted input increments (the same every step)
+    increment_vector: np.ndarray
     node_times: np.ndarray     # s from this step
     range_altitude: np.ndarray          # (M+1, 2) free response
-    range_altitude_forced: np.ndarray   # (M+1, 2, 2M)
+    kinematics: np.ndarray              # (2, 4) K of [r', h'] = K x_U + c
+    forced_integral: np.ndarray         # (M+1, 4, 2M) the grid's integral rows forced by U
     deck_height: np.ndarray             # (M+1,) heave model or forecast
     touchdown_in_horizon: bool
 
+    @property
+    def range_altitude_forced(self) -> np.ndarray:
+        """(M+1, 2, 2M): range and altitude at the nodes per stacked input."""
+        return self.kinematics @ self.forced_integral
+
+    @property
+    def lsq_matrix(self) -> np.ndarray:
+        return np.vstack([self.output_matrix, self.increment_matrix])
+
+    @property
+    def lsq_vector(self) -> np.ndarray:
+        return np.concatenate([self.output_vector, self.increment_vector])
+
     def cost(self, U: np.ndarray) -> float:
-        residual = self.lsq_matrix @ U - self.lsq_vector
-        return float(residual @ residual)
+        outputs = self.output_matrix @ U - self.output_vector
+        increments = self.increment_matrix @ U - self.increment_vector
+        return float(outputs @ outputs + increments @ increments)
 
 
 class LandingPredictor:
@@ -250,8 +268,12 @@ class LandingPredictor:
         D = np.eye(2 * M) - np.eye(2 * M, k=-2)
         w = np.sqrt(np.tile([config.throttle_increment_weight, config.elevator_increment_weight], M))
         self._increment_matrix = w[:, None] * D
-        self._increment_vector = np.zeros(2 * M)
+        self._increment_matrix.setflags(write=False)
         self._increment_weights = w
+        # Only du_0 depends on the step (through u_last): the increments' part of P is the same every step.
+        self._increment_P = 2.0 * self._increment_matrix.T @ self._increment_matrix
+        self._increment_rows_first = self._increment_matrix[:2].T      # (2M, 2): where u_last enters q
+        self._zeros = np.zeros(4)
 
     def touchdown_time(self, x: MpcInput) -> float:
         """Predicted time until the range closes, from range, closing rate and its rate (second order)."""
@@ -288,30 +310,33 @@ class LandingPredictor:
         touchdown_in_horizon = config.shrinking_horizon and t_td <= config.horizon
         nodes = self._grid.response(max(t_td, 1e-6) / M) if touchdown_in_horizon else self._fixed_grid
 
-        s0 = np.concatenate([x.perturbation, np.zeros(4), x.heave_state])
-        free = nodes.free @ s0 + nodes.exogenous @ np.array([x.heave_input, 1.0])
+        s0 = np.concatenate((x.perturbation, self._zeros, x.heave_state))
+        free = nodes.free @ s0 + nodes.exogenous @ (x.heave_input, 1.0)
         K, c = self.kinematics(x)
-        range_altitude = (np.array([x.uav_x - x.deck_x, x.altitude]) + free[:, INTEGRAL] @ K.T
-                          + nodes.times[:, None] * c)
-        range_altitude_forced = K @ nodes.forced_integral
+        range_altitude = ((x.uav_x - x.deck_x, x.altitude) + free[:, INTEGRAL] @ K.T + nodes.times[:, None] * c)
         if x.deck_forecast is None:
             deck = free[:, DECK]
         else:
             deck = x.deck_forecast.height_at(x.time + nodes.times)
 
         on_range_altitude, on_deck = self._outputs[touchdown_in_horizon]
-        rows = np.einsum("jk,jkl->jl", on_range_altitude, range_altitude_forced[1:])
-        vec = -(np.einsum("jk,jk->j", on_range_altitude, range_altitude[1:]) + on_deck * deck[1:])
-        self._increment_vector[:2] = x.last_command
-        lsq_matrix = np.vstack([self._output_sqrt_weights[:, None] * rows, self._increment_matrix])
-        lsq_vector = np.concatenate([self._output_sqrt_weights * vec,
-                                     self._increment_weights * self._increment_vector])
-        P = 2.0 * lsq_matrix.T @ lsq_matrix
-        q = -2.0 * lsq_matrix.T @ lsq_vector
+        # Output j on the integral rows (on_range_altitude K), then on the stacked inputs through the grid.
+        rows = np.matmul((on_range_altitude @ K)[:, None, :], nodes.forced_integral[1:])[:, 0, :]
+        vec = -((on_range_altitude * range_altitude[1:]).sum(axis=1) + on_deck * deck[1:])
+        output_matrix = self._output_sqrt_weights[:, None] * rows
+        output_vector = self._output_sqrt_weights * vec
+        # The increments' target is zero except for du_0's, u_last.
+        increment_first = self._increment_weights[:2] * x.last_command
+        increment_vector = np.zeros(2 * M)
+        increment_vector[:2] = increment_first
+        P = 2.0 * output_matrix.T @ output_matrix + self._increment_P
+        q = -2.0 * (output_matrix.T @ output_vector + self._increment_rows_first @ increment_first)
         return LandingQp(
-            P=P, q=q, constant=float(lsq_vector @ lsq_vector), lower=self.lower, upper=self.upper,
-            lsq_matrix=lsq_matrix, lsq_vector=lsq_vector, node_times=nodes.times, range_altitude=range_altitude,
-            range_altitude_forced=range_altitude_forced, deck_height=deck, touchdown_in_horizon=touchdown_in_horizon,
+            P=P, q=q, constant=float(output_vector @ output_vector + increment_first @ increment_first),
+            lower=self.lower, upper=self.upper, output_matrix=output_matrix, output_vector=output_vector,
+            increment_matrix=self._increment_matrix, increment_vector=increment_vector, node_times=nodes.times,
+            range_altitude=range_altitude, kinematics=K, forced_integral=nodes.forced_integral, deck_height=deck,
+            touchdown_in_horizon=touchdown_in_horizon,
         )
 
     def prediction(self, qp: LandingQp, U: np.ndarray) -> Prediction:
@@ -341,6 +366,7 @@ class MpcController:
         self._upper_csc = np.ravel_multi_index((rows[order], cols[order]), (nu, nu))
         indptr = np.concatenate([[0], np.cumsum(np.arange(1, nu + 1))])
         P0 = sparse.csc_matrix((np.ones(len(order)), rows[order], indptr), shape=(nu, nu))
+        self._command_lower, self._command_upper = self.predictor.lower[:2], self.predictor.upper[:2]
         self._solver = osqp.OSQP()
         self._solver.setup(
             P0, np.zeros(nu), sparse.identity(nu, format="csc"), self.predictor.lower, self.predictor.upper,
@@ -348,7 +374,9 @@ class MpcController:
             polishing=config.polishing, warm_starting=True, verbose=False,
         )
 
-    def solve(self, x: MpcInput) -> MpcResult:
+    def solve(self, x: MpcInput, predict: bool = True) -> MpcResult:
+        """One step's plan; `predict=False` leaves out the predicted trajectory (`MpcResult.prediction` None),
+        for a caller that only flies the command."""
         start = time.perf_counter()
         qp = self.predictor.build(x)
         built = time.perf_counter()
@@ -359,7 +387,7 @@ class MpcController:
         solved = info.status_val == OSQP_SOLVED
         U = result.x if solved else None
         # OSQP meets the box only to its tolerance; the flown command is held exactly inside it.
-        command = np.clip(U[:2], self.predictor.lower[:2], self.predictor.upper[:2]) if solved else None
+        command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
         return MpcResult(
             command=command,
             status=int(info.status_val),
@@ -371,7 +399,7 @@ class MpcController:
             cost=qp.cost(U) if solved else math.nan,
             horizon=float(qp.node_times[-1]),
             touchdown_in_horizon=qp.touchdown_in_horizon,
-            prediction=self.predictor.prediction(qp, U) if solved else None,
+            prediction=self.predictor.prediction(qp, U) if solved and predict else None,
         )
 
 

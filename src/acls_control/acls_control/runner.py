@@ -98,7 +98,8 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
     faults = FaultSchedule(scenario.faults, dt)
     observer = DeckObserver(scenario, plant.sea)
     oracle, reference = scenario.controller.deck == "oracle", scenario.controller.glide_slope_reference
-    rows: dict[str, list[float]] = {name: [] for name in SERIES}
+    guidance_reads_forecast = not oracle and reference == "heaving"
+    rows: list[tuple] = []          # one per step, in SERIES order
     results: list[MpcResult] = []
     for k in itertools.count():
         uav, deck = plant.uav, plant.deck
@@ -106,7 +107,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
             break
         speed = absolute_speed(model, uav.perturbation)
         observer.observe(k)
-        estimate = observer.estimate(k, deck, carrier.ship_speed, forecast=not oracle and reference == "heaving")
+        estimate = observer.estimate(k, deck, carrier.ship_speed, forecast=guidance_reads_forecast)
         deck_reference = estimate.glide_slope_height(reference, deck.heave if oracle else None)
         guidance = faulted_guidance(faults, k, glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x,
                                                                     deck_reference, estimate.ship_speed, gamma_r))
@@ -120,15 +121,15 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         if guidance is not None:
             lqti_command = faulted_command(faults, "lqti", k, lqti.command(uav.perturbation, guidance.deviation))
             if run.expects_mpc(guidance.time_to_go):
-                if deck_forecaster is None and estimate.forecast is None:
-                    estimate = observer.estimate(k, deck, carrier.ship_speed)
+                if deck_forecaster is None:
+                    estimate = observer.with_forecast(k, estimate)
                 if deck_forecaster is not None:
                     inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
                 elif oracle:
                     inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast)
                 else:
                     inputs = mpc_input_from_estimate(uav, estimate, plant.applied, k * dt)
-                result = mpc.solve(inputs)
+                result = mpc.solve(inputs, predict=keep_mpc_results)
                 if keep_mpc_results:
                     results.append(result)
                 result = faulted_mpc(faults, k, result)
@@ -153,14 +154,13 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         plant.advance(decision.command)
 
         steering = (math.nan,) * 3 if guidance is None else (guidance.deviation, guidance.range, guidance.time_to_go)
-        values = (k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
-                  uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), deck.pitch, deck_reference,
-                  *steering, plant.applied[0], plant.applied[1], int(decision.mode),
-                  result.status if result else 0, result.iterations if result else 0,
-                  result.solve_time if result else math.nan, result.step_time if result else math.nan)
-        for name, value in zip(SERIES, values, strict=True):
-            rows[name].append(value)
-    series = {name: np.asarray(values) for name, values in rows.items()}
+        rows.append((k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
+                     uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), deck.pitch, deck_reference,
+                     *steering, plant.applied[0], plant.applied[1], int(decision.mode),
+                     result.status if result else 0, result.iterations if result else 0,
+                     result.solve_time if result else math.nan, result.step_time if result else math.nan))
+    columns = zip(*rows, strict=True) if rows else [()] * len(SERIES)
+    series = {name: np.asarray(values) for name, values in zip(SERIES, columns, strict=True)}
     return Flight(scenario, series, run.result, run.touchdown, mpc_results=results)
 
 

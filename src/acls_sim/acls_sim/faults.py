@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -112,6 +112,8 @@ class FaultSchedule:
                      if f.target == target and a <= step <= b)
 
     def kinds(self, target: str, step: int) -> tuple[str, ...]:
+        if not self.faults:
+            return ()
         return tuple(self.faults[i].kind for i in self.active(target, step))
 
     def silent(self, target: str, step: int) -> bool:
@@ -169,5 +171,5 @@ def faulted_samples(faults: FaultSchedule, step: int, samples: Sequence[DeckSamp
         return list(samples)
     values = np.array([[s.height, s.rate, s.pitch] for s in samples], dtype=float).reshape(-1, 3)
     out = faults.apply("deck_measurement", step, values)
-    return [replace(s, height=float(h), rate=float(r), pitch=float(p))
+    return [s._replace(height=float(h), rate=float(r), pitch=float(p))
             for s, (h, r, p) in zip(samples, out, strict=False)]     # a dropout leaves no rows

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -83,9 +83,11 @@ class SeaDeck:
         return self._wave.evaluate(t)[0][0]
 
 
-@dataclass(frozen=True)
-class DeckSample:
-    """One measurement of the touchdown point: taken at `time`, received at `arrival` (sim time, s)."""
+class DeckSample(NamedTuple):
+    """One measurement of the touchdown point: taken at `time`, received at `arrival` (sim time, s).
+
+    A named tuple, not a dataclass: thousands are made per landing (2400 for the prior history alone).
+    """
 
     index: int          # sample number on the measurement grid (time = index / rate_hz)
     time: float         # s
@@ -134,12 +136,12 @@ class DeckMeasurement:
     def samples(self, first: int, last: int) -> list[DeckSample]:
         """Samples first..last (inclusive) of the measurement grid, oldest first."""
         out = []
+        rate_hz, latency = self.rate_hz, self.latency
         for b in range(first // self.BLOCK, last // self.BLOCK + 1) if first <= last else ():
             lo, hi = max(first, b * self.BLOCK), min(last, (b + 1) * self.BLOCK - 1)
             rows = self._block(b)[lo - b * self.BLOCK:hi - b * self.BLOCK + 1].tolist()
-            for i, (height, rate, pitch) in enumerate(rows, lo):
-                time = i / self.rate_hz
-                out.append(DeckSample(i, time, time + self.latency, height, rate, pitch))
+            out.extend(DeckSample(i, i / rate_hz, i / rate_hz + latency, height, rate, pitch)
+                       for i, (height, rate, pitch) in enumerate(rows, lo))
         return out
 
     def arrivals(self, t_start: float, t_end: float) -> list[DeckSample]:
@@ -164,6 +166,7 @@ class SeaTrack:
     def __init__(self, sea: SeaDeck, time_step: float):
         self.sea, self.time_step = sea, time_step
         self._blocks: dict[int, np.ndarray] = {}
+        self._rows: tuple[int, list[list[float]]] | None = None     # the plant's block as floats
 
     def _block(self, b: int) -> np.ndarray:
         if b not in self._blocks:
@@ -185,5 +188,7 @@ class SeaTrack:
 
     def state(self, step: int, x: float) -> DeckState:
         b = step // self.BLOCK
-        height, rate, pitch = self._block(b)[step - b * self.BLOCK]
-        return DeckState(x=x, heave_state=np.array([height, rate]), pitch=float(pitch))
+        if self._rows is None or self._rows[0] != b:        # read a step at a time: as Python floats
+            self._rows = (b, self._block(b).tolist())
+        height, rate, pitch = self._rows[1][step - b * self.BLOCK]
+        return DeckState(x=x, heave_state=np.array([height, rate]), pitch=pitch)

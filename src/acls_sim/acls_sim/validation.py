@@ -8,6 +8,7 @@ then treats it as missing.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Mapping
 
 # (low, high) per field; SI units, radians. Generous: they catch corruption, not bad flying.
@@ -24,6 +25,7 @@ DECK_POSITION_RANGES = {"x": (-1e6, 1e6), "ship_speed": (0.0, 40.0)}
 DECK_PREDICTION_RANGES = {**DECK_POSITION_RANGES, "mean_height": (-50.0, 50.0)}
 COMMAND_RANGES = {"throttle": (0.0, 1.0), "elevator": (math.radians(-20.0), math.radians(20.0))}
 GUIDANCE_FIELDS = ("deviation", "range", "line_of_sight_angle", "horizontal_range", "height_above_deck")
+_guidance_values = operator.attrgetter(*GUIDANCE_FIELDS)
 
 
 def range_problem(values: Mapping[str, float], ranges: Mapping[str, tuple[float, float]]) -> str | None:
@@ -52,12 +54,24 @@ def command_problem(msg) -> str | None:
     return range_problem(fields(msg, COMMAND_RANGES), COMMAND_RANGES)
 
 
+_COMMAND_BOUNDS = tuple((low - 1e-9, high + 1e-9) for low, high in COMMAND_RANGES.values())
+
+
 def command_values_problem(command) -> str | None:
     """`command_problem` of [throttle, elevator] (the runner's command, as the receiving node checks it)."""
-    return range_problem(dict(zip(COMMAND_RANGES, map(float, command), strict=True)), COMMAND_RANGES)
+    throttle, elevator = map(float, command)
+    (throttle_low, throttle_high), (elevator_low, elevator_high) = _COMMAND_BOUNDS
+    # Asked twice a step by the runner: a good command (NaN fails both comparisons) is waved through.
+    if throttle_low <= throttle <= throttle_high and elevator_low <= elevator <= elevator_high:
+        return None
+    return range_problem(dict(zip(COMMAND_RANGES, (throttle, elevator), strict=True)), COMMAND_RANGES)
 
 
 def guidance_problem(msg) -> str | None:
+    # Asked every step: a sum is finite only if every term is (a NaN or an infinity spreads), so the common
+    # case needs no loop; a sum of finite values that overflows goes on to the loop, which then finds nothing.
+    if math.isfinite(sum(_guidance_values(msg))) and not math.isnan(msg.time_to_go):
+        return None
     for name in GUIDANCE_FIELDS:
         if not math.isfinite(getattr(msg, name)):
             return f"{name} is {getattr(msg, name)}"

@@ -109,6 +109,7 @@ class DeckPredictor:
         self.accepted = 0
         self.rejected = 0
         self._cache: tuple | None = None
+        self._status: tuple | None = None                 # (what it depends on, the status)
         self._grid_offsets = c.grid_step * np.arange(round(c.horizon / c.grid_step) + 1)
         self._model_cache: tuple | None = None
         self._last_height = math.nan
@@ -167,12 +168,18 @@ class DeckPredictor:
         if self._newest is None:
             self._processed = first // k - 1
         written = first                    # the next index to write into the ring
-        for block in range(self._processed + 1, (first + n) // k):
-            end = (block + 1) * k          # this block's last measurement is end - 1
-            self._raw[np.arange(written, end) % self._raw_len] = height[written - first:end - first]
+        blocks = range(self._processed + 1, (first + n) // k)
+        if blocks and first > blocks[0] * k:     # a first block begun before these samples: through the ring
+            end = (blocks[0] + 1) * k
+            self._raw[np.arange(written, end) % self._raw_len] = height[:end - first]
             written = end
-            self._model_sample(block)
-        last = first + n
+            self._model_sample(blocks[0])
+            blocks = blocks[1:]
+        if blocks:                               # whole blocks of these samples: their means at once
+            start, end = blocks[0] * k - first, (blocks[-1] + 1) * k - first
+            for mean in (height[start:end].reshape(-1, k).sum(axis=1) / k).tolist():
+                self._model_value(mean)
+        last = first + n                         # the ring keeps the newest of the rest
         tail = np.arange(max(written, last - self._raw_len), last)
         self._raw[tail % self._raw_len] = height[tail - first]
         self._newest = last - 1
@@ -199,8 +206,12 @@ class DeckPredictor:
     def _model_sample(self, block: int | None) -> None:
         """The block's mean becomes the newest model sample (None: a block lost in an outage longer than the
         buffer); the RLS takes it when its regressors are all there."""
+        self._model_value(math.nan if block is None else
+                          float(self._block_mean((block + 1) * self.config.block - 1, 1)[0]))
+
+    def _model_value(self, y: float) -> None:
+        """A block mean y (nan: none) as the newest model sample; the RLS update."""
         c = self.config
-        y = math.nan if block is None else float(self._block_mean((block + 1) * c.block - 1, 1)[0])
         self._y[:-1] = self._y[1:]
         self._y[-1] = y
         if not math.isfinite(y):
@@ -222,10 +233,13 @@ class DeckPredictor:
             return
         error = y - phi @ self._coefficients
         p_phi = self._P @ phi
-        gain = p_phi / (c.forgetting + phi @ p_phi)
-        self._coefficients = self._coefficients + gain * error
-        self._P = (self._P - np.outer(gain, p_phi)) / c.forgetting
-        self._P = 0.5 * (self._P + self._P.T)
+        denominator = c.forgetting + phi @ p_phi
+        self._coefficients = self._coefficients + p_phi / denominator * error
+        # P - P phi phi' P / den, as the outer product of one vector with itself: exactly symmetric
+        # (s_i s_j == s_j s_i), so P stays symmetric without re-symmetrising it each update.
+        scaled = p_phi / math.sqrt(denominator)
+        self._P -= np.outer(scaled, scaled)
+        self._P /= c.forgetting
         self._updates += 1
         # One-step residual variance from a priori errors (honest), once the coefficients have settled
         # (2 x order updates), averaged over the mean's time constant.
@@ -246,20 +260,27 @@ class DeckPredictor:
     # -- output ------------------------------------------------------------------------------------------
     def status(self, t: float) -> PredictorStatus:
         c = self.config
+        stale = self._newest is not None and t - self._newest / c.measurement_rate_hz > c.max_age
+        # Asked every step, and unchanged until a measurement comes in (unless stale, whose reason says the age)
+        key = (self._newest, self.accepted, self.rejected, self._updates, self._blocks)
+        if not stale and self._status is not None and self._status[0] == key:
+            return self._status[1]
         history = self._blocks / c.sample_rate_hz
         reason = ""
         if self._newest is None:
             reason = "no deck measurement yet"
         elif history < c.min_history or not math.isfinite(self._residual_var):
             reason = f"warming up: {history:.1f} of {c.min_history:g} s of deck history"
-        elif t - self._newest / c.measurement_rate_hz > c.max_age:
+        elif stale:
             reason = f"stale: newest deck measurement {t - self._newest / c.measurement_rate_hz:.2f} s old"
         elif self._gap_end is not None and self._newest - self._gap_end < c.order * c.block:
             since = (self._newest - self._gap_end) / c.measurement_rate_hz
             reason = (f"recovering: a gap in the deck measurement {since:.1f} s ago, inside the model's "
                       f"{c.order / c.sample_rate_hz:g} s of lags")
-        return PredictorStatus(reason == "", reason, self.accepted, self.rejected, history, self._signal[0],
-                               math.sqrt(self._residual_var) if math.isfinite(self._residual_var) else math.nan)
+        status = PredictorStatus(reason == "", reason, self.accepted, self.rejected, history, self._signal[0],
+                                 math.sqrt(self._residual_var) if math.isfinite(self._residual_var) else math.nan)
+        self._status = None if stale else (key, status)
+        return status
 
     def forecast(self, t: float, converged: bool | None = None) -> DeckForecast:
         """The deck on the grid t, t + grid_step, ... t + horizon (sim time); `converged`: `status(t).converged`

@@ -75,7 +75,21 @@ def design_plant(model: UavModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def lqti_gains(model: UavModel, config: LqtiConfig) -> LqtiGains:
-    """Gains of eq. 26 from the continuous algebraic Riccati equation of the augmented plant (eqs. 23-25)."""
+    """Gains of eq. 26 from the continuous algebraic Riccati equation of the augmented plant (eqs. 23-25).
+
+    Solved once per model and weights in a process (a campaign flies thousands of landings with the same
+    ones); the gains' arrays are read-only, shared by every controller that asks.
+    """
+    key = (model.A.tobytes(), model.B.tobytes(), model.trim, config)
+    if key not in _GAINS:
+        _GAINS[key] = _solve_gains(model, config)
+    return _GAINS[key]
+
+
+_GAINS: dict[tuple, LqtiGains] = {}
+
+
+def _solve_gains(model: UavModel, config: LqtiConfig) -> LqtiGains:
     A_p, B_p, C_p = design_plant(model)
     A_aug = np.block([[A_p, np.zeros((5, 2))], [C_p, np.zeros((2, 2))]])
     B_aug = np.vstack([B_p, np.zeros((2, 2))])
@@ -83,6 +97,8 @@ def lqti_gains(model: UavModel, config: LqtiConfig) -> LqtiGains:
     R = np.diag(config.r)
     P = solve_continuous_are(A_aug, B_aug, Q, R)
     K = np.linalg.solve(R, B_aug.T @ P)
+    for array in (K, A_aug, B_aug):
+        array.setflags(write=False)
     return LqtiGains(G_p=K[:, :5], G_z=K[:, 5:], A_aug=A_aug, B_aug=B_aug)
 
 

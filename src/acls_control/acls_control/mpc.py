@@ -193,6 +193,23 @@ class NodeGrid:
         return NodeResponse(tau * np.arange(M + 1), free, exogenous, markov.take(self._toeplitz))
 
 
+def node_grids(model: UavModel, heave: HeaveModel, intervals: int,
+               prediction_step: float) -> tuple[NodeGrid, NodeResponse]:
+    """The node grid of a model and its fixed-step response, made once per process (a campaign's landings
+    share them; they are only read)."""
+    key = (model.A.tobytes(), model.B.tobytes(), model.trim, heave, intervals, prediction_step)
+    if key not in _GRIDS:
+        grid = NodeGrid(prediction_system(model, heave), intervals)
+        fixed = grid.response(prediction_step)
+        for array in (fixed.times, fixed.free, fixed.exogenous, fixed.forced_integral):
+            array.setflags(write=False)
+        _GRIDS[key] = grid, fixed
+    return _GRIDS[key]
+
+
+_GRIDS: dict[tuple, tuple[NodeGrid, NodeResponse]] = {}
+
+
 @dataclass(frozen=True)
 class LandingQp:
     """The condensed QP of one step: minimise 0.5 U'PU + q'U + constant, lower <= U <= upper.
@@ -247,8 +264,7 @@ class LandingPredictor:
         self.M = M = config.intervals
         self._trim_inputs = model.trim.inputs
         self._gamma_trim = model.trim.flight_path_angle
-        self._grid = NodeGrid(prediction_system(model, heave), M)
-        self._fixed_grid = self._grid.response(config.prediction_step)
+        self._grid, self._fixed_grid = node_grids(model, heave, M, config.prediction_step)
         weights = np.full(M, config.deviation_weight)
         weights[-1] = config.terminal_weight
         self._output_sqrt_weights = np.sqrt(weights)

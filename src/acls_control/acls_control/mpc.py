@@ -10,7 +10,7 @@ heave state) is then the linear system
 
     s' = A s + B u + E [u_s, 1],
 
-whose exact (matrix-exponential, zero-order-hold) response at the nodes
+whose exact (matrix-exponential, zero-order-hold) response at the nodes (`prediction_grid`)
 depends on tau alone: it is computed once for the fixed grid and once per step
 only while the horizon shrinks to the predicted touchdown. A step itself
 applies K and c to the stacked responses (condensed form: every output at
@@ -46,17 +46,14 @@ from dataclasses import dataclass
 import numpy as np
 import osqp
 from scipy import sparse
-from scipy.linalg import expm
 
 from acls_sim.deck import HeaveModel
 from acls_sim.uav import UavModel
 
 from .deck_forecast import DeckForecast
+from .prediction_grid import DECK, INTEGRAL, node_grids
 
 OSQP_SOLVED = 1
-STATES = 10           # s = [x_U (4), y = integral of x_U (4), z_C, w]
-INTEGRAL = slice(4, 8)
-DECK = 8
 
 
 @dataclass(frozen=True)
@@ -131,83 +128,6 @@ class MpcResult:
     horizon: float             # s
     touchdown_in_horizon: bool
     prediction: Prediction | None
-
-
-@dataclass(frozen=True)
-class NodeResponse:
-    """Exact response of the prediction state at nodes j = 0..M of a grid of step tau, inputs held per interval:
-
-        s_j = free[j] s_0 + exogenous[j] [u_s, 1] + forced[j] U,
-
-    of which only the integral rows of `forced` are kept (the deck does not respond to U, and range and
-    altitude follow from the integral).
-    """
-
-    times: np.ndarray             # (M+1,) s, t_j = j tau
-    free: np.ndarray              # (M+1, 10, 10)
-    exogenous: np.ndarray         # (M+1, 10, 2)
-    forced_integral: np.ndarray   # (M+1, 4, 2M)
-
-
-def prediction_system(model: UavModel, heave: HeaveModel) -> np.ndarray:
-    """[[A, B, E], [0, 0, 0]] of s' = A s + B u + E [u_s, 1], the matrix whose exponential is one interval."""
-    n, m = STATES, 2
-    system = np.zeros((n + m + 2, n + m + 2))
-    system[:4, :4] = model.A
-    system[INTEGRAL, :4] = np.eye(4)
-    system[DECK:n, DECK:n] = heave.A
-    system[:4, n:n + m] = model.B
-    system[DECK:n, n + m] = heave.B
-    system[:4, n + m + 1] = -model.B @ model.trim.inputs       # the model sees inputs relative to trim
-    return system
-
-
-class NodeGrid:
-    """Stacks the exact one-interval map over M intervals of any length tau (held inputs, zero-order hold)."""
-
-    def __init__(self, system: np.ndarray, intervals: int):
-        self.system = system
-        self.M = M = intervals
-        m = 2
-        # Node j responds to input i through the Markov parameter of lag j-1-i; lag M is a zero block, for
-        # inputs not yet applied at node j (lower block-Toeplitz). Kept as flat indices into the Markov
-        # parameters of the integral rows, markov[lag, row, input], laid out [node, row, stacked input].
-        lag = np.arange(M + 1)[:, None] - 1 - np.arange(M)[None, :]
-        flat = np.arange((M + 1) * 4 * m).reshape(M + 1, 4, m)
-        self._toeplitz = flat[np.where(lag >= 0, lag, M)].transpose(0, 2, 1, 3).reshape(M + 1, 4, M * m)
-
-    def response(self, tau: float) -> NodeResponse:
-        """The grid of step tau: one matrix exponential for one interval, its powers for the nodes."""
-        n, m, M = STATES, 2, self.M
-        step = expm(self.system * tau)
-        Phi, held = step[:n, :n], step[:n, n:]     # s+ = Phi s + held [u, u_s, 1] over one interval
-        free = np.empty((M + 1, n, n))
-        free[0] = np.eye(n)
-        for j in range(M):
-            np.matmul(Phi, free[j], out=free[j + 1])
-        later = free[:M] @ held                     # k intervals after one interval's input: Phi^k held
-        exogenous = np.zeros((M + 1, n, 2))
-        np.cumsum(later[:, :, m:], axis=0, out=exogenous[1:])
-        markov = np.zeros((M + 1, 4, m))
-        markov[:M] = later[:, INTEGRAL, :m]
-        return NodeResponse(tau * np.arange(M + 1), free, exogenous, markov.take(self._toeplitz))
-
-
-def node_grids(model: UavModel, heave: HeaveModel, intervals: int,
-               prediction_step: float) -> tuple[NodeGrid, NodeResponse]:
-    """The node grid of a model and its fixed-step response, made once per process (a campaign's landings
-    share them; they are only read)."""
-    key = (model.A.tobytes(), model.B.tobytes(), model.trim, heave, intervals, prediction_step)
-    if key not in _GRIDS:
-        grid = NodeGrid(prediction_system(model, heave), intervals)
-        fixed = grid.response(prediction_step)
-        for array in (fixed.times, fixed.free, fixed.exogenous, fixed.forced_integral):
-            array.setflags(write=False)
-        _GRIDS[key] = grid, fixed
-    return _GRIDS[key]
-
-
-_GRIDS: dict[tuple, tuple[NodeGrid, NodeResponse]] = {}
 
 
 @dataclass(frozen=True)

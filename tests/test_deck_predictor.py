@@ -214,3 +214,44 @@ def test_a_bulk_feed_is_the_same_predictor_as_one_sample_at_a_time():
             t = end
             assert np.array_equal(one.forecast(t).height, bulk.forecast(t).height)
     assert one.rejected == 2 and one.status(3000 * 0.02).converged
+
+
+def test_the_forecast_cubic_is_scipys_ppoly_to_the_last_bit():
+    """The predictor evaluates its local cubics itself (PPoly's per-call cost, every control step): the values
+    and slopes are PPoly's, inside the intervals, on their ends and beyond them."""
+    from scipy.interpolate import PPoly
+
+    from acls_control.deck_predictor import _evaluate, _interpolant
+
+    values = np.random.default_rng(5).standard_normal(24)
+    coefficients = _interpolant(values)
+    curve = PPoly(coefficients, np.arange(1.0, len(values) - 1.0))
+    position = np.concatenate([np.random.default_rng(6).uniform(-1.0, 25.0, 500), np.arange(0.0, 25.0)])
+    height, slope = _evaluate(coefficients, position)
+    assert np.array_equal(height, curve(position)) and np.array_equal(slope, curve.derivative()(position))
+
+
+def test_the_status_follows_every_measurement_and_the_clock():
+    """The status is kept between measurements: a refused sample, a new one and the passing of time still show."""
+    _, measurement = sea_and_measurement()
+    predictor = DeckPredictor()
+    for s in measurement.arrivals(-120.0, 0.0):
+        predictor.add(s.time, s.height, s.rate, s.pitch)
+    before = predictor.status(0.0)
+    assert before.converged and predictor.status(0.0) is before
+    predictor.add(0.05, math.nan)
+    assert predictor.status(0.0).rejected == before.rejected + 1
+    (s,) = measurement.arrivals(0.0, 0.06)
+    predictor.add(s.time, s.height, s.rate, s.pitch)
+    assert predictor.status(0.06).accepted == before.accepted + 1
+    old = [predictor.status(t).reason for t in (1.5, 2.5)]
+    assert old[0] != old[1] and all(reason.startswith("stale") for reason in old)
+    assert predictor.status(0.06).converged
+
+
+def test_the_rls_covariance_stays_exactly_symmetric():
+    _, measurement = sea_and_measurement()
+    predictor = DeckPredictor()
+    for s in measurement.arrivals(-300.0, 0.0):
+        predictor.add(s.time, s.height, s.rate, s.pitch)
+    assert predictor._updates > 500 and np.array_equal(predictor._P, predictor._P.T)

@@ -81,3 +81,17 @@ def test_at_trim_on_the_slope_the_command_is_trim():
     model = UavModel()
     command = LqtiController(model).command(np.zeros(4), 0.0)
     np.testing.assert_allclose(command, model.trim.inputs)
+
+
+def test_gains_are_solved_per_model_and_weights():
+    """The gains are kept per process (a campaign's landings share them): other weights or another model get
+    their own, and nobody can change the shared ones."""
+    model = UavModel()
+    shared = lqti_gains(model, LqtiConfig())
+    assert lqti_gains(UavModel(), LqtiConfig()) is shared
+    heavier = lqti_gains(model, LqtiConfig(r=(100.0, 1000.0)))
+    assert not np.allclose(heavier.K, shared.K)
+    stiffer = UavModel(A=model.A * 1.1)
+    assert not np.allclose(lqti_gains(stiffer, LqtiConfig()).K, shared.K)
+    with pytest.raises(ValueError):
+        shared.G_p[0, 0] = 0.0

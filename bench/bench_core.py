@@ -32,7 +32,7 @@ from acls_sim.uav import UavModel
 class TrfMpcController(MpcController):
     """The same landing QP solved by scipy's trust-region-reflective bounded least squares."""
 
-    def solve(self, x: MpcInput, predict: bool = True) -> MpcResult:
+    def solve(self, x: MpcInput, diagnostics: bool = True) -> MpcResult:
         start = time.perf_counter()
         qp = self.predictor.build(x)
         solve_start = time.perf_counter()
@@ -46,7 +46,7 @@ class TrfMpcController(MpcController):
             status_text=sol.message, iterations=int(sol.nit), solve_time=end - solve_start,
             step_time=end - start, build_time=solve_start - start, cost=qp.cost(U), horizon=float(qp.node_times[-1]),
             touchdown_in_horizon=qp.touchdown_in_horizon,
-            prediction=self.predictor.prediction(qp, U) if predict else None,
+            prediction=self.predictor.prediction(qp, U) if diagnostics else None,
         )
 
 

@@ -61,9 +61,8 @@ def predictor_config(scenario: Scenario) -> PredictorConfig:
 def oracle_forecast(sea: SeaTrack, step: int, config: PredictorConfig) -> DeckForecast:
     """The sea deck's true future on the predictor's grid from step k (read at whole steps where the grid
     falls on them, as it does for the shipped grids; evaluated at the grid's instants otherwise)."""
-    points = round(config.horizon / config.grid_step) + 1
-    t = step * sea.time_step
-    grid = t + config.grid_step * np.arange(points)
+    grid = step * sea.time_step + config.grid_offsets
+    points = len(grid)
     stride = config.grid_step / sea.time_step
     if abs(stride - round(stride)) < 1e-9:
         height, rate, _ = sea.at_steps(step + round(stride) * np.arange(points)).T
@@ -78,8 +77,8 @@ BULK_FEED = 20      # samples above which a feed goes in blocks (the prior histo
 def feed(predictor: DeckPredictor, samples) -> None:
     """Every sample to the predictor, oldest first; it refuses (and counts) what is not finite or not newer."""
     if len(samples) > BULK_FEED:
-        _, time, _, height, rate, pitch = np.array(samples).T
-        predictor.add_many(time, height, rate, pitch)
+        columns = dict(zip(DeckSample._fields, np.array(samples).T, strict=True))
+        predictor.add_many(columns["time"], columns["height"], columns["rate"], columns["pitch"])
     else:                       # a step's one or two samples: the arrays would cost more than they save
         for s in samples:
             predictor.add(s.time, s.height, s.rate, s.pitch)
@@ -89,8 +88,8 @@ def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed:
                        forecast: bool = True) -> DeckEstimate:
     status = predictor.status(t)
     mean = status.mean_height if math.isfinite(status.mean_height) else 0.0
-    return DeckEstimate(x, ship_speed, predictor.forecast(t, status.converged) if forecast else None, mean,
-                        status.converged, status.reason)
+    return DeckEstimate(x, ship_speed, predictor.forecast(t) if forecast else None, mean, status.converged,
+                        status.reason)
 
 
 def mpc_input_from_estimate(uav, estimate: DeckEstimate, last_command: np.ndarray, time: float) -> MpcInput:
@@ -136,18 +135,17 @@ class DeckObserver:
         """`estimate` (this step's) with its forecast, computed now if it was asked without."""
         if estimate.forecast is not None:
             return estimate
-        t = step * self.time_step
         if self.predictor is not None:
-            forecast = self.predictor.forecast(t, estimate.converged)
+            forecast = self.predictor.forecast(step * self.time_step)
         elif self.sea is not None:
             forecast = oracle_forecast(self.sea, step, self.config)
-        else:
+        else:                   # the paper's heave: the MPC's own model, no forecast
             return estimate
         return replace(estimate, forecast=forecast)
 
     def estimate(self, step: int, deck, ship_speed: float, forecast: bool = True) -> DeckEstimate:
-        t = step * self.time_step
         if self.predictor is not None:
-            return predicted_estimate(self.predictor, t, deck.x, ship_speed, forecast)
-        truth = None if self.sea is None or not forecast else oracle_forecast(self.sea, step, self.config)
-        return DeckEstimate(deck.x, ship_speed, truth, 0.0, True, "")
+            known = predicted_estimate(self.predictor, step * self.time_step, deck.x, ship_speed, forecast=False)
+        else:
+            known = DeckEstimate(deck.x, ship_speed, None, 0.0, True, "")
+        return self.with_forecast(step, known) if forecast else known

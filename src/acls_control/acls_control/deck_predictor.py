@@ -45,6 +45,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.linalg import hankel
@@ -72,6 +73,19 @@ class PredictorConfig:
             raise ValueError("deck predictor: sample_rate_hz must divide measurement_rate_hz")
         if self.order < 1 or not 0.9 < self.forgetting <= 1.0 or not 0.0 < self.grid_step <= self.horizon:
             raise ValueError("deck predictor: order >= 1, forgetting in (0.9, 1], 0 < grid_step <= horizon")
+
+    @cached_property
+    def grid_offsets(self) -> np.ndarray:
+        """s from a forecast's origin to each of its points (read-only)."""
+        offsets = self.grid_step * np.arange(round(self.horizon / self.grid_step) + 1)
+        offsets.setflags(write=False)
+        return offsets
+
+    @property
+    def lead_steps(self) -> int:
+        """Model steps of lead the forecast's variance covers: past the horizon by the oldest a converged
+        forecast's newest measurement can be (max_age), with a margin."""
+        return math.ceil((self.horizon + self.max_age + 0.5) * self.sample_rate_hz) + 3
 
     @property
     def block(self) -> int:
@@ -110,7 +124,7 @@ class DeckPredictor:
         self.rejected = 0
         self._cache: tuple | None = None
         self._status: tuple | None = None                 # (what it depends on, the status)
-        self._grid_offsets = c.grid_step * np.arange(round(c.horizon / c.grid_step) + 1)
+        self._variance_steps = np.arange(c.lead_steps + 1)     # the variance's abscissa, in model steps
         self._model_cache: tuple | None = None
         self._last_height = math.nan
         self._gap_end: int | None = None                  # index ending the last outage longer than a block
@@ -261,8 +275,9 @@ class DeckPredictor:
     def status(self, t: float) -> PredictorStatus:
         c = self.config
         stale = self._newest is not None and t - self._newest / c.measurement_rate_hz > c.max_age
-        # Asked every step, and unchanged until a measurement comes in (unless stale, whose reason says the age)
-        key = (self._newest, self.accepted, self.rejected, self._updates, self._blocks)
+        # Asked every step, and unchanged until a measurement is taken or refused (unless stale: its reason
+        # says the age); every change of the model's state comes with one of the two counts.
+        key = (self.accepted, self.rejected)
         if not stale and self._status is not None and self._status[0] == key:
             return self._status[1]
         history = self._blocks / c.sample_rate_hz
@@ -282,12 +297,11 @@ class DeckPredictor:
         self._status = None if stale else (key, status)
         return status
 
-    def forecast(self, t: float, converged: bool | None = None) -> DeckForecast:
-        """The deck on the grid t, t + grid_step, ... t + horizon (sim time); `converged`: `status(t).converged`
-        if the caller has asked already."""
+    def forecast(self, t: float) -> DeckForecast:
+        """The deck on the grid t, t + grid_step, ... t + horizon (sim time)."""
         c = self.config
-        grid = t + self._grid_offsets
-        if not (self.status(t).converged if converged is None else converged):
+        grid = t + c.grid_offsets
+        if not self.status(t).converged:
             return self._hold(grid)
         path, variance, origin = self._path()
         lead = (grid - origin) * c.sample_rate_hz
@@ -322,13 +336,12 @@ class DeckPredictor:
         if self._model_cache is not None and self._model_cache[0] == self._updates:
             return self._model_cache[1:]
         c = self.config
-        steps = math.ceil((c.horizon + c.max_age + 0.5) * c.sample_rate_hz) + 3
+        steps = c.lead_steps
         a = np.concatenate([[1.0], -self._theta])
         impulse = np.zeros(steps)
         impulse[0] = 1.0
         psi = lfilter([1.0], a, impulse)
         variance = self._residual_var * np.concatenate([[0.0], np.cumsum(psi * psi)])
-        self._variance_steps = np.arange(len(variance))
         self._model_cache = (self._updates, a, hankel(self._theta), variance)
         return self._model_cache[1:]
 

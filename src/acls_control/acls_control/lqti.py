@@ -45,14 +45,19 @@ class LqtiConfig:
 
 @dataclass(frozen=True)
 class LqtiGains:
-    G_p: np.ndarray   # (2, 5) on [V_e, alpha, theta, q, d]
-    G_z: np.ndarray   # (2, 2) on the integrals of [V_e, d]
+    K: np.ndarray     # (2, 7) on [V_e, alpha, theta, q, d, int V_e, int d]
     A_aug: np.ndarray
     B_aug: np.ndarray
 
     @property
-    def K(self) -> np.ndarray:
-        return np.hstack([self.G_p, self.G_z])
+    def G_p(self) -> np.ndarray:
+        """(2, 5) on [V_e, alpha, theta, q, d]."""
+        return self.K[:, :5]
+
+    @property
+    def G_z(self) -> np.ndarray:
+        """(2, 2) on the integrals of [V_e, d]."""
+        return self.K[:, 5:]
 
 
 def design_plant(model: UavModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -80,7 +85,7 @@ def lqti_gains(model: UavModel, config: LqtiConfig) -> LqtiGains:
     Solved once per model and weights in a process (a campaign flies thousands of landings with the same
     ones); the gains' arrays are read-only, shared by every controller that asks.
     """
-    key = (model.A.tobytes(), model.B.tobytes(), model.trim, config)
+    key = (model.cache_key(), config.q, config.r)      # the anti-windup time is not in the design
     if key not in _GAINS:
         _GAINS[key] = _solve_gains(model, config)
     return _GAINS[key]
@@ -99,7 +104,7 @@ def _solve_gains(model: UavModel, config: LqtiConfig) -> LqtiGains:
     K = np.linalg.solve(R, B_aug.T @ P)
     for array in (K, A_aug, B_aug):
         array.setflags(write=False)
-    return LqtiGains(G_p=K[:, :5], G_z=K[:, 5:], A_aug=A_aug, B_aug=B_aug)
+    return LqtiGains(K=K, A_aug=A_aug, B_aug=B_aug)
 
 
 class LqtiController:

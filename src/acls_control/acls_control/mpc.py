@@ -124,7 +124,7 @@ class MpcResult:
     solve_time: float          # s, as reported by the solver
     step_time: float           # s, prediction build + solve
     build_time: float          # s, prediction build alone
-    cost: float
+    cost: float                # nan unsolved, or when the diagnostics were not asked for
     horizon: float             # s
     touchdown_in_horizon: bool
     prediction: Prediction | None
@@ -135,8 +135,9 @@ class LandingQp:
     """The condensed QP of one step: minimise 0.5 U'PU + q'U + constant, lower <= U <= upper.
 
     Also in least-squares form, J = |M U - b|^2 with M = [output_matrix; increment_matrix] and
-    b = [output_vector; increment_vector], for solvers that take that (`lsq_matrix`, `lsq_vector`).
-    Range and altitude at the nodes are range_altitude + range_altitude_forced @ U.
+    b = [output_vector; increment_vector], for solvers that take that (`lsq_matrix`, `lsq_vector`); of the
+    increments' target only the first input's, u_last weighted, is not zero (`increment_first`).
+    Range and altitude at the nodes are range_altitude + kinematics @ (forced_integral @ U).
     """
 
     P: np.ndarray
@@ -147,7 +148,7 @@ class LandingQp:
     output_matrix: np.ndarray           # (M, 2M) weighted outputs at nodes 1..M
     output_vector: np.ndarray
     increment_matrix: np.ndarray        # (2M, 2M) weighted input increments (the same every step)
-    increment_vector: np.ndarray
+    increment_first: np.ndarray        # (2,)
     node_times: np.ndarray     # s from this step
     range_altitude: np.ndarray          # (M+1, 2) free response
     kinematics: np.ndarray              # (2, 4) K of [r', h'] = K x_U + c
@@ -156,9 +157,10 @@ class LandingQp:
     touchdown_in_horizon: bool
 
     @property
-    def range_altitude_forced(self) -> np.ndarray:
-        """(M+1, 2, 2M): range and altitude at the nodes per stacked input."""
-        return self.kinematics @ self.forced_integral
+    def increment_vector(self) -> np.ndarray:
+        vector = np.zeros(len(self.increment_matrix))
+        vector[:2] = self.increment_first
+        return vector
 
     @property
     def lsq_matrix(self) -> np.ndarray:
@@ -170,7 +172,8 @@ class LandingQp:
 
     def cost(self, U: np.ndarray) -> float:
         outputs = self.output_matrix @ U - self.output_vector
-        increments = self.increment_matrix @ U - self.increment_vector
+        increments = self.increment_matrix @ U
+        increments[:2] -= self.increment_first
         return float(outputs @ outputs + increments @ increments)
 
 
@@ -263,20 +266,18 @@ class LandingPredictor:
         output_vector = self._output_sqrt_weights * vec
         # The increments' target is zero except for du_0's, u_last.
         increment_first = self._increment_weights[:2] * x.last_command
-        increment_vector = np.zeros(2 * M)
-        increment_vector[:2] = increment_first
         P = 2.0 * output_matrix.T @ output_matrix + self._increment_P
         q = -2.0 * (output_matrix.T @ output_vector + self._increment_rows_first @ increment_first)
         return LandingQp(
             P=P, q=q, constant=float(output_vector @ output_vector + increment_first @ increment_first),
             lower=self.lower, upper=self.upper, output_matrix=output_matrix, output_vector=output_vector,
-            increment_matrix=self._increment_matrix, increment_vector=increment_vector, node_times=nodes.times,
+            increment_matrix=self._increment_matrix, increment_first=increment_first, node_times=nodes.times,
             range_altitude=range_altitude, kinematics=K, forced_integral=nodes.forced_integral, deck_height=deck,
             touchdown_in_horizon=touchdown_in_horizon,
         )
 
     def prediction(self, qp: LandingQp, U: np.ndarray) -> Prediction:
-        range_altitude = qp.range_altitude + qp.range_altitude_forced @ U
+        range_altitude = qp.range_altitude + (qp.forced_integral @ U) @ qp.kinematics.T
         on_range_altitude, on_deck = self._deviation
         return Prediction(
             time=qp.node_times,
@@ -310,9 +311,9 @@ class MpcController:
             polishing=config.polishing, warm_starting=True, verbose=False,
         )
 
-    def solve(self, x: MpcInput, predict: bool = True) -> MpcResult:
-        """One step's plan; `predict=False` leaves out the predicted trajectory (`MpcResult.prediction` None),
-        for a caller that only flies the command."""
+    def solve(self, x: MpcInput, diagnostics: bool = True) -> MpcResult:
+        """One step's plan; `diagnostics=False` leaves out what only the diagnostics read, the plan's cost
+        (nan) and predicted trajectory (None), for a caller that only flies the command."""
         start = time.perf_counter()
         qp = self.predictor.build(x)
         built = time.perf_counter()
@@ -332,10 +333,10 @@ class MpcController:
             solve_time=float(info.solve_time),
             step_time=step_time,
             build_time=built - start,
-            cost=qp.cost(U) if solved else math.nan,
+            cost=qp.cost(U) if solved and diagnostics else math.nan,
             horizon=float(qp.node_times[-1]),
             touchdown_in_horizon=qp.touchdown_in_horizon,
-            prediction=self.predictor.prediction(qp, U) if solved and predict else None,
+            prediction=self.predictor.prediction(qp, U) if solved and diagnostics else None,
         )
 
 

@@ -62,6 +62,7 @@ class NodeGrid:
         lag = np.arange(M + 1)[:, None] - 1 - np.arange(M)[None, :]
         flat = np.arange((M + 1) * 4 * m).reshape(M + 1, 4, m)
         self._toeplitz = flat[np.where(lag >= 0, lag, M)].transpose(0, 2, 1, 3).reshape(M + 1, 4, M * m)
+        self._toeplitz.setflags(write=False)
 
     def response(self, tau: float) -> NodeResponse:
         """The grid of step tau: one matrix exponential for one interval, its powers for the nodes."""
@@ -84,11 +85,11 @@ def node_grids(model: UavModel, heave: HeaveModel, intervals: int,
                prediction_step: float) -> tuple[NodeGrid, NodeResponse]:
     """The node grid of a model and its fixed-step response, made once per process (a campaign's landings
     share them; they are only read)."""
-    key = (model.A.tobytes(), model.B.tobytes(), model.trim, heave, intervals, prediction_step)
+    key = (model.cache_key(), heave, intervals, prediction_step)
     if key not in _GRIDS:
         grid = NodeGrid(prediction_system(model, heave), intervals)
         fixed = grid.response(prediction_step)
-        for array in (fixed.times, fixed.free, fixed.exogenous, fixed.forced_integral):
+        for array in (grid.system, fixed.times, fixed.free, fixed.exogenous, fixed.forced_integral):
             array.setflags(write=False)
         _GRIDS[key] = grid, fixed
     return _GRIDS[key]

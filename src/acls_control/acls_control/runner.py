@@ -121,15 +121,13 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         if guidance is not None:
             lqti_command = faulted_command(faults, "lqti", k, lqti.command(uav.perturbation, guidance.deviation))
             if run.expects_mpc(guidance.time_to_go):
-                if deck_forecaster is None:
-                    estimate = observer.with_forecast(k, estimate)
                 if deck_forecaster is not None:
                     inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
-                elif oracle:
-                    inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast)
                 else:
-                    inputs = mpc_input_from_estimate(uav, estimate, plant.applied, k * dt)
-                result = mpc.solve(inputs, predict=keep_mpc_results)
+                    estimate = observer.with_forecast(k, estimate)
+                    inputs = (mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast) if oracle
+                              else mpc_input_from_estimate(uav, estimate, plant.applied, k * dt))
+                result = mpc.solve(inputs, diagnostics=keep_mpc_results)
                 if keep_mpc_results:
                     results.append(result)
                 result = faulted_mpc(faults, k, result)

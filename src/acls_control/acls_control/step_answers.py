@@ -44,7 +44,7 @@ from acls_sim.uav import UavState
 
 SENDER = {"diagnostics": "mpc"}                # input name -> the node that sends it (else the same name)
 ANSWERS = {"mpc": ("diagnostics", "mpc")}      # sender -> its input names (else its own name)
-CONTROLLERS = ("prediction", "guidance", "lqti", "mpc")
+SENDERS = ("prediction", "guidance", "lqti", "mpc")
 STALL_LOG = 5.0     # s of wall time between "still waiting" reports in lock-step (a log only, never a decision)
 
 
@@ -273,7 +273,7 @@ class StepAnswers:
 
     def _decide(self, step: int, msgs: dict, late_answers: set[str]) -> Decided | Ended:
         causes = {}
-        for sender in CONTROLLERS:
+        for sender in SENDERS:
             cause = self.cause(sender, step, msgs)
             if cause is None and sender in late_answers:
                 cause = late(self.answer_timeout)

@@ -87,6 +87,10 @@ class UavModel:
     trim: Trim = field(default_factory=Trim)
     limits: InputLimits = field(default_factory=InputLimits)
 
+    def cache_key(self) -> tuple:
+        """What the model is, hashable: for designs made once per model (gains, prediction grids)."""
+        return self.A.tobytes(), self.B.tobytes(), self.trim, self.limits
+
     def derivative(self, perturbation: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """dx_U/dt for absolute inputs (the model sees their perturbation from trim)."""
         return self.A @ perturbation + self.B @ (inputs - self.trim.inputs)

@@ -551,7 +551,8 @@ def test_recorder_process_leaves_a_complete_bag_on_signal(ros, tmp_path, signum)
 
 def test_a_run_is_complete_when_every_lock_step_topic_is_at_its_end_or_gone():
     """RunEnd: the states one step past the result's step, the answers at it; a lagging topic holds the run
-    open while its publisher is there, and not once it has left; a silent topic nobody publishes does not."""
+    open while its publisher is there, and not once it has left; a silent topic nobody publishes does not;
+    nodes that stay up after the run (no publisher ever leaves) hold it until the end topics fall quiet."""
     from acls_graph.recording.run_end import END_TOPICS, RunEnd
 
     dt, end_step = 0.02, 100
@@ -562,19 +563,24 @@ def test_a_run_is_complete_when_every_lock_step_topic_is_at_its_end_or_gone():
         last = end_step + 1 if topic in (topics.CLOCK.name, topics.UAV_STATE.name, topics.DECK_STATE.name,
                                          topics.SUPERVISOR_STATUS.name) else end_step
         for k in range(last + 1):
-            end.saw(topic if topic != topics.LQTI_COMMAND.name or k < 60 else "-", ns[k])   # LQTI stops at 59
-    def has_publishers(topic):
-        return topic in published
-    assert not end.complete(end_step, dt, False, set(), has_publishers)     # LQTI's re-sends still to come
-    assert end.complete(end_step, dt, False, {topics.LQTI_COMMAND.name}, has_publishers)     # LQTI has left
+            if topic != topics.LQTI_COMMAND.name or k < 60:        # LQTI stops at 59
+                end.saw(topic, ns[k])
+    assert not end.complete(set())                                 # the end not known yet
+    end.expect(end_step, dt, aborted=False)
+    unpublished = set(END_TOPICS) - published                      # nobody publishes them: gone
+    assert not end.complete(unpublished)                           # LQTI's re-sends still to come
+    assert end.complete(unpublished | {topics.LQTI_COMMAND.name})  # LQTI has left
+    assert end.complete(set(), quiet=True)                         # nothing has come for a while
     for k in range(60, end_step + 1):
         end.saw(topics.LQTI_COMMAND.name, ns[k])
-    assert end.complete(end_step, dt, False, set(), has_publishers)
+    assert end.complete(unpublished)
     # without the supervisor's final status the run is complete only if it was aborted
     short = RunEnd()
     for topic, times in end.latest_ns.items():
         short.saw(topic, ns[end_step] if topic == topics.SUPERVISOR_STATUS.name else times)
-    assert not short.complete(end_step, dt, False, set(), has_publishers)
-    assert short.complete(end_step, dt, True, set(), has_publishers)
+    short.expect(end_step, dt, aborted=False)
+    assert not short.complete(unpublished)
+    short.expect(end_step, dt, aborted=True)
+    assert short.complete(unpublished)
     # a topic with a publisher that never sent (the MPC never asked) holds the run until it leaves
-    assert not end.complete(end_step, dt, False, set(), lambda topic: True)
+    assert not end.complete(set())

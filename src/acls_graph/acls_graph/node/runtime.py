@@ -179,12 +179,14 @@ def run_node(node_class, args=None) -> int:
     return code
 
 
-def take_raw(subscription) -> bytes | None:
-    """One message's CDR bytes taken from a raw subscription's reader, as the executor's own take does (rclpy
-    keeps no public take); None when it holds none."""
+def take_all_raw(subscription) -> list[bytes]:
+    """The CDR bytes of every message a raw subscription's reader holds, oldest first, taken as the executor's
+    own take does (rclpy keeps no public take)."""
+    taken = []
     with subscription.handle:
-        got = subscription.handle.take_message(subscription.msg_type, True)
-    return None if got is None else got[0]
+        while (got := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+            taken.append(got[0])
+    return taken
 
 
 def subscribe_once(node, topic: Topic, on_message: Callable) -> None:

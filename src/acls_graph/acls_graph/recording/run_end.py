@@ -7,13 +7,14 @@ controllers' answers end at step k. A topic that ends early (a node silenced, lo
 never asked, like an MPC that never reached its final phase) is complete once its
 publishers have left the graph: nodes leave only after their readers acknowledged what
 they sent, and the recorder takes what its subscription still holds before it counts
-the topic as left. Plain data in, a yes or no out: the recorder node asks, the rule
-lives here.
+the topic as left. Nodes that outlive the run (each its own service, as under docker
+compose) never leave: there the run is complete once nothing has come in on any end
+topic for QUIET seconds after the result (wall time: the recording's end, never the
+landing's). Plain data in, a yes or no out: the recorder node asks, the rule lives here.
 """
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from functools import cache
 
 import yaml
 
@@ -22,6 +23,7 @@ from acls_graph import topics as graph
 from .writer import end_of_run_filter
 
 DEFAULT_TIME_STEP = 0.02
+QUIET = 5.0         # s of wall time without an end topic's message after the result: nothing more is coming
 # every topic with a message per step: the run is completely recorded once each is at the end (or gone)
 END_TOPICS = tuple(t.name for t in graph.RUN_TOPICS if t.role in (graph.Role.CLOCK, graph.Role.LOCK_STEP))
 # published with each state (the end step's state included), not in answer to one
@@ -29,7 +31,6 @@ STATE_TOPICS = frozenset((graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STA
                           graph.DECK_MEASUREMENT.name))
 
 
-@cache          # asked on every message once the result is in; the scenario text does not change
 def scenario_time_step(scenario_yaml: str | None) -> float:
     """The scenario's simulation.time_step from its YAML text (the default when absent or unreadable)."""
     if not scenario_yaml:
@@ -48,29 +49,27 @@ class RunEnd:
     def __init__(self, topics: Iterable[str] = END_TOPICS):
         self.topics = tuple(topics)
         self.latest_ns: dict[str, int] = {}
+        self.end_ns: dict[str, int] | None = None     # per topic, the log time that ends it (once expected)
 
     def saw(self, topic: str, log_time: int) -> None:
         if topic in self.topics:
             self.latest_ns[topic] = max(log_time, self.latest_ns.get(topic, log_time))
 
-    def complete(self, end_step: int, time_step: float, aborted: bool, left: set[str],
-                 has_publishers: Callable[[str], bool]) -> bool:
-        """Every end topic has reached the end of a run whose last decided step is `end_step`, or it has
-        `left` (publishers gone, subscription drained); a topic that never carried a message counts as ended
-        when nobody publishes it. An aborted run may have no final status (the sim aborts when the
-        supervisor is silent)."""
+    def expect(self, end_step: int, time_step: float, aborted: bool) -> None:
+        """The run's end: its last decided step `end_step`. The states come one step later, and so does the
+        supervisor's final status unless the run was aborted (the sim aborts when the supervisor is silent)."""
         step_ns = round(time_step * 1e9)
         end_ns = round(end_step * time_step * 1e9) - step_ns // 2     # half a step: stamp rounding
         after = STATE_TOPICS if aborted else STATE_TOPICS | {graph.SUPERVISOR_STATUS.name}
+        self.end_ns = {topic: end_ns + (step_ns if topic in after else 0) for topic in self.topics}
 
-        def ended(topic: str) -> bool:
-            if topic in left:
-                return True
-            if topic not in self.latest_ns:
-                return not has_publishers(topic)
-            return self.latest_ns[topic] >= (end_ns + step_ns if topic in after else end_ns)
-
-        return all(ended(topic) for topic in self.topics)
+    def complete(self, left: set[str], quiet: bool = False) -> bool:
+        """Whether every end topic has reached the expected end, or has `left` (publishers gone, subscription
+        drained); or, with nodes that stay up, the end topics have been `quiet` for QUIET s."""
+        if self.end_ns is None:
+            return False
+        return quiet or all(topic in left or self.latest_ns.get(topic, -1) >= self.end_ns[topic]
+                            for topic in self.topics)
 
 
 def parameters_node(text: str) -> str | None:

@@ -29,7 +29,7 @@ from rclpy.node import Node
 from acls_graph.live import DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LiveServer, reader_qos
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, profile
-from acls_graph.node.runtime import run_node, take_raw
+from acls_graph.node.runtime import run_node, take_all_raw
 from acls_graph.spec import Setting
 from acls_graph.topics import UAV_STATE
 
@@ -75,13 +75,6 @@ class LiveViewNode(Node):
         return self._readers.create_subscription(message_class(topic.type_name), name, lambda _: None,
                                                  profile(reader_qos(topic)), raw=True)
 
-    @staticmethod
-    def _take(subscription) -> list[bytes]:
-        # a subscription of a node that no executor spins keeps its messages in its reader until taken here
-        taken = []
-        while (data := take_raw(subscription)) is not None:
-            taken.append(data)
-        return taken
 
     def refresh(self) -> None:
         """Follow what the viewers want, forward what arrived since the last pass, tell them the sim time."""
@@ -95,7 +88,8 @@ class LiveViewNode(Node):
         for name in sorted(self._readings.keys() - wanted):
             self._readers.destroy_subscription(self._readings.pop(name))
         for name, subscription in self._readings.items():
-            taken = self._take(subscription)
+            # a subscription of a node that no executor spins keeps its messages in its reader until taken here
+            taken = take_all_raw(subscription)
             self.server.forward(name, taken)
             if name == UAV_STATE.name and taken:
                 self._starting = False

@@ -9,10 +9,9 @@ controllers' answers to states after the result's step are dropped at
 finish, so that repeated runs record the same messages however long the
 graph kept running after the end.
 
-The run counts as completely recorded (`completed`) by `recording.run_end`'s
-rule. The flight does not wait for the recorder: one stopped for a while (a
-debugger, a swap storm) gets what it missed as the writers' reliable re-sends,
-and waits for them while the writer is there.
+The run counts as completely recorded (`completed`) by `recording.run_end`'s rule. The flight
+does not wait for the recorder: one stopped for a while (a debugger, a swap storm) gets what it
+missed as the writers' reliable re-sends, and waits for them while the writer is there.
 
 The file is finished (summary, footer) and rosbag2's metadata.yaml written beside
 it on `destroy_node()`, and by `main` on Ctrl-C (SIGINT) and SIGTERM, so the
@@ -21,6 +20,7 @@ directory is a readable bag after either (`ros2 bag info DIR`).
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import rclpy
@@ -34,9 +34,9 @@ from rclpy.task import Future
 from acls_graph import topics as graph
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, topic_qos
-from acls_graph.node.runtime import take_raw
+from acls_graph.node.runtime import take_all_raw
 from acls_graph.recording import RunWriter, write_bag_metadata
-from acls_graph.recording.run_end import RunEnd, end_filter, parameters_node, run_record, scenario_time_step
+from acls_graph.recording.run_end import QUIET, RunEnd, end_filter, parameters_node, run_record, scenario_time_step
 from acls_graph.spec import Setting
 
 RECORDER_SETTINGS = (
@@ -58,12 +58,11 @@ class RecorderNode(Node):
                                 awaited_topics=(graph.SCENARIO.name,))
         self.scenario_yaml: str | None = None
         self.result = None             # acls_msgs/TouchdownResult once it has arrived
-        # done (True) once the result is in and every lock-step topic is at the run's end or gone (RunEnd);
-        # done (False) at finish if that never happened
-        self.completed = Future()
+        self.completed = Future()      # True once RunEnd says the run is all in; False at finish if never
         self.end = RunEnd()
         self._end_check = None         # a wall-clock timer, once the result is in
         self._gone: set[str] = set()   # end topics without a publisher at the last check, drained since
+        self._last_end_message = 0.0   # wall time (monotonic) of the newest end topic's message after the result
         try:
             self._by_topic = {
                 topic.name: self.create_subscription(message_class(topic.type_name), topic.name,
@@ -95,7 +94,7 @@ class RecorderNode(Node):
             self.scenario_yaml = self._string(data)
             self.writer.add_metadata("scenario", {"yaml": self.scenario_yaml})
             if self.result is not None:          # the end step's time depends on the scenario's time step
-                self.writer.end_step_filter = end_filter(int(self.result.step), self.scenario_yaml)
+                self._expect_end()
         elif topic == graph.PARAMETERS.name:
             text = self._string(data)
             node = parameters_node(text)
@@ -104,13 +103,21 @@ class RecorderNode(Node):
             self.writer.add_metadata(f"parameters:{node or 'unknown'}", {"yaml": text})
         elif topic == graph.TOUCHDOWN.name:
             self.result = deserialize_message(data, message_class(graph.TOUCHDOWN.type_name))
-            self.writer.end_step_filter = end_filter(int(self.result.step), self.scenario_yaml)
+            self._expect_end()
             self.get_logger().info(f"run ended: {self.result.outcome_name} at step {self.result.step}")
             if self._end_check is None:
                 # on the wall clock: sim time stands still once the run has ended
                 self._end_check = self.create_timer(END_CHECK_PERIOD, self._check_end,
                                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
+        elif topic in self.end.topics:
+            self._last_end_message = time.monotonic()
         self._check_end(seen_gone=False)
+
+    def _expect_end(self) -> None:
+        step = int(self.result.step)
+        self.writer.end_step_filter = end_filter(step, self.scenario_yaml)
+        self.end.expect(step, scenario_time_step(self.scenario_yaml), self.result.outcome_name == "aborted")
+        self._last_end_message = time.monotonic()
 
     def _check_end(self, seen_gone: bool = True) -> None:
         if self.result is None or self.completed.done():
@@ -119,22 +126,20 @@ class RecorderNode(Node):
             gone = [topic for topic in self.end.topics if self.count_publishers(topic) == 0]
             self._gone = set()
             for topic in gone:
-                self._drain(topic)
+                # with its publishers gone nothing else is to come, but the subscription may still hold
+                # thousands (the executor takes one message per subscription and wait)
+                for data in take_all_raw(self._by_topic[topic]):
+                    self._on_message(topic, data)
                 self._gone.add(topic)       # only once drained: a message taken meanwhile checks the end too
-        if self.end.complete(int(self.result.step), scenario_time_step(self.scenario_yaml),
-                             self.result.outcome_name == "aborted", self._gone, self.count_publishers):
+        # a topic nobody publishes and none of whose messages came counts as gone on every message too
+        silent = {t for t in self.end.topics if t not in self.end.latest_ns and self.count_publishers(t) == 0}
+        quiet = seen_gone and time.monotonic() - self._last_end_message >= QUIET
+        if not self.completed.done() and self.end.complete(self._gone | silent, quiet):
+            self._end_check.cancel()
             self.completed.set_result(True)
             if self.settings["exit_when_complete"]:
                 self.finish()
                 rclpy.try_shutdown(context=self.context)   # main's spin returns; the process exits
-
-    def _drain(self, topic: str) -> None:
-        """Take what a topic's subscription still holds: with its publishers gone, nothing else is to come.
-
-        The executor takes one message per subscription and wait, so a recorder catching up holds thousands.
-        """
-        while not self.writer.finished and (data := take_raw(self._by_topic[topic])) is not None:
-            self._on_message(topic, data)
 
     def finish(self) -> None:
         """Write the rest, the metadata and the summary; close the file; write metadata.yaml. Idempotent."""

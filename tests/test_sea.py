@@ -277,3 +277,14 @@ def test_custom_sea_and_ship():
     deck = scenario.sea_deck()
     assert deck.ship.length == 120.0 and deck.ship.heave_period == pytest.approx(
         REFERENCE_HULL.heave_period * math.sqrt(120.0 / 175.0))
+
+
+@pytest.mark.parametrize("start", [0.0, 900.0, 3600.0])
+def test_a_grid_of_instants_is_the_closed_form_at_them(start):
+    """The sea deck's blocks of instants (one complex product each, the plant's and the measurement's) give
+    the closed form at each instant, also an hour into the run (the product's rounding grows with t)."""
+    deck = frigate_deck()
+    grid = deck.evaluate_grid(start, 0.02, 250)
+    closed = deck.evaluate(start + 0.02 * np.arange(250))
+    for block, exact in zip(grid, closed, strict=True):
+        np.testing.assert_allclose(block, exact, rtol=0.0, atol=1e-11)

@@ -157,8 +157,9 @@ def measurement_window(step: int, time_step: float, prior_history: float) -> tup
 
 class SeaTrack:
     """A sea deck's height, rate and pitch at the simulation's step instants k * time_step, evaluated a block of
-    steps at a time (one vectorised sum; the closed form at the same instants). The plant reads its deck from
-    it, and an oracle forecast on a grid of whole steps reads the same numbers, in the runner and in the nodes.
+    steps at a time (one vectorised sum; the closed form at the same instants to 1e-12 m over an hour). The
+    plant reads its deck from it, and an oracle forecast on a grid of whole steps reads the same numbers, in
+    the runner and in the nodes.
     """
 
     BLOCK = 250          # steps (5 s at 50 Hz)

@@ -24,6 +24,7 @@ DECK_STATE_RANGES = {
 DECK_POSITION_RANGES = {"x": (-1e6, 1e6), "ship_speed": (0.0, 40.0)}
 DECK_PREDICTION_RANGES = {**DECK_POSITION_RANGES, "mean_height": (-50.0, 50.0)}
 COMMAND_RANGES = {"throttle": (0.0, 1.0), "elevator": (math.radians(-20.0), math.radians(20.0))}
+SLACK = 1e-9        # a value on its bound, rounded, is inside
 GUIDANCE_FIELDS = ("deviation", "range", "line_of_sight_angle", "horizontal_range", "height_above_deck")
 _guidance_values = operator.attrgetter(*GUIDANCE_FIELDS)
 
@@ -33,7 +34,7 @@ def range_problem(values: Mapping[str, float], ranges: Mapping[str, tuple[float,
         value = values[name]
         if not math.isfinite(value):
             return f"{name} is {value}"
-        if not low - 1e-9 <= value <= high + 1e-9:
+        if not low - SLACK <= value <= high + SLACK:
             return f"{name} = {value:g} outside [{low:g}, {high:g}]"
     return None
 
@@ -54,7 +55,7 @@ def command_problem(msg) -> str | None:
     return range_problem(fields(msg, COMMAND_RANGES), COMMAND_RANGES)
 
 
-_COMMAND_BOUNDS = tuple((low - 1e-9, high + 1e-9) for low, high in COMMAND_RANGES.values())
+_COMMAND_BOUNDS = tuple((low - SLACK, high + SLACK) for low, high in COMMAND_RANGES.values())
 
 
 def command_values_problem(command) -> str | None:

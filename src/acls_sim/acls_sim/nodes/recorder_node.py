@@ -109,7 +109,7 @@ class RecorderNode(Node):
                 # on the wall clock: sim time stands still once the run has ended
                 self._end_check = self.create_timer(END_CHECK_PERIOD, self._check_end,
                                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
-        elif topic in self.end.topics:
+        elif self.result is not None and topic in self.end.topics:
             self._last_end_message = time.monotonic()
         self._check_end(seen_gone=False)
 

@@ -205,6 +205,13 @@ def test_measurement_is_the_same_whoever_asks_and_however_often():
     error = np.array([[s.height for s in many], [s.rate for s in many]]).T - np.array([height, rate]).T
     assert error.std(axis=0) == pytest.approx([0.05, 0.05], rel=0.03)
     assert abs(np.corrcoef(error[:-1, 0], error[1:, 0])[0, 1]) < 0.03    # white
+    # the prior history's columns (the runner feeds them as arrays) are the same samples, bit for bit, across
+    # the measurement's blocks of 512
+    time, height, rate, pitch = measurement.arrival_columns(-120.0, 0.02)
+    samples = measurement.arrivals(-120.0, 0.02)
+    assert len(samples) == len(time) == 2400          # taken from -120.0 to -0.05 s
+    assert np.array_equal(np.array([[s.time, s.height, s.rate, s.pitch] for s in samples]),
+                          np.column_stack([time, height, rate, pitch]))
 
 
 # -- the scenario's sea section ---------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class DeckForecast:
     time: np.ndarray        # s, sim time of each point, increasing; time[0] is the forecast's origin
     height: np.ndarray      # m, touchdown point height, positive up

@@ -31,7 +31,7 @@ from .deck_predictor import DeckPredictor, PredictorConfig
 from .mpc import MpcInput
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class DeckEstimate:
     """The deck as the landing system knows it at one step."""
 
@@ -128,7 +128,12 @@ class DeckObserver:
 
     def observe(self, step: int) -> None:
         """The measurement samples that arrived during the step, to the predictor."""
-        if self.predictor is not None:
+        if self.predictor is None:
+            return
+        if step == 0 and not self.faults.faults:    # the prior history, thousands of samples: as arrays
+            window = measurement_window(step, self.time_step, self.prior_history)
+            self.predictor.add_many(*self.measurement.arrival_columns(*window))
+        else:
             feed(self.predictor, self.arrivals(step))
 
     def with_forecast(self, step: int, estimate: DeckEstimate) -> DeckEstimate:

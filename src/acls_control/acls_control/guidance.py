@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class Guidance:
     deviation: float            # m, d, positive below the glide slope
     range: float                # m, R

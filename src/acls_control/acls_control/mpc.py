@@ -79,7 +79,7 @@ class MpcConfig:
         return int(round(self.horizon / self.prediction_step))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class MpcInput:
     """What the MPC sees of the world at one step (all from the UAV and deck states).
 
@@ -113,7 +113,7 @@ class Prediction:
     elevator: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class MpcResult:
     """One solve. `command` is None unless the solver status is solved: an unsolved plan is never flown."""
 
@@ -130,7 +130,7 @@ class MpcResult:
     prediction: Prediction | None
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class LandingQp:
     """The condensed QP of one step: minimise 0.5 U'PU + q'U + constant, lower <= U <= upper.
 
@@ -310,6 +310,7 @@ class MpcController:
             eps_abs=config.eps_abs, eps_rel=config.eps_rel, max_iter=config.max_iter,
             polishing=config.polishing, warm_starting=True, verbose=False,
         )
+        self._native = self._solver._solver
 
     def solve(self, x: MpcInput, diagnostics: bool = True) -> MpcResult:
         """One step's plan; `diagnostics=False` leaves out what only the diagnostics read, the plan's cost
@@ -318,11 +319,13 @@ class MpcController:
         qp = self.predictor.build(x)
         built = time.perf_counter()
         self._solver.update(Px=qp.P.take(self._upper_csc), q=qp.q)
-        result = self._solver.solve(raise_error=False)
+        # The wrapper's solve() copies all of the solver's information into a new namespace on every call
+        # (a tenth of a step's time); the compiled solver it wraps is asked directly (osqp is pinned).
+        self._native.solve()
         step_time = time.perf_counter() - start
-        info = result.info
+        info = self._native.info
         solved = info.status_val == OSQP_SOLVED
-        U = result.x if solved else None
+        U = self._native.solution.x if solved else None
         # OSQP meets the box only to its tolerance; the flown command is held exactly inside it.
         command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
         return MpcResult(

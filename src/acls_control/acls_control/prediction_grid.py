@@ -20,7 +20,7 @@ INTEGRAL = slice(4, 8)
 DECK = 8
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class NodeResponse:
     """Exact response of the prediction state at nodes j = 0..M of a grid of step tau, inputs held per interval:
 

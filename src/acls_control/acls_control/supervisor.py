@@ -64,7 +64,7 @@ class SupervisorConfig:
         return self.controller == "lqti+mpc"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class Decision:
     mode: Mode
     command: np.ndarray        # absolute [throttle, elevator]
@@ -87,7 +87,7 @@ def wave_off_command(perturbation: np.ndarray, trim_theta: float, pitch: float,
     return np.array([1.0, min(max(elevator, elevator_limits[0]), elevator_limits[1])])
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class StepInputs:
     """What the supervisor has for one step; None where a command is missing or was rejected, and why."""
 

@@ -41,7 +41,7 @@ class HeaveModel:
         return float(heave_state[1]) + self.gain * heave_input
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class DeckState:
     """Touchdown point of the carrier: horizontal position, heave state [z_C, w] and the ship's pitch.
 

@@ -133,20 +133,30 @@ class DeckMeasurement:
         """Largest sample index that has arrived by sim time t (the 1e-9 absorbs the grid's rounding)."""
         return math.floor((t - self.latency) * self.rate_hz + 1e-9)
 
+    def _rows(self, first: int, last: int) -> np.ndarray:
+        """Measured [height, rate, pitch] (n, 3) of samples first..last (inclusive)."""
+        parts = [self._block(b)[max(first, b * self.BLOCK) - b * self.BLOCK:min(last, (b + 1) * self.BLOCK - 1)
+                                - b * self.BLOCK + 1] for b in range(first // self.BLOCK, last // self.BLOCK + 1)]
+        return np.concatenate(parts) if len(parts) > 1 else parts[0] if parts else np.empty((0, 3))
+
     def samples(self, first: int, last: int) -> list[DeckSample]:
         """Samples first..last (inclusive) of the measurement grid, oldest first."""
-        out = []
+        if first > last:
+            return []
         rate_hz, latency = self.rate_hz, self.latency
-        for b in range(first // self.BLOCK, last // self.BLOCK + 1) if first <= last else ():
-            lo, hi = max(first, b * self.BLOCK), min(last, (b + 1) * self.BLOCK - 1)
-            rows = self._block(b)[lo - b * self.BLOCK:hi - b * self.BLOCK + 1].tolist()
-            out.extend(DeckSample(i, i / rate_hz, i / rate_hz + latency, height, rate, pitch)
-                       for i, (height, rate, pitch) in enumerate(rows, lo))
-        return out
+        return [DeckSample(i, i / rate_hz, i / rate_hz + latency, height, rate, pitch)
+                for i, (height, rate, pitch) in enumerate(self._rows(first, last).tolist(), first)]
 
     def arrivals(self, t_start: float, t_end: float) -> list[DeckSample]:
         """The samples that arrived in (t_start, t_end] of sim time, oldest first."""
         return self.samples(self._index_before(t_start) + 1, self._index_before(t_end))
+
+    def arrival_columns(self, t_start: float, t_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`arrivals` as the arrays (time, height, rate, pitch): the same numbers, for a window of thousands of
+        samples (the prior history) without a tuple per sample."""
+        first, last = self._index_before(t_start) + 1, self._index_before(t_end)
+        rows = self._rows(first, last)
+        return np.arange(first, first + len(rows)) / self.rate_hz, rows[:, 0], rows[:, 1], rows[:, 2]
 
 
 def measurement_window(step: int, time_step: float, prior_history: float) -> tuple[float, float]:

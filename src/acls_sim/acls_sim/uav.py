@@ -96,7 +96,7 @@ class UavModel:
         return self.A @ perturbation + self.B @ (inputs - self.trim.inputs)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class UavState:
     """Where the UAV is and how it flies: perturbation state and point-mass position."""
 

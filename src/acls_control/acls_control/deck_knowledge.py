@@ -18,7 +18,7 @@ so both give the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -146,7 +146,9 @@ class DeckObserver:
             forecast = oracle_forecast(self.sea, step, self.config)
         else:                   # the paper's heave: the MPC's own model, no forecast
             return estimate
-        return replace(estimate, forecast=forecast)
+        # not dataclasses.replace, whose generic copy costs several times this, every final-phase step
+        return DeckEstimate(estimate.x, estimate.ship_speed, forecast, estimate.mean_height, estimate.converged,
+                            estimate.status)
 
     def estimate(self, step: int, deck, ship_speed: float, forecast: bool = True) -> DeckEstimate:
         if self.predictor is not None:

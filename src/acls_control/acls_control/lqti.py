@@ -118,13 +118,25 @@ class LqtiController:
         self._K = self.gains.K                  # on [x_p, integral]
         # Back-calculation: G_z (z* - z) = unsaturated - saturated is the integral change that would have
         # produced the saturated command; the integral is pulled toward z* with time constant T_aw.
-        self._back_calculation = np.linalg.inv(self.gains.G_z) / config.anti_windup_time
+        self._back_calculation = (np.linalg.inv(self.gains.G_z) / config.anti_windup_time).tolist()
+        self._trim = model.trim.inputs
+        self._limits = model.limits
         self.integral = np.zeros(2)
 
     def command(self, perturbation: np.ndarray, deviation: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt."""
-        unsaturated = self.model.trim.inputs - self._K @ np.concatenate((perturbation, (deviation,), self.integral))
-        saturated = self.model.limits.clip(unsaturated)
-        error = np.array((perturbation[0], deviation))
-        self.integral = self.integral + (error + self._back_calculation @ (unsaturated - saturated)) * self.dt
-        return saturated
+        # u = u_trim - K [x_p, z] in one product, the rest on the two inputs as floats: on 2-vectors numpy's
+        # cost per operation is many times the arithmetic, and this runs every control step.
+        throttle, elevator = (self._trim - self._K @ np.concatenate((perturbation, (deviation,),
+                                                                     self.integral))).tolist()
+        limits = self._limits
+        held_throttle = min(max(throttle, limits.throttle_min), limits.throttle_max)
+        held_elevator = min(max(elevator, limits.elevator_min), limits.elevator_max)
+        # the integrals' inputs e = [V_e, d], plus the back-calculation's pull while a command is held
+        over_throttle, over_elevator = throttle - held_throttle, elevator - held_elevator
+        (b00, b01), (b10, b11) = self._back_calculation
+        z_speed, z_deviation = self.integral.tolist()
+        self.integral = np.array((
+            z_speed + (float(perturbation[0]) + (b00 * over_throttle + b01 * over_elevator)) * self.dt,
+            z_deviation + (deviation + (b10 * over_throttle + b11 * over_elevator)) * self.dt))
+        return np.array((held_throttle, held_elevator))

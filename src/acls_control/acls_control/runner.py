@@ -152,9 +152,10 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         plant.advance(decision.command)
 
         steering = (math.nan,) * 3 if guidance is None else (guidance.deviation, guidance.range, guidance.time_to_go)
-        rows.append((k * dt, *uav.perturbation, speed, flight_path_angle(model, uav.perturbation), uav.x,
+        # as Python floats, which the columns convert from several times faster than from numpy scalars
+        rows.append((k * dt, *uav.perturbation.tolist(), speed, flight_path_angle(model, uav.perturbation), uav.x,
                      uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), deck.pitch, deck_reference,
-                     *steering, plant.applied[0], plant.applied[1], int(decision.mode),
+                     *steering, *plant.applied.tolist(), int(decision.mode),
                      result.status if result else 0, result.iterations if result else 0,
                      result.solve_time if result else math.nan, result.step_time if result else math.nan))
     columns = zip(*rows, strict=True) if rows else [()] * len(SERIES)

@@ -252,7 +252,7 @@ class DeckPredictor:
         # P - P phi phi' P / den, as the outer product of one vector with itself: exactly symmetric
         # (s_i s_j == s_j s_i), so P stays symmetric without re-symmetrising it each update.
         scaled = p_phi / math.sqrt(denominator)
-        self._P -= np.outer(scaled, scaled)
+        self._P -= scaled[:, np.newaxis] * scaled
         self._P /= c.forgetting
         self._updates += 1
         # One-step residual variance from a priori errors (honest), once the coefficients have settled

@@ -135,9 +135,12 @@ class DeckMeasurement:
 
     def _rows(self, first: int, last: int) -> np.ndarray:
         """Measured [height, rate, pitch] (n, 3) of samples first..last (inclusive)."""
+        b = first // self.BLOCK
+        if b == last // self.BLOCK:         # one block (a step's sample or two): a view of it
+            return self._block(b)[first - b * self.BLOCK:last - b * self.BLOCK + 1]
         parts = [self._block(b)[max(first, b * self.BLOCK) - b * self.BLOCK:min(last, (b + 1) * self.BLOCK - 1)
-                                - b * self.BLOCK + 1] for b in range(first // self.BLOCK, last // self.BLOCK + 1)]
-        return np.concatenate(parts) if len(parts) > 1 else parts[0] if parts else np.empty((0, 3))
+                                - b * self.BLOCK + 1] for b in range(b, last // self.BLOCK + 1)]
+        return np.concatenate(parts) if parts else np.empty((0, 3))
 
     def samples(self, first: int, last: int) -> list[DeckSample]:
         """Samples first..last (inclusive) of the measurement grid, oldest first."""

@@ -11,6 +11,8 @@ import math
 import operator
 from collections.abc import Mapping
 
+import numpy as np
+
 # (low, high) per field; SI units, radians. Generous: they catch corruption, not bad flying.
 UAV_STATE_RANGES = {
     "delta_speed": (-50.0, 100.0), "delta_alpha": (-0.6, 0.6), "delta_theta": (-1.2, 1.2),
@@ -60,7 +62,7 @@ _COMMAND_BOUNDS = tuple((low - SLACK, high + SLACK) for low, high in COMMAND_RAN
 
 def command_values_problem(command) -> str | None:
     """`command_problem` of [throttle, elevator] (the runner's command, as the receiving node checks it)."""
-    throttle, elevator = map(float, command)
+    throttle, elevator = np.asarray(command, dtype=float).tolist()
     (throttle_low, throttle_high), (elevator_low, elevator_high) = _COMMAND_BOUNDS
     # Asked twice a step by the runner: a good command (NaN fails both comparisons) is waved through.
     if throttle_low <= throttle <= throttle_high and elevator_low <= elevator <= elevator_high:

@@ -142,7 +142,6 @@ class LandingQp:
 
     P: np.ndarray
     q: np.ndarray
-    constant: float
     lower: np.ndarray
     upper: np.ndarray
     output_matrix: np.ndarray           # (M, 2M) weighted outputs at nodes 1..M
@@ -155,6 +154,10 @@ class LandingQp:
     forced_integral: np.ndarray         # (M+1, 4, 2M) the grid's integral rows forced by U
     deck_height: np.ndarray             # (M+1,) heave model or forecast
     touchdown_in_horizon: bool
+
+    @property
+    def constant(self) -> float:
+        return float(self.output_vector @ self.output_vector + self.increment_first @ self.increment_first)
 
     @property
     def increment_vector(self) -> np.ndarray:
@@ -213,18 +216,23 @@ class LandingPredictor:
         self._increment_P = 2.0 * self._increment_matrix.T @ self._increment_matrix
         self._increment_rows_first = self._increment_matrix[:2].T      # (2M, 2): where u_last enters q
         self._zeros = np.zeros(4)
+        self._speed_row_state, self._speed_row_input = model.A[0], model.B[0]
+
+    def _speed_and_path_angle(self, perturbation: np.ndarray) -> tuple[float, float]:
+        """(V, gamma) of the UAV now, as floats (read twice a step, numpy scalars would cost more)."""
+        delta_speed, delta_alpha, delta_theta, _ = perturbation.tolist()
+        return self.model.trim.speed + delta_speed, self._gamma_trim + delta_theta - delta_alpha
 
     def touchdown_time(self, x: MpcInput) -> float:
         """Predicted time until the range closes, from range, closing rate and its rate (second order)."""
-        p = x.perturbation
-        speed = self.model.trim.speed + p[0]
-        gamma = self._gamma_trim + p[2] - p[1]
+        speed, gamma = self._speed_and_path_angle(x.perturbation)
         r = x.uav_x - x.deck_x
         closing = speed * math.cos(gamma) - x.ship_speed
         if closing <= 0.0:
             return math.inf
         # Airspeed rate under the last command: the first row of the linear model.
-        accel = (self.model.A[0] @ p + self.model.B[0] @ (x.last_command - self._trim_inputs)) * math.cos(gamma)
+        accel = float(self._speed_row_state @ x.perturbation
+                      + self._speed_row_input @ (x.last_command - self._trim_inputs)) * math.cos(gamma)
         disc = closing * closing + 2.0 * accel * r
         if disc <= 0.0 or abs(accel) < 1e-9:
             return r / closing
@@ -232,13 +240,11 @@ class LandingPredictor:
 
     def kinematics(self, x: MpcInput) -> tuple[np.ndarray, np.ndarray]:
         """[r', h'] = K x_U + c: r' = -V cos(gamma) + V_ship, h' = V sin(gamma), linearised about x_U now."""
-        p = x.perturbation
-        speed = self.model.trim.speed + p[0]
-        gamma = self._gamma_trim + p[2] - p[1]
+        speed, gamma = self._speed_and_path_angle(x.perturbation)
         cg, sg = math.cos(gamma), math.sin(gamma)
         K = np.array([[-cg, -speed * sg, speed * sg, 0.0],
                       [sg, -speed * cg, speed * cg, 0.0]])
-        c = np.array([-speed * cg + x.ship_speed, speed * sg]) - K @ p
+        c = np.array([-speed * cg + x.ship_speed, speed * sg]) - K @ x.perturbation
         return K, c
 
     def build(self, x: MpcInput) -> LandingQp:
@@ -269,7 +275,7 @@ class LandingPredictor:
         P = 2.0 * output_matrix.T @ output_matrix + self._increment_P
         q = -2.0 * (output_matrix.T @ output_vector + self._increment_rows_first @ increment_first)
         return LandingQp(
-            P=P, q=q, constant=float(output_vector @ output_vector + increment_first @ increment_first),
+            P=P, q=q,
             lower=self.lower, upper=self.upper, output_matrix=output_matrix, output_vector=output_vector,
             increment_matrix=self._increment_matrix, increment_first=increment_first, node_times=nodes.times,
             range_altitude=range_altitude, kinematics=K, forced_integral=nodes.forced_integral, deck_height=deck,

@@ -95,6 +95,19 @@ class UavModel:
         """dx_U/dt for absolute inputs (the model sees their perturbation from trim)."""
         return self.A @ perturbation + self.B @ (inputs - self.trim.inputs)
 
+    def euler_step(self, dt: float) -> np.ndarray:
+        """[I + A dt, B dt]: the forward-Euler step x_U + dx_U/dt dt as one product with [x_U, u - u_trim]
+        (made once per step size, read-only: the plant takes one a step)."""
+        if dt not in self._euler_steps:
+            step = np.hstack([np.eye(4) + self.A * dt, self.B * dt])
+            step.setflags(write=False)
+            self._euler_steps[dt] = step
+        return self._euler_steps[dt]
+
+    @cached_property
+    def _euler_steps(self) -> dict[float, np.ndarray]:
+        return {}
+
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class UavState:
@@ -129,5 +142,5 @@ def velocity(model: UavModel, perturbation: np.ndarray) -> tuple[float, float]:
 def step_uav(model: UavModel, state: UavState, inputs: np.ndarray, dt: float) -> UavState:
     """One forward-Euler step (paper's discretisation) with inputs already inside the limits."""
     x_dot, h_dot = velocity(model, state.perturbation)
-    perturbation = state.perturbation + model.derivative(state.perturbation, inputs) * dt
+    perturbation = model.euler_step(dt) @ np.concatenate((state.perturbation, inputs - model.trim.inputs))
     return UavState(perturbation=perturbation, x=state.x + x_dot * dt, altitude=state.altitude + h_dot * dt)

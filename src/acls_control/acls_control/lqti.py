@@ -121,22 +121,26 @@ class LqtiController:
         self._back_calculation = (np.linalg.inv(self.gains.G_z) / config.anti_windup_time).tolist()
         self._trim = model.trim.inputs
         self._limits = model.limits
-        self.integral = np.zeros(2)
+        self._integral = (0.0, 0.0)          # of [V_e, d], as floats (see `command`)
+
+    @property
+    def integral(self) -> np.ndarray:
+        """The integrators' state, the integrals of [V_e, d]."""
+        return np.array(self._integral)
 
     def command(self, perturbation: np.ndarray, deviation: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt."""
         # u = u_trim - K [x_p, z] in one product, the rest on the two inputs as floats: on 2-vectors numpy's
         # cost per operation is many times the arithmetic, and this runs every control step.
-        throttle, elevator = (self._trim - self._K @ np.concatenate((perturbation, (deviation,),
-                                                                     self.integral))).tolist()
+        state = perturbation.tolist()
+        z_speed, z_deviation = self._integral
+        throttle, elevator = (self._trim - self._K @ np.array((*state, deviation, z_speed, z_deviation))).tolist()
         limits = self._limits
         held_throttle = min(max(throttle, limits.throttle_min), limits.throttle_max)
         held_elevator = min(max(elevator, limits.elevator_min), limits.elevator_max)
         # the integrals' inputs e = [V_e, d], plus the back-calculation's pull while a command is held
         over_throttle, over_elevator = throttle - held_throttle, elevator - held_elevator
         (b00, b01), (b10, b11) = self._back_calculation
-        z_speed, z_deviation = self.integral.tolist()
-        self.integral = np.array((
-            z_speed + (float(perturbation[0]) + (b00 * over_throttle + b01 * over_elevator)) * self.dt,
-            z_deviation + (deviation + (b10 * over_throttle + b11 * over_elevator)) * self.dt))
+        self._integral = (z_speed + (state[0] + (b00 * over_throttle + b01 * over_elevator)) * self.dt,
+                          z_deviation + (deviation + (b10 * over_throttle + b11 * over_elevator)) * self.dt)
         return np.array((held_throttle, held_elevator))

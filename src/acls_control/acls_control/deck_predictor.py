@@ -113,6 +113,7 @@ class DeckPredictor:
         self._newest: int | None = None                 # index of the newest accepted measurement
         self._processed = 0                             # model samples made up to this block
         self._y = np.full(p + 1, np.nan)                # newest model samples, oldest first
+        self._finite_run = 0                            # how many of the newest model samples are finite
         self._coefficients = np.zeros(p + 1)            # [a_1 .. a_p, c] of y_j = c + sum a_i y_{j-i}
         self._phi = np.ones(p + 1)                      # the regressors [y_{j-1} .. y_{j-p}, 1]
         self._P = np.eye(p + 1) * 1e3
@@ -229,7 +230,9 @@ class DeckPredictor:
         self._y[:-1] = self._y[1:]
         self._y[-1] = y
         if not math.isfinite(y):
+            self._finite_run = 0
             return
+        self._finite_run += 1
         self._blocks += 1
         window = c.mean_time_constant * c.sample_rate_hz
         # A plain average until the window is full, then exponential: the first samples do not linger.
@@ -241,13 +244,13 @@ class DeckPredictor:
             mean += alpha * (y - mean)
             var += alpha * ((y - mean) ** 2 - var)
         self._signal = (mean, var)
+        if self._finite_run <= c.order:                # a lag is missing: no regressors
+            return
         phi = self._phi
         phi[:-1] = self._y[-2::-1]                      # newest lag first, then the intercept's regressor
-        if not np.isfinite(phi).all():
-            return
-        error = y - phi @ self._coefficients
+        error = float(y - phi @ self._coefficients)
         p_phi = self._P @ phi
-        denominator = c.forgetting + phi @ p_phi
+        denominator = float(c.forgetting + phi @ p_phi)
         self._coefficients = self._coefficients + p_phi / denominator * error
         # P - P phi phi' P / den, as the outer product of one vector with itself: exactly symmetric
         # (s_i s_j == s_j s_i), so P stays symmetric without re-symmetrising it each update.

@@ -71,8 +71,12 @@ class NodeGrid:
         Phi, held = step[:n, :n], step[:n, n:]     # s+ = Phi s + held [u, u_s, 1] over one interval
         free = np.empty((M + 1, n, n))
         free[0] = np.eye(n)
-        for j in range(M):
-            np.matmul(Phi, free[j], out=free[j + 1])
+        free[1] = Phi
+        known = 2                   # Phi^0 .. Phi^(known-1) made: about doubled by each stacked product
+        while known <= M:
+            more = min(known - 1, M + 1 - known)
+            np.matmul(free[1:more + 1], free[known - 1], out=free[known:known + more])
+            known += more
         later = free[:M] @ held                     # k intervals after one interval's input: Phi^k held
         exogenous = np.zeros((M + 1, n, 2))
         np.cumsum(later[:, :, m:], axis=0, out=exogenous[1:])

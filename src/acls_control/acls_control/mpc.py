@@ -193,15 +193,18 @@ class LandingPredictor:
         self._grid, self._fixed_grid = node_grids(model, heave, M, config.prediction_step)
         weights = np.full(M, config.deviation_weight)
         weights[-1] = config.terminal_weight
-        self._output_sqrt_weights = np.sqrt(weights)
+        sqrt_weights = np.sqrt(weights)
         gr = config.glide_slope
         # d = sin(gR) r - cos(gR) h + cos(gR) z_deck: (coefficients on [r, h], coefficient on z_deck).
         self._deviation = (np.array([math.sin(gr), -math.cos(gr)]), math.cos(gr))
         # Outputs at nodes 1..M: the deviation, but at the last node, once the touchdown is inside the
-        # horizon, the vertical error h - z_deck.
+        # horizon, the vertical error h - z_deck; each already times its weight's square root.
         on_range_altitude, on_deck = np.tile(self._deviation[0], (M, 1)), np.full(M, self._deviation[1])
-        self._outputs = {False: (on_range_altitude, on_deck),
-                         True: (np.vstack([on_range_altitude[:-1], [0.0, 1.0]]), np.append(on_deck[:-1], -1.0))}
+        self._outputs = {
+            in_horizon: (sqrt_weights[:, None] * on_range_altitude, sqrt_weights * on_deck)
+            for in_horizon, (on_range_altitude, on_deck) in (
+                (False, (on_range_altitude, on_deck)),
+                (True, (np.vstack([on_range_altitude[:-1], [0.0, 1.0]]), np.append(on_deck[:-1], -1.0))))}
         lower = np.array([config.throttle_min, model.limits.elevator_min])
         upper = model.limits.upper
         self.lower = np.tile(lower, M)
@@ -264,12 +267,10 @@ class LandingPredictor:
         else:
             deck = x.deck_forecast.height_at(x.time + nodes.times)
 
-        on_range_altitude, on_deck = self._outputs[touchdown_in_horizon]
+        on_range_altitude, on_deck = self._outputs[touchdown_in_horizon]      # weighted
         # Output j on the integral rows (on_range_altitude K), then on the stacked inputs through the grid.
-        rows = np.matmul((on_range_altitude @ K)[:, None, :], nodes.forced_integral[1:])[:, 0, :]
-        vec = -((on_range_altitude * range_altitude[1:]).sum(axis=1) + on_deck * deck[1:])
-        output_matrix = self._output_sqrt_weights[:, None] * rows
-        output_vector = self._output_sqrt_weights * vec
+        output_matrix = np.matmul((on_range_altitude @ K)[:, None, :], nodes.forced_integral[1:])[:, 0, :]
+        output_vector = -((on_range_altitude * range_altitude[1:]).sum(axis=1) + on_deck * deck[1:])
         # The increments' target is zero except for du_0's, u_last.
         increment_first = self._increment_weights[:2] * x.last_command
         P = 2.0 * output_matrix.T @ output_matrix + self._increment_P
@@ -324,9 +325,11 @@ class MpcController:
         start = time.perf_counter()
         qp = self.predictor.build(x)
         built = time.perf_counter()
-        self._solver.update(Px=qp.P.take(self._upper_csc), q=qp.q)
-        # The wrapper's solve() copies all of the solver's information into a new namespace on every call
-        # (a tenth of a step's time); the compiled solver it wraps is asked directly (osqp is pinned).
+        # The compiled solver that osqp.OSQP wraps, asked directly (osqp is pinned): the wrapper's update keeps
+        # a copy of the data for derivatives, and its solve() copies all of the solver's information into a
+        # new namespace on every call, together a tenth of a step's time.
+        self._native.update_data_vec(q=qp.q, l=None, u=None)
+        self._native.update_data_mat(P_x=qp.P.take(self._upper_csc), P_i=None, A_x=None, A_i=None)
         self._native.solve()
         step_time = time.perf_counter() - start
         info = self._native.info

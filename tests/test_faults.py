@@ -44,7 +44,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
 import acls_control.launcher as launcher
-from acls_control.launcher.processes import LOSS_GRACE
+from acls_control.launcher.processes import LOSS_GRACE, STOP_GRACE
 from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
@@ -447,7 +447,9 @@ def test_with_debug_nothing_is_lost_by_liveliness_and_the_launcher_ends_a_run_a_
     match = re.fullmatch(r"lqti_node lost \(process exited with code -9 at step (\d+)\)", result["reason"])
     assert match, result["reason"]
     assert result["step"] == int(match[1]) - 1 >= 99
-    assert LOSS_GRACE <= ended < LOSS_GRACE + 10.0, ended
+    # declared after the grace; then the nodes stop, each within its stop grace (flush and the recorder's
+    # quiet rule included); LOSS_GRACE + 10 s, the bound before, was once passed on a loaded machine (12.2 s)
+    assert LOSS_GRACE <= ended < LOSS_GRACE + STOP_GRACE + 2.0, ended
     assert not losses(Path(printed["run_dir"])), "a loss by liveliness with an unlimited lease"
     log = (Path(printed["run_dir"]) / "logs" / "supervisor_node.log").read_text()
     assert re.search(r"step \d+: waiting \d+ s for lqti \(lock-step waits for live nodes.*lease unlimited\)", log), log

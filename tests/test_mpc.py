@@ -13,6 +13,7 @@ from scipy.optimize import minimize
 
 from acls_control.deck_forecast import DeckForecast
 from acls_control.mpc import MpcConfig, MpcController, MpcInput
+from acls_control.prediction_grid import NodeGrid, prediction_system
 from acls_control.runner import fly, true_deck_forecaster
 from acls_sim.deck import HeaveModel
 from acls_sim.scenario import shipped_scenario
@@ -95,6 +96,27 @@ def test_prediction_is_the_exact_response_of_the_linearised_plant():
     np.testing.assert_allclose(p.deck_heave, sol.y[6], atol=1e-8)
     np.testing.assert_allclose(p.horizontal_range, sol.y[4], atol=0.05)
     np.testing.assert_allclose(p.altitude, sol.y[5], atol=0.05)
+
+
+@pytest.mark.parametrize("intervals", [1, 2, 3, 7, 10, 16])
+def test_a_grids_node_response_is_the_one_interval_map_applied_node_after_node(intervals):
+    """The powers of the one-interval map (made by doubling) and the held inputs' responses are those of
+    stepping s+ = Phi s + held [u, u_s, 1] interval by interval, for any number of intervals."""
+    system = prediction_system(MODEL, HEAVE)
+    tau = 0.137
+    response = NodeGrid(system, intervals).response(tau)
+    step = expm(system * tau)
+    Phi, held = step[:10, :10], step[:10, 10:]
+    rng = np.random.default_rng(intervals)
+    s, inputs, exogenous = rng.normal(size=10), rng.normal(size=(intervals, 2)), np.array([0.3, 1.0])
+    stepped = [s]
+    for u in inputs:
+        stepped.append(Phi @ stepped[-1] + held @ np.concatenate([u, exogenous]))
+    predicted = response.free @ s + response.exogenous @ exogenous
+    integral = predicted[:, 4:8] + response.forced_integral @ inputs.ravel()
+    np.testing.assert_allclose(integral, np.array(stepped)[:, 4:8], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(predicted[:, 8:], np.array(stepped)[:, 8:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(response.times, tau * np.arange(intervals + 1))
 
 
 def test_an_unsolved_problem_hands_on_no_command():

@@ -135,11 +135,12 @@ class DeckMeasurement:
 
     def _rows(self, first: int, last: int) -> np.ndarray:
         """Measured [height, rate, pitch] (n, 3) of samples first..last (inclusive)."""
-        b = first // self.BLOCK
-        if b == last // self.BLOCK:         # one block (a step's sample or two): a view of it
-            return self._block(b)[first - b * self.BLOCK:last - b * self.BLOCK + 1]
+        first_block, last_block = first // self.BLOCK, last // self.BLOCK
+        if first_block == last_block:       # one block (a step's sample or two): a view of it
+            offset = first_block * self.BLOCK
+            return self._block(first_block)[first - offset:last - offset + 1]
         parts = [self._block(b)[max(first, b * self.BLOCK) - b * self.BLOCK:min(last, (b + 1) * self.BLOCK - 1)
-                                - b * self.BLOCK + 1] for b in range(b, last // self.BLOCK + 1)]
+                                - b * self.BLOCK + 1] for b in range(first_block, last_block + 1)]
         return np.concatenate(parts) if parts else np.empty((0, 3))
 
     def samples(self, first: int, last: int) -> list[DeckSample]:

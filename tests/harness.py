@@ -313,6 +313,9 @@ class Launch:
         try:
             out, err = self.proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                self.proc.send_signal(signal.SIGUSR1)       # the launcher prints its threads' stacks first
+            time.sleep(1.0)
             self.kill()
             out, err = self.proc.communicate()
             self.stdout, self.stderr = out, err

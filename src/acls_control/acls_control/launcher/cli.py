@@ -15,7 +15,9 @@ recording finished).
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -98,6 +100,9 @@ def json_line(run: LandingRun) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+    # `kill -USR1 PID` prints where each thread of a launcher that seems stuck is (the tests ask before they
+    # kill one that did not end by itself)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         options = options_from(args)
         if options.live is not None:

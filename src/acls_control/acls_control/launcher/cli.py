@@ -101,8 +101,9 @@ def json_line(run: LandingRun) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
     # `kill -USR1 PID` prints where each thread of a launcher that seems stuck is (the tests ask before they
-    # kill one that did not end by itself)
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # kill one that did not end by itself); to the process's own stderr, which a caller's capture may replace
+    if sys.__stderr__ is not None:
+        faulthandler.register(signal.SIGUSR1, file=sys.__stderr__, all_threads=True)
     try:
         options = options_from(args)
         if options.live is not None:

@@ -29,8 +29,6 @@ def faulted_guidance(faults: FaultSchedule, step: int, guidance: Guidance) -> Gu
 
 def faulted_command(faults: FaultSchedule, target: str, step: int, command: np.ndarray) -> np.ndarray | None:
     """The LQTI's or the MPC's command sent at `step` (None: silent)."""
-    if not faults.faults:       # nothing injected (every step of a campaign landing): the command as made
-        return command
     return faults.apply(target, step, command)
 
 

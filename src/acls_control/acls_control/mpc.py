@@ -48,7 +48,7 @@ import osqp
 from scipy import sparse
 
 from acls_sim.deck import HeaveModel
-from acls_sim.uav import UavModel
+from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
 
 from .deck_forecast import DeckForecast
 from .prediction_grid import DECK, INTEGRAL, node_grids
@@ -74,7 +74,7 @@ class MpcConfig:
     max_iter: int = 4000
     polishing: bool = False
     # OSQP's Ruiz equilibration passes, which it runs again on every update of P (each step): 2, not its
-    # default 10, also takes 13 % fewer iterations (campaign landings: touchdown within 0.012 mm).
+    # default 10, also takes fewer iterations (the shipped campaign's touchdowns: within 0.010 mm).
     scaling_iterations: int = 2
 
     @property
@@ -192,7 +192,6 @@ class LandingPredictor:
         self.config = config
         self.M = M = config.intervals
         self._trim_inputs = model.trim.inputs
-        self._gamma_trim = model.trim.flight_path_angle
         self._grid, self._fixed_grid = node_grids(model, heave, M, config.prediction_step)
         weights = np.full(M, config.deviation_weight)
         weights[-1] = config.terminal_weight
@@ -224,14 +223,9 @@ class LandingPredictor:
         self._zeros = np.zeros(4)
         self._speed_row_state, self._speed_row_input = model.A[0], model.B[0]
 
-    def _speed_and_path_angle(self, perturbation: np.ndarray) -> tuple[float, float]:
-        """(V, gamma) of the UAV now, as floats (read twice a step, numpy scalars would cost more)."""
-        delta_speed, delta_alpha, delta_theta, _ = perturbation.tolist()
-        return self.model.trim.speed + delta_speed, self._gamma_trim + delta_theta - delta_alpha
-
     def touchdown_time(self, x: MpcInput) -> float:
         """Predicted time until the range closes, from range, closing rate and its rate (second order)."""
-        speed, gamma = self._speed_and_path_angle(x.perturbation)
+        speed, gamma = absolute_speed(self.model, x.perturbation), flight_path_angle(self.model, x.perturbation)
         r = x.uav_x - x.deck_x
         closing = speed * math.cos(gamma) - x.ship_speed
         if closing <= 0.0:
@@ -246,7 +240,7 @@ class LandingPredictor:
 
     def kinematics(self, x: MpcInput) -> tuple[np.ndarray, np.ndarray]:
         """[r', h'] = K x_U + c: r' = -V cos(gamma) + V_ship, h' = V sin(gamma), linearised about x_U now."""
-        speed, gamma = self._speed_and_path_angle(x.perturbation)
+        speed, gamma = absolute_speed(self.model, x.perturbation), flight_path_angle(self.model, x.perturbation)
         cg, sg = math.cos(gamma), math.sin(gamma)
         K = np.array([[-cg, -speed * sg, speed * sg, 0.0],
                       [sg, -speed * cg, speed * cg, 0.0]])

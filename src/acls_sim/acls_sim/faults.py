@@ -131,9 +131,9 @@ class FaultSchedule:
         """
         if values is None:
             return None
+        if not self.faults:          # nothing injected in this run: no history, no copy
+            return np.asarray(values, dtype=float)
         true = np.array(values, dtype=float)
-        if not self.faults:          # nothing injected in this run: no history needed
-            return true
         history = self._history[target]
         previous = history[-1] if history else None
         history.append(true)

@@ -255,14 +255,19 @@ def alive(pid: int) -> bool:
 class Launch:
     """`python -m acls_control.launcher --json --runs-dir ...` as a subprocess on a domain of its own."""
 
-    def __init__(self, runs: Path, domain_id: int, *args: str, timeout: float = 60.0):
+    def __init__(self, runs: Path, domain_id: int, *args: str, timeout: float = 60.0,
+                 sigint_ignored: bool = False):
         self.domain_id = domain_id
         self.runs = runs
         assert not acls_processes(domain_id), f"acls processes already running on domain {domain_id}"
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "acls_control.launcher", "--json", "--runs-dir", str(runs), "--timeout",
-             str(timeout), *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        command = [sys.executable, "-m", "acls_control.launcher", "--json", "--runs-dir", str(runs), "--timeout",
+                   str(timeout), *args]
+        if sigint_ignored:
+            # as a shell starts a background job: SIGINT ignored, which exec keeps (the pid stays the launcher's)
+            command = [sys.executable, "-c", "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                       "os.execv(sys.executable, sys.argv[1:])", *command]
+        self.proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.nodes: set[int] = set()       # node pids seen (all started by this launcher), for the clean-up
         self.stdout = self.stderr = ""
 
@@ -356,10 +361,10 @@ class Launch:
 
 
 @contextlib.contextmanager
-def launched(runs: Path, *args: str, timeout: float = 60.0):
+def launched(runs: Path, *args: str, timeout: float = 60.0, sigint_ignored: bool = False):
     """A Launch on a freshly leased domain, killed (with its nodes) at the end of the block."""
     with DomainLease() as domain_id:
-        run = Launch(runs, domain_id, *args, timeout=timeout)
+        run = Launch(runs, domain_id, *args, timeout=timeout, sigint_ignored=sigint_ignored)
         try:
             yield run
         finally:

@@ -334,6 +334,13 @@ def losses(run_dir: Path) -> list[tuple[float, str, str, str, int]]:
     return found
 
 
+def the_loss(run_dir: Path, report: str) -> tuple[float, str, str, str, int]:
+    """The one loss the nodes logged; failing with the launch's report (its stderr says who ended the run)."""
+    found = losses(run_dir)
+    assert len(found) == 1, f"expected one loss logged by a node, found {found}\n{report}"
+    return found[0]
+
+
 def statuses(recording) -> list:
     return sorted((m for _, m in recording.messages[topics.SUPERVISOR_STATUS.name]), key=lambda m: m.step)
 
@@ -363,7 +370,7 @@ def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, 
         assert code == 3, f"expected the wave-off result (exit code 3)\n{report}"
         printed = run.printed
     result = printed["result"]
-    ((seen, judge, who, how, step),) = losses(Path(printed["run_dir"]))
+    seen, judge, who, how, step = the_loss(Path(printed["run_dir"]), report)
     assert (judge, who, how) == ("supervisor_node", node, "liveliness lapsed"), report
     print(f"{who} lost ({how} at step {step}) seen by {judge} {seen - killed:.2f} s after the kill")
     assert 0.0 < seen - killed <= LEASE + 1.0, f"loss seen {seen - killed:.2f} s after the kill"
@@ -411,7 +418,7 @@ def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path):
         assert code == 3, f"expected the aborted result (exit code 3)\n{report}"
         printed = run.printed
     result = printed["result"]
-    ((seen, judge, who, how, step),) = losses(Path(printed["run_dir"]))
+    seen, judge, who, how, step = the_loss(Path(printed["run_dir"]), report)
     assert (judge, who, how) == ("sim_node", "supervisor", "liveliness lapsed"), report
     print(f"{who} lost ({how} at step {step}) seen by {judge} {seen - killed:.2f} s after the kill")
     assert 0.0 < seen - killed <= LEASE + 1.0, f"loss seen {seen - killed:.2f} s after the kill"
@@ -615,8 +622,10 @@ def test_recorder_killed_mid_run_the_flight_lands_and_the_file_is_recoverable(tm
 # ------------------------------------------------------------------------------------------------ 6: SIGINT
 
 @pytest.mark.slow
-def test_sigint_to_the_launcher_stops_every_node_and_finishes_the_recording(tmp_path):
-    with launched(tmp_path / "runs", "--controller", "lqti") as run:
+@pytest.mark.parametrize("sigint_ignored", [False, True], ids=["foreground", "started-with-sigint-ignored"])
+def test_sigint_to_the_launcher_stops_every_node_and_finishes_the_recording(tmp_path, sigint_ignored):
+    """Also when the launcher inherited SIGINT ignored, as a shell's background job does (`launch ... &`)."""
+    with launched(tmp_path / "runs", "--controller", "lqti", sigint_ignored=sigint_ignored) as run:
         run.node_pid("lib/acls_sim/sim_node")
         run.wait_for_step(100)
         run.proc.send_signal(signal.SIGINT)

@@ -100,6 +100,9 @@ def json_line(run: LandingRun) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+    # SIGINT stops the run even when the launcher was started with it ignored (a shell starts a background
+    # job so, and Python then keeps it ignored): a script's `kill -INT` must still stop every node cleanly.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     # `kill -USR1 PID` prints where each thread of a launcher that seems stuck is (the tests ask before they
     # kill one that did not end by itself); to the process's own stderr, which a caller's capture may replace
     if sys.__stderr__ is not None:

@@ -49,8 +49,9 @@ from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
 from acls_graph import topics
+from acls_graph.node import signals
 from acls_graph.node.qos import message_class
-from acls_graph.node.runtime import stamp, step_duration_ns
+from acls_graph.node.runtime import make_executor, spin_until, stamp, step_duration_ns
 from acls_graph.recording import read_run, recover
 from acls_sim.nodes.convert import scenario_msg
 from acls_sim.nodes.sim_node import SimNode
@@ -620,6 +621,32 @@ def test_recorder_killed_mid_run_the_flight_lands_and_the_file_is_recoverable(tm
 
 
 # ------------------------------------------------------------------------------------------------ 6: SIGINT
+
+@pytest.mark.parametrize("kind", ["events", "single"])
+def test_a_sigint_inside_a_callback_lets_it_finish_ends_the_spin_and_is_raised_at_the_block_end(kind, monkeypatch):
+    """signals.deferred: the default handler would raise KeyboardInterrupt inside the callback (a recorder half
+    way through a chunk); deferred, the callback runs to its end, spin_until returns, the block raises."""
+    monkeypatch.setenv("ACLS_EXECUTOR", kind)
+    finished = []
+
+    def callback() -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        finished.append(sum(range(100_000)))      # thousands of bytecodes after the signal: it is pending here
+
+    with ros_graph() as graph:
+        graph.node("signalled").create_timer(0.01, callback)
+        executor = make_executor(graph.ctx)
+        executor.add_node(graph.nodes[0])
+        begun = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            with signals.deferred():
+                done = spin_until(executor, None, 5.0, graph.ctx)
+                spun = time.monotonic() - begun
+        executor.shutdown()
+    assert not done and spun < 2.0, spun        # ended by the signal, with its slice, not by the 5 s timeout
+    assert finished and all(total == sum(range(100_000)) for total in finished)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler     # the previous handler is back
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sigint_ignored", [False, True], ids=["foreground", "started-with-sigint-ignored"])

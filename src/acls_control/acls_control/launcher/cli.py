@@ -10,7 +10,8 @@ report's paths, and with --json the run as one JSON line last (null, never
 NaN, for a value the run does not have). Exit code 0 for a touchdown, 3 for
 a wave-off or an aborted run, 2 for a bad scenario or option, 1 when the
 graph could not fly the run, 130 on SIGINT (every node stopped, the
-recording finished).
+recording finished; also when started with SIGINT ignored, as a shell's
+background job is). `kill -USR1 PID` prints every thread's stack.
 """
 from __future__ import annotations
 

@@ -136,6 +136,7 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     from rclpy.task import Future
     from std_msgs.msg import Header
 
+    from acls_graph.node import signals
     from acls_graph.node.qos import publisher, subscription
     from acls_graph.node.runtime import make_executor, spin_until, stamp, stamp_ns, step_duration_ns
     from acls_graph.topics import CLOCK, TOUCHDOWN
@@ -178,21 +179,24 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
                     stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         watch = _Watch(processes, logs, plan.mcap)
         grace = loss_grace(plan)
-        while not result.done():
-            spin_until(executor, result, 0.2, context)
-            if not result.done():
-                watch.check(under_way=bool(first_step), step=clock["step"])
-                reason = watch.stalled(clock["tick"], grace)
-                if reason is not None:
-                    print(f"warning: {reason}, and the graph did not go on for {grace:g} s: the launcher ends "
-                          "the run", file=sys.stderr)
-                    aborted = run_result("aborted", reason, plan.scenario.controller.kind, None, None, time_step,
-                                         max(clock["step"] - 1, 0))
-                    msg = result_msg(Header(stamp=stamp(clock["step"], step_ns), frame_id="world"), aborted)
-                    result_pub.publish(msg)          # the sim stops, the recorder records the end
-                    result.set_result(msg)
-            if time.perf_counter() > start + options.timeout:
-                raise LaunchError(f"no result within {options.timeout:g} s")
+        # A SIGINT is taken between spins (never inside the monitor's callbacks) and raised as
+        # KeyboardInterrupt at the block's end: the finally below stops every node.
+        with signals.deferred(signal.SIGINT):
+            while not result.done() and not signals.noted():
+                spin_until(executor, result, 0.2, context)
+                if not result.done():
+                    watch.check(under_way=bool(first_step), step=clock["step"])
+                    reason = watch.stalled(clock["tick"], grace)
+                    if reason is not None:
+                        print(f"warning: {reason}, and the graph did not go on for {grace:g} s: the launcher ends "
+                              "the run", file=sys.stderr)
+                        aborted = run_result("aborted", reason, plan.scenario.controller.kind, None, None, time_step,
+                                             max(clock["step"] - 1, 0))
+                        msg = result_msg(Header(stamp=stamp(clock["step"], step_ns), frame_id="world"), aborted)
+                        result_pub.publish(msg)          # the sim stops, the recorder records the end
+                        result.set_result(msg)
+                if time.perf_counter() > start + options.timeout:
+                    raise LaunchError(f"no result within {options.timeout:g} s")
         end = time.perf_counter()
         flight_start = first_step[0] if first_step else start
         # The nodes leave first, each once its readers have acknowledged what it sent (a recorder that was

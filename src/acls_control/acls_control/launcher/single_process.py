@@ -8,6 +8,7 @@ landings can follow one another in one process.
 """
 from __future__ import annotations
 
+import signal
 import time
 
 from acls_sim.outcome import result_from_message
@@ -26,6 +27,7 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from acls_graph.node import signals
     from acls_graph.node.runtime import leave, make_executor, spin_until
 
     context = Context()
@@ -45,7 +47,10 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             executor.add_node(node)
         supervisor, recorder = nodes[SUPERVISOR.name], nodes.get(RECORDER.name)
         start = time.perf_counter()
-        if not spin_until(executor, supervisor.finished, options.timeout, context):
+        # a SIGINT between callbacks (the recorder's file stays consistent), raised at the block's end
+        with signals.deferred(signal.SIGINT):
+            finished = spin_until(executor, supervisor.finished, options.timeout, context)
+        if not finished:
             raise LaunchError(f"no result within {options.timeout:g} s")
         wall = time.perf_counter() - start
         if recorder is not None:
@@ -57,7 +62,8 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             # a wait-set executor takes what the recorder was sent before, signalled to the old one or not
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(recorder)
-            spin_until(executor, recorder.completed, RECORDER_GRACE, context)
+            with signals.deferred(signal.SIGINT):
+                spin_until(executor, recorder.completed, RECORDER_GRACE, context)
             recorder.finish()
         return LandingRun(plan.scenario, result_from_message(supervisor.result), plan.run_dir, plan.mcap, wall,
                           MODE, startup_time=start - launched)

@@ -7,7 +7,6 @@ is deterministic whatever the scheduling.
 from __future__ import annotations
 
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable
@@ -19,6 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from acls_graph.topics import Topic
 
+from . import signals
 from .parameters import ParameterError
 from .qos import LivelinessWatch, subscription
 
@@ -92,19 +92,19 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_until(executor, future, timeout_sec: float | None = None, context=None,
-               stopped: Callable[[], bool] = lambda: False) -> bool:
-    """Spin until the future is done (None: until shutdown or `stopped()`) or the timeout; True if it is done.
+def spin_until(executor, future, timeout_sec: float | None = None, context=None) -> bool:
+    """Spin until the future is done (None: until shutdown), the timeout, or a stop signal inside
+    `signals.deferred()`; True if it is done.
 
     Spins in slices: rclpy's EventsExecutor busy-waits in spin() and in an
     unbounded spin_until_future_complete and then misses SIGINT, while bounded
-    slices sleep and stay interruptible.
+    slices sleep and stay interruptible; a noted signal ends the spin with its slice (0.5 s at most).
     """
     from rclpy.task import Future
 
     future = future if future is not None else Future()
     deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
-    while rclpy.ok(context=context) and not future.done() and not stopped():
+    while rclpy.ok(context=context) and not future.done() and not signals.noted():
         remaining = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
         if remaining <= 0:
             break
@@ -145,21 +145,19 @@ def run_node(node_class, args=None) -> int:
     """main() of a node process: init, construct (a bad parameter is an error naming it), spin, leave.
 
     SIGINT and SIGTERM end the spin with the context still up, so that the node can flush its publishers
-    before it goes (rclpy's own handlers would shut the context down first; a KeyboardInterrupt raised
-    inside a callback would be caught and logged by the executor). The spin's bounded waits see the
-    signal within half a second.
+    before it goes (rclpy's own handlers would shut the context down first), and never in the middle of a
+    callback (`signals.deferred`). The spin's bounded waits see the signal within half a second; a second
+    SIGINT cuts the flush short.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signals = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda number, frame: signals.append(number))
     node = None
     code = 0
     try:
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        spin_until(executor, None, stopped=lambda: bool(signals))
+        with signals.deferred():
+            spin_until(executor, None)
     except ParameterError as error:
         print(f"error: {error}", file=sys.stderr)
         code = 2
@@ -169,7 +167,6 @@ def run_node(node_class, args=None) -> int:
         if rclpy.ok():         # a shutdown racing the executor's wait ends as an RCLError: a normal end
             raise
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)     # a second Ctrl-C cuts the flush short
         if node is not None:
             if rclpy.ok() and code == 0:
                 leave(node)

@@ -25,16 +25,17 @@ from pathlib import Path
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from acls_graph import topics as graph
+from acls_graph.node import signals
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, topic_qos
-from acls_graph.node.runtime import take_all_raw
+from acls_graph.node.runtime import spin_until, take_all_raw
 from acls_graph.recording import RunWriter, write_bag_metadata
 from acls_graph.recording.run_end import QUIET, RunEnd, end_filter, parameters_node, run_record, scenario_time_step
 from acls_graph.spec import Setting
@@ -167,17 +168,16 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    # rclpy's own handlers: SIGINT raises KeyboardInterrupt, SIGTERM shuts the context down (spin then
-    # raises ExternalShutdownException); both wake the executor. A Python-level signal.signal(SIGTERM)
-    # handler would replace rclpy's and only run once something else woke the wait.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    # SIGINT and SIGTERM end the spin between callbacks (signals.deferred), never half way through adding a
+    # message to a chunk; the file is then finished with the context up. exit_when_complete's shutdown ends it too.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = RecorderNode()
-        # Bounded waits: a shutdown that lands before the executor waits (a signal during start-up)
-        # is still seen within half a second.
-        while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.5)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        with signals.deferred():
+            spin_until(executor, None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as error:

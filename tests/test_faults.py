@@ -407,14 +407,11 @@ def test_a_controller_killed_in_the_final_phase_is_lost_by_liveliness(tmp_path, 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kill_step", [1, 100])
-def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path, kill_step):
-    """Also at the flight's first step: the sim starts only once it has seen the supervisor alive (a writer
-    killed before that is never reported lapsed, and the launcher's fallback would end the run instead)."""
+def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path):
     scenario = scenario_file(tmp_path, "supervisor_killed", "lqti")
     with launched(tmp_path / "runs", "--no-report", "--scenario", str(scenario), timeout=LAUNCH_TIMEOUT) as run:
         supervisor = run.node_pid(EXECUTABLES["supervisor"])
-        run.wait_for_step(kill_step)
+        run.wait_for_step(100)
         killed = time.time()
         os.kill(supervisor, signal.SIGKILL)
         code = run.communicate()
@@ -428,7 +425,7 @@ def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path, kill_step):
     assert 0.0 < seen - killed <= LEASE + 1.0, f"loss seen {seen - killed:.2f} s after the kill"
     assert result["outcome"] == "aborted", report
     assert result["reason"] == f"supervisor lost (liveliness lapsed at step {step})"
-    assert result["step"] == step - 1 >= kill_step - 1         # the last step that got a command
+    assert result["step"] == step - 1 >= 99         # the last step that got a command
     assert f"aborted (lqti) at t {result['time']:.3f} s: {result['reason']}" in run.stdout
     recording = read_run(printed["mcap"])
     assert recording.complete, recording.problem

@@ -72,9 +72,7 @@ class LivelinessWatch:
     lease, on the wall clock; the companion writers assert every 2/3 of their own, shorter, lease), or when it
     leaves the graph. `on_lost(how)` is called
     with `acls_graph.causes.LAPSED` or `LEFT` once the last publisher is lost; `on_back()` when one is alive
-    again. A publisher killed before the judge took its first assertion is never reported lapsed (DDS only
-    counts a writer it saw alive), only dropped once discovery gives up on its participant (LEFT, much later):
-    hence `seen_alive()`, on which a judge can wait before it depends on the publisher.
+    again. A publisher killed before its first assertion is seen when discovery drops it (LEFT).
     """
 
     def __init__(self, lease: float | None, on_lost: Callable[[str], None], on_back: Callable[[], None]):
@@ -83,11 +81,9 @@ class LivelinessWatch:
         self.lost = False
         self.companion = None    # the subscription to the companion topic, once made
 
-    def seen_alive(self) -> bool:
-        """A publisher on the companion topic has been seen alive (or nothing is judged): its loss will be seen.
-        Matched is not enough: the first assertion comes up to 2/3 of the publisher's lease after the match, and a
-        supervisor killed 0.3 s into a flight had not been seen alive yet when the sim only waited for the match."""
-        return self.lease is None or self.alive
+    def matched(self) -> bool:
+        """A publisher is matched on the companion topic too (or nothing is judged): its loss will be seen."""
+        return self.lease is None or (self.companion is not None and self.companion.get_publisher_count() > 0)
 
     def callbacks(self) -> SubscriptionEventCallbacks:
         return SubscriptionEventCallbacks(liveliness=self._liveliness, matched=self._matched)

@@ -99,8 +99,8 @@ class SimNode(Node):
             f"{'lock-step' if self.lock_step else 'real-time'}")
 
     def _try_start(self) -> None:
-        """First state once the supervisor is matched and seen alive, and the state's subscribers are matched."""
-        if (self.command_sub.get_publisher_count() >= 1 and self.supervisor.seen_alive()
+        """First state once the supervisor (its liveliness too) and the state's subscribers are matched."""
+        if (self.command_sub.get_publisher_count() >= 1 and self.supervisor.matched()
                 and self.uav_pub.get_subscription_count() >= self.min_subscribers):
             self._start_timer.cancel()
             self._publish_state()

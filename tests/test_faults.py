@@ -412,6 +412,10 @@ def test_supervisor_killed_mid_run_the_sim_aborts_the_run(tmp_path):
     with launched(tmp_path / "runs", "--no-report", "--scenario", str(scenario), timeout=LAUNCH_TIMEOUT) as run:
         supervisor = run.node_pid(EXECUTABLES["supervisor"])
         run.wait_for_step(100)
+        # DDS reports a lapse only for a writer the judge has seen alive, and the flight starts at the match,
+        # up to 2/3 of the publishers' lease before the supervisor's first assertion reaches the sim: killed
+        # before that (seen: 1 run in 8 killed at step 1), it is the launcher's fallback that ends the run.
+        time.sleep(topics.PUBLISHER_LEASE)
         killed = time.time()
         os.kill(supervisor, signal.SIGKILL)
         code = run.communicate()

@@ -72,7 +72,9 @@ class LivelinessWatch:
     lease, on the wall clock; the companion writers assert every 2/3 of their own, shorter, lease), or when it
     leaves the graph. `on_lost(how)` is called
     with `acls_graph.causes.LAPSED` or `LEFT` once the last publisher is lost; `on_back()` when one is alive
-    again. A publisher killed before its first assertion is seen when discovery drops it (LEFT).
+    again. DDS reports a lapse only for a writer this reader has seen alive, and the first assertion comes up to
+    2/3 of the publisher's lease after the match: a publisher killed before it is only dropped once discovery
+    gives up on its participant (LEFT, much later), and the launcher's fallback ends such a run first.
     """
 
     def __init__(self, lease: float | None, on_lost: Callable[[str], None], on_back: Callable[[], None]):

@@ -3,8 +3,8 @@
 Python runs a signal's handler in the main thread between two bytecodes, so the
 default SIGINT handler raises KeyboardInterrupt wherever that thread is: inside a
 recorder's callback half way through adding a record to an MCAP chunk, the file
-that its `finish()` then closes has a chunk no reader can decode (seen once in a
-score of interrupted runs). Inside `deferred()`, SIGINT and SIGTERM are only
+that its `finish()` then closes can hold a chunk no reader decodes (the likely
+cause of one such file in a score of interrupted runs). Inside `deferred()`, SIGINT and SIGTERM are only
 noted; `acls_graph.node.runtime.spin_until` returns once one is, and the block
 raises KeyboardInterrupt for a SIGINT as it ends, where the caller's clean-up can
 run on consistent state. The handler is installed explicitly, so a process that

@@ -39,11 +39,16 @@ _LOCK_DIR = Path(tempfile.gettempdir()) / "acls-test-domains"
 class DomainLease:
     """An exclusive DDS domain id (see the module docstring); `release()` or use as a context manager."""
 
+    _next: int | None = None    # where this process's next lease starts looking
+
     def __init__(self):
         _LOCK_DIR.mkdir(exist_ok=True)
-        # Start at a pid-dependent id so that concurrent runs rarely contend for the same lock first.
+        # Start at a pid-dependent id so that concurrent runs rarely contend for the same lock first, and go
+        # on from the last lease: a test never gets the domain the one before it used, whose Fast DDS state
+        # (shared-memory ports of processes killed or stopped by a fault test) may still be about: the likely
+        # cause of three graphs in a row that never started (no discovery), right after a pause-and-kill test.
         ids = list(DOMAIN_IDS)
-        start = os.getpid() % len(ids)
+        start = os.getpid() % len(ids) if DomainLease._next is None else DomainLease._next
         for domain_id in ids[start:] + ids[:start]:
             handle = open(_LOCK_DIR / f"{domain_id}.lock", "w")
             try:
@@ -52,6 +57,7 @@ class DomainLease:
                 handle.close()
                 continue
             self.domain_id, self._handle = domain_id, handle
+            DomainLease._next = (ids.index(domain_id) + 1) % len(ids)
             return
         raise RuntimeError(f"no free DDS domain id in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}")
 

@@ -38,9 +38,9 @@ UAV_SETTINGS = (
     Setting("x", float, minimum=100.0, maximum=20000.0, unit="m", doc="initial horizontal position"),
     Setting("altitude", float, minimum=1.0, maximum=3000.0, unit="m", doc="initial height"),
     Setting("delta_speed", float, 0.0, -20.0, 20.0, unit="m/s", doc="initial speed perturbation"),
-    Setting("delta_alpha_deg", float, 0.0, -10.0, 10.0, unit="deg"),
-    Setting("delta_theta_deg", float, 0.0, -20.0, 20.0, unit="deg"),
-    Setting("pitch_rate_deg_s", float, 0.0, -20.0, 20.0, unit="deg/s"),
+    Setting("delta_alpha_deg", float, 0.0, -10.0, 10.0, unit="deg", doc="initial angle-of-attack perturbation"),
+    Setting("delta_theta_deg", float, 0.0, -20.0, 20.0, unit="deg", doc="initial pitch-attitude perturbation"),
+    Setting("pitch_rate_deg_s", float, 0.0, -20.0, 20.0, unit="deg/s", doc="initial pitch rate q"),
 )
 CARRIER_SETTINGS = (
     Setting("x", float, 0.0, -10000.0, 10000.0, unit="m", doc="initial touchdown point position"),
@@ -53,12 +53,13 @@ CARRIER_SETTINGS = (
     Setting("heave_stiffness", float, 0.36, 1e-4, 10.0, unit="1/s^2", doc="d of G_s"),
 )
 SIMULATION_SETTINGS = (
-    Setting("time_step", float, 0.02, 1e-3, 0.1, unit="s"),
+    Setting("time_step", float, 0.02, 1e-3, 0.1, unit="s", doc="control and integration step Ts"),
     Setting("max_time", float, 120.0, 1.0, 1000.0, unit="s", doc="run ends without touchdown after this"),
-    Setting("seed", int, 0, 0, 2**31 - 1),
+    Setting("seed", int, 0, 0, 2**31 - 1, doc="read by nothing today: the sea and the deck measurement have their "
+                                              "own seeds"),
 )
 CONTROLLER_SETTINGS = (
-    Setting("kind", str, "lqti+mpc", choices=CONTROLLERS),
+    Setting("kind", str, "lqti+mpc", choices=CONTROLLERS, doc="the LQTI alone, or the LQTI then the MPC"),
     Setting("glide_slope_deg", float, 3.0, 0.5, 10.0, unit="deg", doc="gamma_R"),
     Setting("final_phase_time_to_go", float, 6.0, 0.1, 30.0, unit="s", doc="MPC takes over at t_go <= this"),
     Setting("mpc_horizon", float, 2.0, 0.2, 10.0, unit="s", doc="Te"),

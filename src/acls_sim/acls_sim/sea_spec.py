@@ -28,7 +28,7 @@ CUSTOM = "custom"
 
 SEA_SETTINGS = (
     Setting("kind", str, "paper_heave", choices=SEA_KINDS, doc="the paper's heave model, or a random sea"),
-    Setting("spectrum", str, "jonswap", choices=SPECTRA),
+    Setting("spectrum", str, "jonswap", choices=SPECTRA, doc="wave spectrum (with kind 'spectrum')"),
     Setting("sea_state", str, "SS5", choices=(*SEA_STATES, CUSTOM), doc="preset of Hs and Tp"),
     Setting("significant_height", float, minimum=0.05, maximum=15.0, unit="m",
             doc="Hs; default: the sea state's"),

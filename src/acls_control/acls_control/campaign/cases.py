@@ -21,6 +21,9 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from acls_graph.spec import Setting
+from acls_sim.scenario import SECTIONS
+
 from .sampling import case_parameters, case_scenario
 from .scoring import BOOL, FLOAT, INT, METRICS, STR, Column, missing_metrics, score_flight
 from .spec import CampaignSpec
@@ -32,10 +35,10 @@ OUTCOMES = ("touchdown", "wave_off", "aborted", "error", "crashed")
 IDENTITY = (
     Column("case_id", INT, "", "case number: draw case_id // n_cells of cell case_id % n_cells"),
     Column("cell", STR, "", "the cell's label"),
-    Column("cell_index", INT),
+    Column("cell_index", INT, "", "the cell's number, in the order of the spec's cells"),
     Column("draw", INT, "", "index of the case in its cell"),
     Column("controller", STR, "", "the spec's controller name"),
-    Column("controller_index", INT),
+    Column("controller_index", INT, "", "the controller's number, in the spec's order"),
     Column("outcome", STR, "", "touchdown, wave_off, aborted (max_time), error or crashed"),
     Column("reason", STR, "", "the supervisor's reason, or the error"),
     Column("reason_kind", STR, "", "the reason without its numbers, for counting"),
@@ -57,12 +60,25 @@ def parameter_kind(values: Sequence[Any]) -> str:
     return STR
 
 
+def scenario_setting(path: str) -> Setting | None:
+    """The scenario field's declaration for a dotted path ('uav.altitude'), None if it has none."""
+    section, _, name = path.partition(".")
+    return next((s for s in SECTIONS.get(section, ()) if s.name == name), None)
+
+
+def _parameter_column(path: str, kind: str, how: str) -> Column:
+    setting = scenario_setting(path)
+    if setting is None:
+        return Column(path, kind, "", how)
+    return Column(path, kind, setting.unit, f"{how}: {setting.doc}" if setting.doc else how)
+
+
 def parameter_columns(spec: CampaignSpec) -> tuple[Column, ...]:
-    """A column per cell path and dispersed path, typed from what it can hold."""
-    columns = [Column(path, parameter_kind(values), "", "cell value") for path, values in spec.grid]
+    """A column per cell path and dispersed path, typed from what it can hold, with the scenario field's unit."""
+    columns = [_parameter_column(path, parameter_kind(values), "cell value") for path, values in spec.grid]
     for d in spec.dispersions:
         kind = {"normal": FLOAT, "uniform": FLOAT, "seed": INT}.get(d.dist) or parameter_kind(d.values)
-        columns.append(Column(d.path, kind, "", f"drawn ({d.dist})"))
+        columns.append(_parameter_column(d.path, kind, f"drawn ({d.dist})"))
     return tuple(columns)
 
 

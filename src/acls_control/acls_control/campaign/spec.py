@@ -54,10 +54,11 @@ TOP_SETTINGS = (
 )
 STRUCTURED = ("set", "cells", "dispersions", "controllers", "scoring")
 DISTRIBUTION_SETTINGS = {
-    "normal": (Setting("mean", float), Setting("std", float, minimum=0.0),
+    "normal": (Setting("mean", float, doc="mean (before truncation)"),
+               Setting("std", float, minimum=0.0, doc="standard deviation (before truncation)"),
                Setting("low", float, None, doc="lower bound (truncated normal)"),
                Setting("high", float, None, doc="upper bound (truncated normal)")),
-    "uniform": (Setting("low", float), Setting("high", float)),
+    "uniform": (Setting("low", float, doc="lower bound"), Setting("high", float, doc="upper bound (above low)")),
     "choice": (),                # values (and weights) are lists, checked below
     "seed": (),
 }

@@ -32,7 +32,10 @@ PACKAGES = ("numpy", "scipy", "osqp", "pyarrow", "distributed", "dask", "tqdm", 
 
 
 def schema(spec: CampaignSpec) -> pa.Schema:
-    return pa.schema([pa.field(c.name, ARROW_TYPES[c.kind]) for c in row_columns(spec)])
+    """The rows' Arrow schema; each field carries its column's unit and doc as metadata, so that a part read
+    without acls still says that `max_abs_elevator` is in rad (docs/reference.md lists them all)."""
+    return pa.schema([pa.field(c.name, ARROW_TYPES[c.kind], metadata={"unit": c.unit, "doc": c.doc})
+                      for c in row_columns(spec)])
 
 
 def rows_table(spec: CampaignSpec, rows: Sequence[dict[str, Any]]) -> pa.Table:

@@ -1,0 +1,96 @@
+"""docs/reference.md is what scripts/make_reference.py makes of the declarations, and prose agrees with them.
+
+The page is generated from the `Setting` tables and the result columns; these tests fail when a
+declaration changed and the page was not regenerated, when a declaration lacks what the page
+needs, and when a document quotes a default (`section.field` (value unit)) that is not the
+declared one. They need no ROS.
+"""
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pyarrow as pa
+import pytest
+
+from acls_control.campaign.cases import row_columns
+from acls_control.campaign.scoring import SCORING_SETTINGS
+from acls_control.campaign.spec import load_spec
+from acls_control.campaign.store import rows_table, schema
+from acls_sim.scenario import SECTIONS
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = sorted((ROOT / "campaigns").glob("*.yaml"))
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("make_reference", ROOT / "scripts" / "make_reference.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_checked_in_page_is_the_generated_one():
+    generator = _generator()
+    assert generator.PAGE.read_text() == generator.page(), "run: scripts/run.sh python scripts/make_reference.py"
+
+
+def test_page_has_every_scenario_field_and_column():
+    text = _generator().page()
+    for section, settings in SECTIONS.items():
+        assert f"### `{section}`" in text
+        for setting in settings:
+            assert f"| `{setting.name}` | {setting.kind.__name__} |" in text, f"{section}.{setting.name}"
+    for spec_path in SPECS:
+        for column in row_columns(load_spec(spec_path)):
+            if "." not in column.name:           # the case's parameters are described once, not per spec
+                assert f"| `{column.name}` | {column.kind} |" in text, column.name
+
+
+@pytest.mark.parametrize("spec_path", SPECS, ids=lambda p: p.stem)
+def test_every_column_is_documented_and_says_its_unit_in_the_parquet_schema(spec_path):
+    spec = load_spec(spec_path)
+    for column in row_columns(spec):
+        assert column.doc, f"{column.name}: no doc"
+    fields = {f.name: f for f in schema(spec)}
+    assert fields["max_abs_elevator"].metadata[b"unit"] == b"rad"
+    assert fields["mpc_step_time_p99"].metadata[b"unit"] == b"s"
+    assert fields["touchdown_time"].metadata[b"unit"] == b"s"
+    assert fields["uav.altitude"].metadata[b"unit"] == b"m"        # a dispersed path: the scenario field's unit
+    # the metadata survives a table built from rows (what a part is written from)
+    assert rows_table(spec, [])["max_abs_elevator"].type == pa.float64()
+    assert rows_table(spec, []).schema.field("max_abs_elevator").metadata[b"unit"] == b"rad"
+
+
+def _declared() -> dict[str, object]:
+    settings = {f"{section}.{s.name}": s for section, table in SECTIONS.items() for s in table}
+    settings.update({f"scoring.{s.name}": s for s in SCORING_SETTINGS})
+    return settings
+
+
+# `section.field` (value[ unit]...): how the documents quote a default
+QUOTE = re.compile(r"`(?P<path>[a-z_]+\.[a-z_]+)` \((?P<value>true|false|[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?)"
+                   r"(?: (?P<unit>[^\s),;]+))?")
+DOCUMENTS = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", ROOT / "campaigns" / "README.md",
+             *sorted(p for p in (ROOT / "docs").glob("*.md") if p.name != "reference.md")]
+
+
+def test_defaults_quoted_in_documents_are_the_declared_ones():
+    declared = _declared()
+    quoted = 0
+    for document in DOCUMENTS:
+        for match in QUOTE.finditer(document.read_text()):
+            setting = declared.get(match["path"])
+            if setting is None:          # a node parameter or another dotted name: not a declared field
+                continue
+            where = f"{document.relative_to(ROOT)}: {match.group(0)}"
+            value = match["value"]
+            if setting.kind is bool:
+                assert value == str(setting.default).lower(), f"{where}: declared {setting.default!r}"
+            else:
+                assert float(value) == float(setting.default), f"{where}: declared {setting.default!r}"
+            if match["unit"] and setting.unit:
+                assert match["unit"] == setting.unit, f"{where}: declared unit {setting.unit!r}"
+            quoted += 1
+    assert quoted >= 5, "the documents quote defaults in the form `section.field` (value unit)"

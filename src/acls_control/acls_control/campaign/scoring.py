@@ -55,7 +55,7 @@ SCORING_SETTINGS = (
 
 @dataclass(frozen=True)
 class DeckGeometry:
-    """Ramp, wires and hook; defaults from field practice (../shared/field-practice.md), one per Setting above."""
+    """Ramp, wires and hook; defaults from US carrier practice (each Setting above says its source), one per Setting."""
 
     hook_offset: float = 0.0
     ramp_distance: float = 70.0

@@ -1,9 +1,10 @@
-"""docs/reference.md is what scripts/make_reference.py makes of the declarations, and prose agrees with them.
+"""docs/reference.md and docs/parameters.md are what scripts/make_reference.py makes of the declarations, and
+prose agrees with them.
 
-The page is generated from the `Setting` tables and the result columns; these tests fail when a
-declaration changed and the page was not regenerated, when a declaration lacks what the page
-needs, and when a document quotes a default (`section.field` (value unit)) that is not the
-declared one. They need no ROS.
+The pages are generated from the `Setting` tables and the result columns; these tests fail when a
+declaration changed and a page was not regenerated, when a declaration lacks what the page needs,
+and when a document quotes a default (`section.field` (value unit)) that is not the declared one.
+They need no ROS, but for the parameters page's (marked `ros`: it imports the nodes).
 """
 from __future__ import annotations
 
@@ -34,6 +35,13 @@ def _generator():
 def test_checked_in_page_is_the_generated_one():
     generator = _generator()
     assert generator.PAGE.read_text() == generator.page(), "run: scripts/run.sh python scripts/make_reference.py"
+
+
+@pytest.mark.ros
+def test_checked_in_parameters_page_is_the_generated_one():
+    generator = _generator()            # the parameters page imports the node modules, hence rclpy
+    assert generator.PARAMETERS_PAGE.read_text() == generator.parameters_page(), \
+        "run: scripts/run.sh python scripts/make_reference.py"
 
 
 def test_page_has_every_scenario_field_and_column():

@@ -102,3 +102,27 @@ def test_defaults_quoted_in_documents_are_the_declared_ones():
                 assert match["unit"] == setting.unit, f"{where}: declared unit {setting.unit!r}"
             quoted += 1
     assert quoted >= 5, "the documents quote defaults in the form `section.field` (value unit)"
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation but - and _ dropped, spaces to -."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def test_links_between_documents_resolve():
+    documents = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", ROOT / "campaigns" / "README.md",
+                 *sorted((ROOT / "docs").glob("*.md"))]
+    broken = []
+    for document in documents:
+        for target in re.findall(r"\]\(([^)\s]+)\)", document.read_text()):
+            if "://" in target:
+                continue
+            path, _, anchor = target.partition("#")
+            linked = (document.parent / path).resolve() if path else document
+            if not linked.exists():
+                broken.append(f"{document.relative_to(ROOT)}: {target} (no such file)")
+            elif anchor and linked.suffix == ".md":
+                anchors = {_anchor(h) for h in re.findall(r"^#+ (.*)$", linked.read_text(), re.M)}
+                if anchor not in anchors:
+                    broken.append(f"{document.relative_to(ROOT)}: {target} (no such heading)")
+    assert not broken, broken

@@ -6,7 +6,9 @@ import dataclasses
 import math
 
 import numpy as np
+import osqp
 import pytest
+from scipy import sparse
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import minimize
@@ -14,6 +16,7 @@ from scipy.optimize import minimize
 from acls_control.deck_forecast import DeckForecast
 from acls_control.mpc import MpcConfig, MpcController, MpcInput
 from acls_control.prediction_grid import NodeGrid, prediction_system
+from acls_control.qp_solver import BoxQp
 from acls_control.runner import fly, true_deck_forecaster
 from acls_sim.deck import HeaveModel
 from acls_sim.scenario import shipped_scenario
@@ -100,7 +103,7 @@ def test_prediction_is_the_exact_response_of_the_linearised_plant():
 
 @pytest.mark.parametrize("intervals", [1, 2, 3, 7, 10, 16])
 def test_a_grids_node_response_is_the_one_interval_map_applied_node_after_node(intervals):
-    """The powers of the one-interval map (made by doubling) and the held inputs' responses are those of
+    """The powers of the one-interval map and the held inputs' responses are those of
     stepping s+ = Phi s + held [u, u_s, 1] interval by interval, for any number of intervals."""
     system = prediction_system(MODEL, HEAVE)
     tau = 0.137
@@ -214,3 +217,29 @@ def test_the_mpc_lands_on_the_deck_it_is_told_of():
     high = fly(PAPER, deck_forecaster=true_deck_forecaster(PAPER, offset=0.5))
     assert high.outcome == "touchdown"
     assert high.touchdown.vertical_error - truth == pytest.approx(0.5, abs=2e-3)
+
+
+@pytest.mark.parametrize("max_iter", [4000, 25], ids=["solved", "stopped"])
+def test_the_repeated_qp_answers_as_osqps_public_update_and_solve(max_iter):
+    """BoxQp asks OSQP's compiled solver directly: over a run of warm-started landing QPs (solved, or stopped
+    at the iteration limit) it gives what osqp.OSQP's public update and solve give, to the bit."""
+    mpc = MpcController(MODEL, HEAVE, dataclasses.replace(MpcConfig(), max_iter=max_iter))
+    ours = BoxQp(mpc.predictor.lower, mpc.predictor.upper, **mpc.qp_settings)
+    public = osqp.OSQP()
+    public.setup(ours.pattern, np.zeros(len(mpc.predictor.lower)), sparse.identity(len(mpc.predictor.lower),
+                 format="csc"), mpc.predictor.lower, mpc.predictor.upper, **mpc.qp_settings)
+    statuses = set()
+    for x in [*CASES, ON_FINAL, *CASES[::-1]]:
+        qp = mpc.predictor.build(x)
+        answer = ours.solve(qp.P, qp.q)
+        public.update(q=qp.q, Px=ours.upper_values(qp.P))
+        expected = public.solve(raise_error=False)
+        assert (answer.status, answer.status_text, answer.iterations) == (
+            expected.info.status_val, expected.info.status, expected.info.iter)
+        if answer.solved:
+            np.testing.assert_array_equal(answer.x, expected.x)
+        else:
+            assert answer.x is None
+        statuses.add(answer.status_text)
+    # both kinds of answer were compared: all solved, or some stopped at the limit (no solution handed on)
+    assert statuses == {"solved"} if max_iter == 4000 else "maximum iterations reached" in statuses, statuses

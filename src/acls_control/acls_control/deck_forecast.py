@@ -10,12 +10,12 @@ tell how it was made.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from acls_graph.record import record
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+
+@record
 class DeckForecast:
     time: np.ndarray        # s, sim time of each point, increasing; time[0] is the forecast's origin
     height: np.ndarray      # m, touchdown point height, positive up

@@ -18,10 +18,10 @@ so both give the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from acls_graph.record import record
 from acls_sim.faults import FaultSchedule, faulted_samples
 from acls_sim.scenario import Scenario
 from acls_sim.sea_deck import DeckSample, SeaTrack, measurement_window
@@ -31,7 +31,7 @@ from .deck_predictor import DeckPredictor, PredictorConfig
 from .mpc import MpcInput
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class DeckEstimate:
     """The deck as the landing system knows it at one step."""
 
@@ -48,6 +48,7 @@ class DeckEstimate:
             return self.mean_height
         if height_now is not None:
             return height_now
+        assert self.forecast is not None, "without the true deck (oracle mode) there is a forecast"
         return float(self.forecast.height[0])
 
 
@@ -95,6 +96,7 @@ def predicted_estimate(predictor: DeckPredictor, t: float, x: float, ship_speed:
 def mpc_input_from_estimate(uav, estimate: DeckEstimate, last_command: np.ndarray, time: float) -> MpcInput:
     """The MPC's input from the estimated deck (its heave states are not used with a forecast)."""
     f = estimate.forecast
+    assert f is not None, "an estimate made from the measurement has a forecast"
     return MpcInput(perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=estimate.x,
                     heave_state=np.array([f.height[0], f.rate[0]]), ship_speed=estimate.ship_speed,
                     heave_input=0.0, last_command=last_command, time=time, deck_forecast=f)
@@ -123,12 +125,13 @@ class DeckObserver:
         self.faults = FaultSchedule(scenario.faults, self.time_step)     # the sim's, on the measurement
 
     def arrivals(self, step: int) -> list[DeckSample]:
+        assert self.measurement is not None, "only the predicted deck is measured"
         arrivals = self.measurement.arrivals(*measurement_window(step, self.time_step, self.prior_history))
         return faulted_samples(self.faults, step, arrivals)
 
     def observe(self, step: int) -> None:
         """The measurement samples that arrived during the step, to the predictor."""
-        if self.predictor is None:
+        if self.predictor is None or self.measurement is None:
             return
         if step == 0 and not self.faults.faults:    # the prior history, thousands of samples: as arrays
             window = measurement_window(step, self.time_step, self.prior_history)

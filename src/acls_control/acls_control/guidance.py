@@ -8,10 +8,11 @@ positive when the UAV is below the slope.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+from acls_graph.record import record
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class Guidance:
     deviation: float            # m, d, positive below the glide slope
     range: float                # m, R

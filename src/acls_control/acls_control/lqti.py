@@ -115,32 +115,17 @@ class LqtiController:
         self.config = config
         self.dt = dt
         self.gains = lqti_gains(model, config)
-        self._K = self.gains.K                  # on [x_p, integral]
         # Back-calculation: G_z (z* - z) = unsaturated - saturated is the integral change that would have
         # produced the saturated command; the integral is pulled toward z* with time constant T_aw.
-        self._back_calculation = (np.linalg.inv(self.gains.G_z) / config.anti_windup_time).tolist()
-        self._trim = model.trim.inputs
-        self._limits = model.limits
-        self._integral = (0.0, 0.0)          # of [V_e, d], as floats (see `command`)
-
-    @property
-    def integral(self) -> np.ndarray:
-        """The integrators' state, the integrals of [V_e, d]."""
-        return np.array(self._integral)
+        self._back_calculation = np.linalg.inv(self.gains.G_z) / config.anti_windup_time
+        self.integral = np.zeros(2)          # of [V_e, d]
 
     def command(self, perturbation: np.ndarray, deviation: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt."""
-        # u = u_trim - K [x_p, z] in one product, the rest on the two inputs as floats: on 2-vectors numpy's
-        # cost per operation is many times the arithmetic, and this runs every control step.
-        state = perturbation.tolist()
-        z_speed, z_deviation = self._integral
-        throttle, elevator = (self._trim - self._K @ np.array((*state, deviation, z_speed, z_deviation))).tolist()
-        limits = self._limits
-        held_throttle = min(max(throttle, limits.throttle_min), limits.throttle_max)
-        held_elevator = min(max(elevator, limits.elevator_min), limits.elevator_max)
-        # the integrals' inputs e = [V_e, d], plus the back-calculation's pull while a command is held
-        over_throttle, over_elevator = throttle - held_throttle, elevator - held_elevator
-        (b00, b01), (b10, b11) = self._back_calculation
-        self._integral = (z_speed + (state[0] + (b00 * over_throttle + b01 * over_elevator)) * self.dt,
-                          z_deviation + (deviation + (b10 * over_throttle + b11 * over_elevator)) * self.dt)
-        return np.array((held_throttle, held_elevator))
+        # eq. 26, u = u_trim - G_p x_p - G_z z, as one product of K with [x_p, z]
+        unsaturated = self.model.trim.inputs - self.gains.K @ np.concatenate((perturbation, (deviation,),
+                                                                             self.integral))
+        saturated = self.model.limits.clip(unsaturated)
+        error = np.array((perturbation[0], deviation))          # e = [V_e, d]
+        self.integral = self.integral + (error + self._back_calculation @ (unsaturated - saturated)) * self.dt
+        return saturated

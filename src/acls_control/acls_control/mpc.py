@@ -44,16 +44,14 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import osqp
-from scipy import sparse
 
-from acls_sim.deck import HeaveModel
-from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
+from acls_graph.record import record
+from acls_sim.deck import Carrier, DeckState, HeaveModel
+from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 from .deck_forecast import DeckForecast
 from .prediction_grid import DECK, INTEGRAL, node_grids
-
-OSQP_SOLVED = 1
+from .qp_solver import BoxQp
 
 
 @dataclass(frozen=True)
@@ -82,7 +80,7 @@ class MpcConfig:
         return int(round(self.horizon / self.prediction_step))
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class MpcInput:
     """What the MPC sees of the world at one step (all from the UAV and deck states).
 
@@ -116,7 +114,7 @@ class Prediction:
     elevator: np.ndarray
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class MpcResult:
     """One solve. `command` is None unless the solver status is solved: an unsolved plan is never flown."""
 
@@ -133,7 +131,7 @@ class MpcResult:
     prediction: Prediction | None
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class LandingQp:
     """The condensed QP of one step: minimise 0.5 U'PU + q'U + constant, lower <= U <= upper.
 
@@ -300,21 +298,11 @@ class MpcController:
     def __init__(self, model: UavModel, heave: HeaveModel, config: MpcConfig = MpcConfig()):
         self.config = config
         self.predictor = LandingPredictor(model, heave, config)
-        nu = 2 * self.predictor.M
-        rows, cols = np.triu_indices(nu)
-        # CSC order of a dense upper triangle: column by column, rows 0..j (flat indices into P).
-        order = np.lexsort((rows, cols))
-        self._upper_csc = np.ravel_multi_index((rows[order], cols[order]), (nu, nu))
-        indptr = np.concatenate([[0], np.cumsum(np.arange(1, nu + 1))])
-        P0 = sparse.csc_matrix((np.ones(len(order)), rows[order], indptr), shape=(nu, nu))
         self._command_lower, self._command_upper = self.predictor.lower[:2], self.predictor.upper[:2]
-        self._solver = osqp.OSQP()
-        self._solver.setup(
-            P0, np.zeros(nu), sparse.identity(nu, format="csc"), self.predictor.lower, self.predictor.upper,
-            eps_abs=config.eps_abs, eps_rel=config.eps_rel, max_iter=config.max_iter,
-            polishing=config.polishing, scaling=config.scaling_iterations, warm_starting=True, verbose=False,
-        )
-        self._native = self._solver._solver
+        self.qp_settings = dict(eps_abs=config.eps_abs, eps_rel=config.eps_rel, max_iter=config.max_iter,
+                                polishing=config.polishing, scaling=config.scaling_iterations, warm_starting=True,
+                                verbose=False)
+        self._qp = BoxQp(self.predictor.lower, self.predictor.upper, **self.qp_settings)
 
     def solve(self, x: MpcInput, diagnostics: bool = True) -> MpcResult:
         """One step's plan; `diagnostics=False` leaves out what only the diagnostics read, the plan's cost
@@ -322,36 +310,34 @@ class MpcController:
         start = time.perf_counter()
         qp = self.predictor.build(x)
         built = time.perf_counter()
-        # The compiled solver that osqp.OSQP wraps, asked directly (osqp is pinned): the wrapper's update keeps
-        # a copy of the data for derivatives, and its solve() copies all of the solver's information into a
-        # new namespace on every call, together a tenth of a step's time.
-        self._native.update_data_vec(q=qp.q, l=None, u=None)
-        self._native.update_data_mat(P_x=qp.P.take(self._upper_csc), P_i=None, A_x=None, A_i=None)
-        self._native.solve()
+        answer = self._qp.solve(qp.P, qp.q)
         step_time = time.perf_counter() - start
-        info = self._native.info
-        solved = info.status_val == OSQP_SOLVED
-        U = self._native.solution.x if solved else None
-        # OSQP meets the box only to its tolerance; the flown command is held exactly inside it.
-        command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
+        U = answer.x
+        if U is None:                   # unsolved: the plan is never flown
+            command, cost, prediction = None, math.nan, None
+        else:
+            # OSQP meets the box only to its tolerance; the flown command is held exactly inside it.
+            command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper)
+            cost = qp.cost(U) if diagnostics else math.nan
+            prediction = self.predictor.prediction(qp, U) if diagnostics else None
         return MpcResult(
             command=command,
-            status=int(info.status_val),
-            status_text=str(info.status),
-            iterations=int(info.iter),
-            solve_time=float(info.solve_time),
+            status=answer.status,
+            status_text=answer.status_text,
+            iterations=answer.iterations,
+            solve_time=answer.solve_time,
             step_time=step_time,
             build_time=built - start,
-            cost=qp.cost(U) if solved and diagnostics else math.nan,
+            cost=cost,
             horizon=float(qp.node_times[-1]),
             touchdown_in_horizon=qp.touchdown_in_horizon,
-            prediction=self.predictor.prediction(qp, U) if solved and diagnostics else None,
+            prediction=prediction,
         )
 
 
-def mpc_input(uav, deck, carrier, last_command: np.ndarray, time: float = 0.0,
+def mpc_input(uav: UavState, deck: DeckState, carrier: Carrier, last_command: np.ndarray, time: float = 0.0,
               deck_forecast: DeckForecast | None = None) -> MpcInput:
-    """What the MPC sees from the plant's UAV and deck states (acls_sim UavState, DeckState, Carrier)."""
+    """What the MPC sees from the plant's UAV and deck states."""
     return MpcInput(
         perturbation=uav.perturbation, uav_x=uav.x, altitude=uav.altitude, deck_x=deck.x,
         heave_state=deck.heave_state, ship_speed=carrier.ship_speed, heave_input=carrier.heave_input,

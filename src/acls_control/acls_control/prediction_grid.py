@@ -7,11 +7,10 @@ made once per process and shared; the shrinking horizon asks for a grid of its o
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.linalg import expm
 
+from acls_graph.record import record
 from acls_sim.deck import HeaveModel
 from acls_sim.uav import UavModel
 
@@ -20,7 +19,7 @@ INTEGRAL = slice(4, 8)
 DECK = 8
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class NodeResponse:
     """Exact response of the prediction state at nodes j = 0..M of a grid of step tau, inputs held per interval:
 
@@ -69,14 +68,10 @@ class NodeGrid:
         n, m, M = STATES, 2, self.M
         step = expm(self.system * tau)
         Phi, held = step[:n, :n], step[:n, n:]     # s+ = Phi s + held [u, u_s, 1] over one interval
-        free = np.empty((M + 1, n, n))
+        free = np.empty((M + 1, n, n))           # Phi^j, the free response at node j
         free[0] = np.eye(n)
-        free[1] = Phi
-        known = 2                   # Phi^0 .. Phi^(known-1) made: about doubled by each stacked product
-        while known <= M:
-            more = min(known - 1, M + 1 - known)
-            np.matmul(free[1:more + 1], free[known - 1], out=free[known:known + more])
-            known += more
+        for j in range(M):
+            free[j + 1] = Phi @ free[j]
         later = free[:M] @ held                     # k intervals after one interval's input: Phi^k held
         exogenous = np.zeros((M + 1, n, 2))
         np.cumsum(later[:, :, m:], axis=0, out=exogenous[1:])

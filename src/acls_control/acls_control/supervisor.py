@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acls_graph.causes import missing
+from acls_graph.record import record
 from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, run_result
 
 
@@ -64,7 +65,7 @@ class SupervisorConfig:
         return self.controller == "lqti+mpc"
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class Decision:
     mode: Mode
     command: np.ndarray        # absolute [throttle, elevator]
@@ -87,7 +88,7 @@ def wave_off_command(perturbation: np.ndarray, trim_theta: float, pitch: float,
     return np.array([1.0, min(max(elevator, elevator_limits[0]), elevator_limits[1])])
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class StepInputs:
     """What the supervisor has for one step; None where a command is missing or was rejected, and why."""
 

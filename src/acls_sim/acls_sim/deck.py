@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acls_graph.record import record
+
 
 @dataclass(frozen=True)
 class HeaveModel:
@@ -41,7 +43,7 @@ class HeaveModel:
         return float(heave_state[1]) + self.gain * heave_input
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class DeckState:
     """Touchdown point of the carrier: horizontal position, heave state [z_C, w] and the ship's pitch.
 

@@ -13,6 +13,8 @@ from functools import cached_property
 
 import numpy as np
 
+from acls_graph.record import record
+
 # Paper eq. 8: state matrix of the perturbation model, state [V, alpha, theta, q].
 A_U = np.array([
     [0.04, 0.77, -8.992, -13.12],
@@ -109,7 +111,7 @@ class UavModel:
         return {}
 
 
-@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+@record
 class UavState:
     """Where the UAV is and how it flies: perturbation state and point-mass position."""
 

@@ -138,7 +138,7 @@ def score_flight(flight, geometry: DeckGeometry = DeckGeometry()) -> dict[str, A
     """The metrics of one runner Flight (acls_control.runner.Flight) on the deck geometry."""
     from acls_sim.uav import InputLimits
 
-    from ..mpc import OSQP_SOLVED
+    from ..qp_solver import OSQP_SOLVED
 
     s = flight.series
     row = missing_metrics()

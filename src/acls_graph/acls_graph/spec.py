@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, dataclass_transform, get_type_hints
 
 import yaml
 
@@ -97,6 +97,44 @@ def check_section(settings: Iterable[Setting], values: Mapping[str, Any] | None,
         else:
             checked[setting.name] = setting.default
     return checked
+
+
+T = TypeVar("T")
+
+
+class _Default:
+    def __repr__(self) -> str:
+        return "DEFAULT"
+
+
+DEFAULT: Any = _Default()
+"""What a `section` field with a default is set to in its class: the default itself is its Setting's."""
+
+
+@dataclass_transform(frozen_default=True)
+def section(settings: Iterable[Setting]) -> Callable[[type[T]], type[T]]:
+    """Class decorator: the frozen dataclass of a section whose fields are declared in `settings`.
+
+    The class lists the fields as `name: type`, and `name: type = DEFAULT` where the Setting has a default,
+    so that readers, type checkers and IDEs see them; the defaults themselves, the ranges and the units stay
+    in `settings`. The fields come in the table's order with the required ones first (as `settings_dataclass`
+    makes them); a field whose name, order, type or having a default differs from its Setting is an error
+    when the module is imported.
+    """
+    ordered = sorted(settings, key=lambda s: not s.required)
+
+    def make(cls: type[T]) -> type[T]:
+        declared = [(name, kind, getattr(cls, name, None) is DEFAULT) for name, kind in get_type_hints(cls).items()]
+        expected = [(s.name, s.kind, not s.required) for s in ordered]
+        if declared != expected:
+            raise TypeError(f"{cls.__name__}: fields (name, type, default) {declared} differ from its "
+                            f"settings {expected}")
+        for s in ordered:
+            if not s.required:
+                setattr(cls, s.name, s.default)
+        return dataclass(frozen=True)(cls)
+
+    return make
 
 
 def settings_dataclass(name: str, settings: Iterable[Setting], doc: str = "", namespace: dict | None = None) -> type:

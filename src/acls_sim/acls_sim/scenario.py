@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
+from acls_graph.spec import DEFAULT, Setting, SpecError, check_section, load_yaml, section
 
 from .deck import Carrier, DeckState, HeaveModel
 from .faults import FaultSpec, check_faults, faults_to_dict
@@ -101,27 +101,83 @@ class ScenarioError(ValueError):
     """A scenario that cannot be flown; the message names the file, the field and what is allowed."""
 
 
-def _perturbation(self) -> np.ndarray:
-    """[delta V m/s, delta alpha rad, delta theta rad, q rad/s]."""
-    return np.array([self.delta_speed, math.radians(self.delta_alpha_deg),
-                     math.radians(self.delta_theta_deg), math.radians(self.pitch_rate_deg_s)])
-
-
-def _glide_slope(self) -> float:
-    """gamma_R, rad."""
-    return math.radians(self.glide_slope_deg)
-
-
 # The sections as the file states them (angles in degrees: the file form is kept exactly, so a scenario
-# carried in a recording gives back bit-identical radians); fields and defaults come from the tables above.
-UavInitial = settings_dataclass("UavInitial", UAV_SETTINGS, "Initial UAV state.",
-                                {"perturbation": property(_perturbation)})
-CarrierSpec = settings_dataclass("CarrierSpec", CARRIER_SETTINGS, "The ship and its paper heave model.")
-SimulationSpec = settings_dataclass("SimulationSpec", SIMULATION_SETTINGS)
-ControllerOptions = settings_dataclass("ControllerOptions", CONTROLLER_SETTINGS,
-                                       "Controller options of the scenario.", {"glide_slope": property(_glide_slope)})
-WaveOffOptions = settings_dataclass("WaveOffOptions", WAVE_OFF_SETTINGS,
-                                    "When the supervisor abandons the approach (field practice).")
+# carried in a recording gives back bit-identical radians). Their fields are typed here for readers and IDEs;
+# defaults (`= DEFAULT`: its Setting's), ranges and units are in the tables above, checked against these.
+@section(UAV_SETTINGS)
+class UavInitial:
+    """Initial UAV state."""
+
+    x: float
+    altitude: float
+    delta_speed: float = DEFAULT
+    delta_alpha_deg: float = DEFAULT
+    delta_theta_deg: float = DEFAULT
+    pitch_rate_deg_s: float = DEFAULT
+
+    @property
+    def perturbation(self) -> np.ndarray:
+        """[delta V m/s, delta alpha rad, delta theta rad, q rad/s]."""
+        return np.array([self.delta_speed, math.radians(self.delta_alpha_deg),
+                         math.radians(self.delta_theta_deg), math.radians(self.pitch_rate_deg_s)])
+
+
+@section(CARRIER_SETTINGS)
+class CarrierSpec:
+    """The ship and its paper heave model."""
+
+    heave: float
+    heave_rate: float
+    ship_speed: float
+    x: float = DEFAULT
+    heave_input: float = DEFAULT
+    heave_gain: float = DEFAULT
+    heave_damping: float = DEFAULT
+    heave_stiffness: float = DEFAULT
+
+
+@section(SIMULATION_SETTINGS)
+class SimulationSpec:
+    """Time step, time limit and seed of a run."""
+
+    time_step: float = DEFAULT
+    max_time: float = DEFAULT
+    seed: int = DEFAULT
+
+
+@section(CONTROLLER_SETTINGS)
+class ControllerOptions:
+    """Controller options of the scenario."""
+
+    kind: str = DEFAULT
+    glide_slope_deg: float = DEFAULT
+    final_phase_time_to_go: float = DEFAULT
+    mpc_horizon: float = DEFAULT
+    mpc_prediction_step: float = DEFAULT
+    mpc_terminal_weight: float = DEFAULT
+    mpc_shrinking_horizon: bool = DEFAULT
+    mpc_throttle_min: float = DEFAULT
+    deck: str = DEFAULT
+    glide_slope_reference: str = DEFAULT
+
+    @property
+    def glide_slope(self) -> float:
+        """gamma_R, rad."""
+        return math.radians(self.glide_slope_deg)
+
+
+@section(WAVE_OFF_SETTINGS)
+class WaveOffOptions:
+    """When the supervisor abandons the approach (field practice)."""
+
+    window_enabled: bool = DEFAULT
+    window_start_time_to_go: float = DEFAULT
+    window_end_time_to_go: float = DEFAULT
+    vertical_window: float = DEFAULT
+    stale_wave_off_time: float = DEFAULT
+    max_mpc_failures: int = DEFAULT
+    wave_off_duration: float = DEFAULT
+    wave_off_pitch_deg: float = DEFAULT
 
 
 @dataclass(frozen=True)
@@ -170,7 +226,7 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario in its file form, so that `scenario_from_dict` gives it back exactly."""
-        data = {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
+        data: dict[str, Any] = {"name": self.name, "uav": asdict(self.uav), "carrier": asdict(self.carrier),
                 "simulation": asdict(self.simulation), "controller": asdict(self.controller),
                 "wave_off": asdict(self.wave_off), "sea": self.sea.to_dict(),
                 "deck_measurement": asdict(self.deck_measurement)}
@@ -192,7 +248,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         if not isinstance(name, str) or not name:
             raise SpecError("name", f"got {name!r}; allowed: a non-empty string")
         sea = check_sea(data.get("sea"))
-        carrier_settings = CARRIER_SETTINGS
+        carrier_settings: tuple[Setting, ...] = CARRIER_SETTINGS
         if sea.is_spectrum:
             carrier_settings = tuple(replace(s, default=0.0) if s.name in SEA_MOVES_THE_DECK else s
                                      for s in CARRIER_SETTINGS)

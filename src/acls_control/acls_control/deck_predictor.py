@@ -324,9 +324,10 @@ class DeckPredictor:
         from _PAST before the origin, the variance per model step of lead, and the origin (newest block's centre)."""
         if self._cache is not None and self._cache[0] == self._newest:
             return self._cache[1:]
-        c = self.config
-        lags = self._block_mean(self._newest, c.order)    # never empty: a longer gap unconverges
-        origin = (self._newest - (c.block - 1) / 2.0) / c.measurement_rate_hz
+        c, newest = self.config, self._newest
+        assert newest is not None, "a forecast is only asked for once a measurement is in"
+        lags = self._block_mean(newest, c.order)    # never empty: a longer gap unconverges
+        origin = (newest - (c.block - 1) / 2.0) / c.measurement_rate_hz
         a, continuation, variance = self._model()
         future = lfilter([1.0], a, np.full(len(variance), self._offset), zi=continuation @ lags[::-1])[0]
         path = _interpolant(np.concatenate([lags[-_PAST - 1:], future]))

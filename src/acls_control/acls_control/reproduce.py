@@ -63,7 +63,8 @@ def sweep(scenario) -> str:
     amplitude = math.hypot(scenario.carrier.heave, scenario.carrier.heave_rate / math.sqrt(
         scenario.carrier.heave_stiffness))
     omega = math.sqrt(scenario.carrier.heave_stiffness)
-    mpc_errors, lqti_errors = [], []
+    mpc_errors: list[float] = []
+    lqti_errors: list[float] = []
     for phase in np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False):
         for ship_speed in (10.0, 15.43, 20.0):
             for altitude in (60.0, 80.0, 120.0):

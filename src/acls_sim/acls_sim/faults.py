@@ -101,7 +101,7 @@ class FaultSchedule:
         self.faults = tuple(faults)
         self.windows = tuple((first_step(f.start, time_step), last_step(f.end, time_step)) for f in self.faults)
         depth = 1 + max((f.steps for f in self.faults if f.kind == "delay"), default=0)
-        self._history = {t: deque(maxlen=depth) for t in TARGETS}      # the owner's true outputs, newest last
+        self._history: dict[str, deque[np.ndarray]] = {t: deque(maxlen=depth) for t in TARGETS}   # newest last
         self._held: dict[int, np.ndarray] = {}                          # fault index -> the frozen value
 
     def active(self, target: str, step: int) -> tuple[int, ...]:
@@ -171,5 +171,6 @@ def faulted_samples(faults: FaultSchedule, step: int, samples: Sequence[DeckSamp
         return list(samples)
     values = np.array([[s.height, s.rate, s.pitch] for s in samples], dtype=float).reshape(-1, 3)
     out = faults.apply("deck_measurement", step, values)
+    assert out is not None, "the deck measurement takes no silent fault (a dropout sends no rows)"
     return [s._replace(height=float(h), rate=float(r), pitch=float(p))
             for s, (h, r, p) in zip(samples, out, strict=False)]     # a dropout leaves no rows

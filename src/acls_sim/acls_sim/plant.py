@@ -27,8 +27,9 @@ class Plant:
         self.step = 0
         self.uav: UavState = scenario.initial_uav()
         sea = scenario.sea_deck()
-        self.sea: SeaTrack | None = None if sea is None else SeaTrack(sea, self.time_step)
-        self.deck: DeckState = scenario.initial_deck() if sea is None else self.sea.state(0, scenario.carrier.x)
+        track = None if sea is None else SeaTrack(sea, self.time_step)
+        self.sea: SeaTrack | None = track
+        self.deck: DeckState = scenario.initial_deck() if track is None else track.state(0, scenario.carrier.x)
         self.applied = self.model.trim.inputs.copy()   # inputs that produced the current state (trim at start)
         self.previous: tuple[UavState, DeckState] | None = None
 

@@ -89,7 +89,8 @@ class DeckSample(NamedTuple):
     A named tuple, not a dataclass: thousands are made per landing (2400 for the prior history alone).
     """
 
-    index: int          # sample number on the measurement grid (time = index / rate_hz)
+    # the sample number on the measurement grid (time = index / rate_hz); the name hides tuple.index
+    index: int          # type: ignore[assignment]
     time: float         # s
     arrival: float      # s
     height: float       # m

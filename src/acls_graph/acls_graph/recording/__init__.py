@@ -31,11 +31,11 @@ from .replay import (
 )
 from .scan import ChannelInfo, Scan, scan
 from .schema import is_stamped, schema_text, type_hash, typestore
-from .writer import DEFAULT_CHUNK_SIZE, RunWriter, end_of_run_filter, stamp_ns
+from .writer import DEFAULT_CHUNK_SIZE, EndOfRunFilter, RunWriter, stamp_ns
 
 __all__ = [
     "METADATA_FILE", "DEFAULT_CHUNK_SIZE", "ChannelInfo", "Endpoints", "RawMessage", "ReplayPacer", "ReplayPlan",
-    "ReplayTopic", "Run", "RunFileError", "RunWriter", "Scan", "bag_metadata", "end_of_run_filter", "file_typestore",
+    "ReplayTopic", "Run", "RunFileError", "RunWriter", "Scan", "bag_metadata", "EndOfRunFilter", "file_typestore",
     "is_stamped", "offered_qos_profiles", "parse_offered_qos", "plan_replay", "read_bag_metadata", "read_run",
     "recover", "resolve_run", "scan", "schema_text", "stamp_ns", "topic_names", "type_hash", "typestore",
     "UnknownTopicError", "write_bag_metadata",

@@ -14,6 +14,8 @@ or a longer one) and ignores deadline and lifespan.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import yaml
 from rosbags.interfaces import Qos as BagQos
 from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -59,7 +61,7 @@ def offered_qos_profiles(*profiles: Qos) -> str:
     return yaml.safe_dump(offers, sort_keys=False, default_flow_style=False).strip()
 
 
-def format9_offers(text: str) -> list[dict]:
+def format9_offers(text: str) -> list[Any]:
     """A channel's `offered_qos_profiles` text (any format version) as format-9 mappings, for metadata.yaml;
     [] where it is empty or unreadable."""
     try:

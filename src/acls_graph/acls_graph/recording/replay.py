@@ -293,6 +293,7 @@ class ReplayPacer:
             self.index += 1
 
     def _publish_due(self) -> None:
+        assert self.started_at is not None, "only called once the replay has started"
         due = self.first_ns + (self.wall() - self.started_at) * self.rate * _NS
         while self.index < self.total and self.queue[self.index][0] <= due:
             if self.index not in self.early:

@@ -14,13 +14,13 @@ landing's). Plain data in, a yes or no out: the recorder node asks, the rule liv
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 
 import yaml
 
 from acls_graph import topics as graph
 
-from .writer import end_of_run_filter
+from .writer import EndOfRunFilter
 
 DEFAULT_TIME_STEP = 0.02
 QUIET = 5.0         # s of wall time without an end topic's message after the result: nothing more is coming
@@ -84,12 +84,12 @@ def parameters_node(text: str) -> str | None:
 CONTROLLER_TOPICS = tuple(t.name for t in graph.CONTROLLER_TOPICS)
 
 
-def end_filter(end_step: int, scenario_yaml: str | None) -> Callable[[str, int], bool]:
+def end_filter(end_step: int, scenario_yaml: str | None) -> EndOfRunFilter:
     """The RunWriter filter dropping the controllers' answers to states after the run's last decided step."""
-    return end_of_run_filter(end_step, scenario_time_step(scenario_yaml), CONTROLLER_TOPICS)
+    return EndOfRunFilter(end_step, scenario_time_step(scenario_yaml), CONTROLLER_TOPICS)
 
 
-def run_record(scenario_yaml: str | None, result) -> tuple[dict[str, str], Callable[[str, int], bool] | None]:
+def run_record(scenario_yaml: str | None, result) -> tuple[dict[str, str], EndOfRunFilter | None]:
     """The file's `run` metadata record and, once the result (a TouchdownResult) is in, the end filter."""
     run = {"recorder": "acls", "profile": "ros2", "format": "1",
            "topics": ",".join(sorted(t.name for t in graph.RUN_TOPICS)),

@@ -60,9 +60,9 @@ def nested_types(store: Typestore, type_name: str) -> list[str]:
     found = []
     for _, (kind, argument) in store.fielddefs[type_name][1]:
         if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-            (kind, argument), _ = argument
+            (kind, argument), _ = argument          # type: ignore[str-unpack, assignment]  # (element, bound)
         if kind == Nodetype.NAME:
-            found.append(argument)
+            found.append(str(argument))
     return found
 
 

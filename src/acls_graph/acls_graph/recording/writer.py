@@ -47,22 +47,22 @@ def stamp_ns(cdr: bytes) -> int | None:
     return sec * 1_000_000_000 + nanosec
 
 
-def end_of_run_filter(end_step: int, time_step: float, topics: Iterable[str]) -> Callable[[str, int], bool]:
+class EndOfRunFilter:
     """A keep(topic, log_time_ns) predicate dropping messages on `topics` stamped after step `end_step`.
 
-    The end is `round(end_step * time_step)` in integer ns; a message is dropped when its stamp is later
-    than that by more than half a step (so stamp rounding of the step grid cannot flip the decision).
+    The end is `round(end_step * time_step)` in integer ns (`end_ns`, for logs and metadata); a message is
+    dropped when its stamp is later than that by more than half a step (so stamp rounding of the step grid
+    cannot flip the decision).
     """
-    step_ns = round(time_step * 1e9)
-    end_ns = round(end_step * time_step * 1e9)
-    limit = end_ns + step_ns // 2
-    dropped = frozenset(topics)
 
-    def keep(topic: str, log_time: int) -> bool:
-        return topic not in dropped or log_time <= limit
+    def __init__(self, end_step: int, time_step: float, topics: Iterable[str]):
+        self.end_ns = round(end_step * time_step * 1e9)
+        self._limit = self.end_ns + round(time_step * 1e9) // 2
+        self._dropped = frozenset(topics)
 
-    keep.end_ns = end_ns          # for logs and metadata
-    return keep
+    def __call__(self, topic: str, log_time: int) -> bool:
+        return topic not in self._dropped or log_time <= self._limit
+
 
 
 class RunWriter:

@@ -5,8 +5,9 @@
 - The vertical window is left: wave-off, as in the runner.
 - Non-finite or out-of-range messages are rejected by the nodes (counted in `node.rejected`, never answered
   or flown).
-- Lock-step waits for live nodes: each node process in turn (and all of them on two cores loaded by busy
-  loops) stopped for 2 s in the final phase lands exactly as the runner, and records what an unpaused run does.
+- Lock-step waits for live nodes: every node process stopped for 2 s in turn in the final phase, on two cores
+  loaded by busy loops, lands exactly as the runner and records what an unpaused run does; so does the
+  recorder stopped alone while the flight goes on.
 - A node is lost only when DDS says it is gone: the LQTI or the MPC killed in the final phase is seen lost
   (liveliness lapsed) within the lease plus 1 s, and the supervisor's logic takes over from that step (hold
   then wave-off; LQTI fallback then wave-off), naming the node and the step; the supervisor killed: the sim
@@ -288,22 +289,22 @@ def assert_landed_as_unpaused(run, paper_flights, unpaused) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("node", list(EXECUTABLES))
-def test_a_node_paused_in_the_final_phase_changes_nothing(tmp_path, node, paper_flights, unpaused):
-    """Lock-step waits for live nodes: a node stopped for 2 s (a breakpoint, a swap storm) is late, not lost."""
+def test_the_recorder_paused_while_the_flight_goes_on_records_everything(tmp_path, paper_flights, unpaused):
+    """The flight does not wait for the recorder: stopped for 2 s on its own, it misses nothing (the writers
+    send it what it missed). The other nodes are paused in turn by the test below."""
     with launched(tmp_path / "runs", "--no-report", timeout=LAUNCH_TIMEOUT) as run:
-        pid = run.node_pid(EXECUTABLES[node])
+        pid = run.node_pid(EXECUTABLES["recorder"])
         run.wait_for_step(FINAL_STEP)
         pause(pid)
-        printed = assert_landed_as_unpaused(run, paper_flights, unpaused)
+        assert_landed_as_unpaused(run, paper_flights, unpaused)
         logs = run.report()
-    if node != "recorder":          # the flight waited for the paused node (the recorder is not waited for)
-        assert printed["wall_time"] > PAUSE, printed
     assert " lost (" not in logs and "exited" not in logs, logs
 
 
 @pytest.mark.slow
 def test_every_node_paused_in_turn_on_two_loaded_cores_changes_nothing(tmp_path, paper_flights, unpaused):
+    """Lock-step waits for live nodes: each node process stopped for 2 s in turn (a breakpoint, a swap storm),
+    on two cores kept busy, is late, not lost; the landing and its recording are those of an unpaused run."""
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
         with launched(tmp_path / "runs", "--no-report", timeout=LAUNCH_TIMEOUT) as run:
@@ -319,11 +320,13 @@ def test_every_node_paused_in_turn_on_two_loaded_cores_changes_nothing(tmp_path,
             for node in ("guidance", "lqti", "mpc", "supervisor"):
                 pause(pids[node])
             printed = assert_landed_as_unpaused(run, paper_flights, unpaused)
+            logs = run.report()
     finally:
         for process in busy:
             process.kill()
             process.wait()
     assert printed["wall_time"] > 5 * PAUSE          # the flight waited for each pause
+    assert " lost (" not in logs and "exited" not in logs, logs
 
 
 def losses(run_dir: Path) -> list[tuple[float, str, str, str, int]]:

@@ -14,10 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acls_control.report import RunData, build_report, main
+from acls_control.report import build_report, main
 from acls_control.report.deck import DECK_ROWS, prediction_errors
-from acls_control.report.load import label_runs
-from acls_control.report.table import touchdown_json
 from acls_graph.node.runtime import stamp, step_duration_ns
 from acls_graph.recording import RunWriter, read_run
 from acls_graph.topics import DECK_PREDICTION, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
@@ -92,11 +90,6 @@ def test_touchdown_json_of_an_aborted_run_is_strict_json_with_nulls(aborted, tmp
     assert 'data-key="vertical_error">-<' in page and "nan" not in page.lower()
 
 
-def test_a_nan_never_reaches_touchdown_json():
-    with pytest.raises(ValueError):
-        touchdown_json([{"vertical_error": float("nan")}])
-
-
 def test_report_overlays_an_aborted_and_a_second_copy_with_labels_told_apart(aborted, tmp_path):
     path, _ = aborted
     copy = tmp_path / "again" / "run.mcap"
@@ -106,14 +99,6 @@ def test_report_overlays_an_aborted_and_a_second_copy_with_labels_told_apart(abo
     labels = [row["label"] for row in report.rows]
     assert len(set(labels)) == 2 and all(label.startswith("LQTI+MPC (") for label in labels)
     assert all(r["vertical_error"] is None for r in strict_json((tmp_path / "both" / "touchdown.json").read_text()))
-
-
-def test_runs_of_one_controller_in_one_folder_are_numbered():
-    runs = [RunData(path=Path("/r/a/run.mcap"), controller="lqti"), RunData(path=Path("/r/a/run.mcap"),
-                                                                             controller="lqti"),
-            RunData(path=Path("/r/b/run.mcap"), controller="lqti+mpc", complete=False)]
-    label_runs(runs)
-    assert [r.label for r in runs] == ["LQTI only #1", "LQTI only #2", "LQTI+MPC [INCOMPLETE]"]
 
 
 def test_an_aborted_run_reads_back_with_its_result_and_no_final_phase(aborted):

@@ -87,3 +87,33 @@ def test_unreadable_and_malformed_files(tmp_path):
     bad.write_text("- 1\n- 2\n")
     with pytest.raises(ScenarioError, match="expected a mapping"):
         load_scenario(bad)
+
+
+def test_a_section_class_that_differs_from_its_settings_is_refused_when_it_is_made():
+    """`section` classes type their fields for readers and IDEs; their Setting table keeps the defaults. A class
+    whose fields drift from the table (a renamed field, another type, a default the table lacks) is an error."""
+    import dataclasses
+
+    from acls_graph.spec import DEFAULT, Setting, section
+    from acls_sim.scenario import SECTIONS, ControllerOptions, UavInitial, WaveOffOptions
+
+    table = (Setting("rate", float, 10.0, 1.0, 100.0, unit="Hz"), Setting("name", str))
+
+    @section(table)
+    class Good:
+        name: str
+        rate: float = DEFAULT
+
+    assert Good(name="a") == Good(name="a", rate=10.0) and Good(name="a").rate == 10.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        Good(name="a").rate = 2.0
+    for body in ({"name": str, "rates": float}, {"name": str, "rate": int}, {"rate": float, "name": str}):
+        with pytest.raises(TypeError, match="differ from its settings"):
+            section(table)(type("Bad", (), {"__annotations__": body, "rate": DEFAULT}))
+    with pytest.raises(TypeError, match="differ from its settings"):            # required, yet given a default
+        section(table)(type("Bad", (), {"__annotations__": {"name": str, "rate": float},
+                                        "name": DEFAULT, "rate": DEFAULT}))
+    # the shipped sections: their fields are the tables' names, defaults the tables' defaults
+    for cls, key in ((UavInitial, "uav"), (ControllerOptions, "controller"), (WaveOffOptions, "wave_off")):
+        fields = {f.name: f.default for f in dataclasses.fields(cls)}
+        assert fields == {s.name: (dataclasses.MISSING if s.required else s.default) for s in SECTIONS[key]}

@@ -681,7 +681,7 @@ def test_sigint_to_the_launcher_stops_every_node_and_finishes_the_recording(tmp_
 
 # ------------------------------------------------------------------------------------------------ 7: bad input files
 
-LQTI_ALLOWED = "a float in [1e-06, 1e+06]"
+LQTI_ALLOWED = "a number in [1e-06, 1e+06]"
 
 
 @pytest.mark.parametrize("edit, expected", [

@@ -106,7 +106,7 @@ def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--scenario", str(bad), "--runs-dir",
                            str(runs)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
-    assert "carrier.ship_speed: got 99.0; allowed: a float in [0, 40] m/s" in proc.stderr
+    assert "carrier.ship_speed: got 99.0; allowed: a number in [0, 40] m/s" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not runs.exists()
 

@@ -97,7 +97,7 @@ def test_options_convert_numbers_and_paths():
 def test_the_command_refuses_a_bad_option_before_anything_exists(tmp_path, capsys):
     runs = tmp_path / "runs"
     assert main(["--real-time", "--real-time-factor", "1000", "--runs-dir", str(runs)]) == 2
-    assert "error: real_time_factor: got 1000.0; allowed: a float in [0.01, 100]" in capsys.readouterr().err
+    assert "error: real_time_factor: got 1000.0; allowed: a number in [0.01, 100]" in capsys.readouterr().err
     assert not runs.exists()
 
 

@@ -184,9 +184,9 @@ def test_lqti_node_closed_loop_flies_like_the_runner(ros, high_start):
 
 
 @pytest.mark.parametrize("name, value, allowed", [
-    ("r_elevator", -1.0, "allowed: a float in [1e-06, 1e+06]"),
-    ("q_speed", "x", "allowed: a float in [0, 1e+06]"),
-    ("anti_windup_time", 1000.0, "allowed: a float in [0.01, 100] s"),
+    ("r_elevator", -1.0, "allowed: a number in [1e-06, 1e+06]"),
+    ("q_speed", "x", "allowed: a number in [0, 1e+06]"),
+    ("anti_windup_time", 1000.0, "allowed: a number in [0.01, 100] s"),
 ])
 def test_lqti_node_refuses_a_bad_parameter_by_name_and_range(ros, name, value, allowed):
     with pytest.raises(ParameterError) as error:
@@ -499,7 +499,7 @@ def test_sim_node_refuses_a_bad_scenario_by_field_and_range(ros, paper, tmp_path
         SimNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("scenario", value=str(path))])
     message = str(error.value)
     assert "parameter scenario" in message and "carrier.ship_speed" in message, message
-    assert "got -1.0" in message and "allowed: a float in [0, 40] m/s" in message, message
+    assert "got -1.0" in message and "allowed: a number in [0, 40] m/s" in message, message
     with pytest.raises(ParameterError, match=r"parameter controller: .*one of 'scenario', 'lqti', 'lqti\+mpc'"):
         SimNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("controller", value="pid")])
     with pytest.raises(ParameterError, match="no shipped scenario 'nowhere'"):

@@ -42,13 +42,13 @@ def test_a_field_left_out_takes_its_declared_default():
 
 
 @pytest.mark.parametrize("section, key, value, expected", [
-    ("carrier", "ship_speed", -3.0, r"carrier\.ship_speed: got -3\.0; allowed: a float in \[0, 40\] m/s"),
-    ("uav", "altitude", "high", r"uav\.altitude: got 'high'; allowed: a float in \[1, 3000\] m"),
-    ("simulation", "time_step", 0.5, r"simulation\.time_step: got 0\.5; allowed: a float in \[0\.001, 0\.1\] s"),
+    ("carrier", "ship_speed", -3.0, r"carrier\.ship_speed: got -3\.0; allowed: a number in \[0, 40\] m/s"),
+    ("uav", "altitude", "high", r"uav\.altitude: got 'high'; allowed: a number in \[1, 3000\] m"),
+    ("simulation", "time_step", 0.5, r"simulation\.time_step: got 0\.5; allowed: a number in \[0\.001, 0\.1\] s"),
     ("controller", "kind", "pid", r"controller\.kind: got 'pid'; allowed: one of 'lqti', 'lqti\+mpc'"),
     ("controller", "mpc_shrinking_horizon", "yes",
      r"controller\.mpc_shrinking_horizon: got 'yes'; allowed: true or false"),
-    ("simulation", "seed", 1.5, r"simulation\.seed: got 1\.5; allowed: a int in"),
+    ("simulation", "seed", 1.5, r"simulation\.seed: got 1\.5; allowed: an integer in"),
     ("carrier", "heave", float("nan"), r"carrier\.heave: got nan"),
 ])
 def test_bad_values_name_the_field_and_the_allowed_range(section, key, value, expected):
@@ -62,7 +62,7 @@ def test_a_missing_required_field_is_named():
     data = paper_dict()
     del data["carrier"]["heave_rate"]
     with pytest.raises(ScenarioError,
-                       match=r"bad\.yaml: carrier\.heave_rate: missing; allowed: a float in \[-20, 20\] m/s"):
+                       match=r"bad\.yaml: carrier\.heave_rate: missing; allowed: a number in \[-20, 20\] m/s"):
         scenario_from_dict(data, source="bad.yaml")
 
 

@@ -238,19 +238,19 @@ def test_paper_scenario_keeps_the_paper_heave(paper):
 
 
 @pytest.mark.parametrize("change, expected", [
-    ({"significant_height": -1.0}, r"sea\.significant_height: got -1\.0; allowed: a float in \[0\.05, 15\] m"),
+    ({"significant_height": -1.0}, r"sea\.significant_height: got -1\.0; allowed: a number in \[0\.05, 15\] m"),
     ({"sea_state": "SS9"}, r"sea\.sea_state: got 'SS9'; allowed: one of 'SS3', 'SS4', 'SS5', 'SS6', 'custom'"),
     ({"ship": "tanker"}, r"sea\.ship: got 'tanker'; allowed: one of 'frigate', 'carrier', 'custom'"),
-    ({"significant_height": 5.0}, r"sea\.significant_height: got 5\.0; allowed: a float in \[2\.5, 4\] m with "
+    ({"significant_height": 5.0}, r"sea\.significant_height: got 5\.0; allowed: a number in \[2\.5, 4\] m with "
                                   r"sea_state 'SS5'"),
-    ({"peak_period": 4.0}, r"sea\.peak_period: got 4\.0; allowed: a float in \[5\.59, 25\] s for "
+    ({"peak_period": 4.0}, r"sea\.peak_period: got 4\.0; allowed: a number in \[5\.59, 25\] s for "
                            r"significant_height 3\.25 m"),
-    ({"peak_period": 40.0}, r"sea\.peak_period: got 40\.0; allowed: a float in \[2, 25\] s"),
-    ({"sea_state": "custom"}, r"sea\.significant_height: missing; allowed: a float in \[0\.05, 15\] m"),
+    ({"peak_period": 40.0}, r"sea\.peak_period: got 40\.0; allowed: a number in \[2, 25\] s"),
+    ({"sea_state": "custom"}, r"sea\.significant_height: missing; allowed: a number in \[0\.05, 15\] m"),
     ({"spectrum": "pierson_moskowitz", "gamma": 3.3}, r"sea\.gamma: got 3\.3; allowed: 1 with spectrum"),
-    ({"lever_arm": -120.0}, r"sea\.lever_arm: got -120\.0; allowed: a float in \[-87\.5, 87\.5\] m for ship_length"),
-    ({"heading_deg": 400.0}, r"sea\.heading_deg: got 400\.0; allowed: a float in \[0, 360\] deg"),
-    ({"components": 50}, r"sea\.components: got 50; allowed: a int in \[300, 5000\]"),
+    ({"lever_arm": -120.0}, r"sea\.lever_arm: got -120\.0; allowed: a number in \[-87\.5, 87\.5\] m for ship_length"),
+    ({"heading_deg": 400.0}, r"sea\.heading_deg: got 400\.0; allowed: a number in \[0, 360\] deg"),
+    ({"components": 50}, r"sea\.components: got 50; allowed: an integer in \[300, 5000\]"),
     ({"wind": 3.0}, r"sea\.wind: unknown key; allowed keys: components, "),
 ])
 def test_bad_sea_sections_are_refused_by_field_and_range(change, expected):
@@ -271,7 +271,7 @@ def test_sea_fields_need_a_sea_and_a_sea_owns_the_deck():
         scenario_from_dict(data)
     data = ship_dict()
     data["deck_measurement"]["latency"] = -0.1
-    with pytest.raises(ScenarioError, match=r"deck_measurement\.latency: got -0\.1; allowed: a float in \[0, 2\] s"):
+    with pytest.raises(ScenarioError, match=r"deck_measurement\.latency: got -0\.1; allowed: a number in \[0, 2\] s"):
         scenario_from_dict(data)
 
 

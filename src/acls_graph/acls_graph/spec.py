@@ -9,14 +9,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import reprlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
+from .loader import LoadError
+from .loader import load_yaml as _load_yaml
 
 REQUIRED = object()
+KIND_WORDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+_SHORT = reprlib.Repr()
+_SHORT.maxstring, _SHORT.maxother, _SHORT.maxlist, _SHORT.maxdict, _SHORT.maxlevel = 60, 60, 6, 6, 2
+
+
+def shown(value: Any) -> str:
+    """A value as an error message quotes it: its repr, shortened (a pasted blob or a huge mapping stays short)."""
+    return _SHORT.repr(value)
 
 
 class SpecError(ValueError):
@@ -25,6 +35,55 @@ class SpecError(ValueError):
     def __init__(self, field: str, message: str):
         super().__init__(f"{field}: {message}")
         self.field = field
+        self.message = message
+
+    @property
+    def errors(self) -> tuple[SpecError, ...]:
+        return (self,)
+
+
+class SpecErrors(SpecError):
+    """Several fields' errors found in one pass (`validate` lists them all); its message joins them."""
+
+    def __init__(self, errors: Iterable[SpecError]):
+        flat = tuple(e for error in errors for e in error.errors)
+        ValueError.__init__(self, "; ".join(str(e) for e in flat))
+        self.field = flat[0].field
+        self.message = flat[0].message
+        self._errors = flat
+
+    @property
+    def errors(self) -> tuple[SpecError, ...]:
+        return self._errors
+
+
+class Collector:
+    """Gathers the SpecErrors of independent checks, so that one pass reports every bad field:
+    `with collector.check(): ...` records a SpecError raised inside and carries on; `raise_any()` at the end."""
+
+    def __init__(self):
+        self.errors: list[SpecError] = []
+
+    def check(self):
+        return _Catch(self)
+
+    def raise_any(self) -> None:
+        if self.errors:
+            raise self.errors[0] if len(self.errors) == 1 else SpecErrors(self.errors)
+
+
+class _Catch:
+    def __init__(self, collector: Collector):
+        self.collector = collector
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, error, traceback):
+        if isinstance(error, SpecError):
+            self.collector.errors.append(error)
+            return True
+        return False
 
 
 @dataclass(frozen=True)
@@ -47,15 +106,25 @@ class Setting:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind is bool:
             return "true or false"
-        lo = "-inf" if self.minimum is None else f"{self.minimum:g}"
-        hi = "inf" if self.maximum is None else f"{self.maximum:g}"
+        word = KIND_WORDS[self.kind]
+        if self.kind is str:
+            return word
         unit = f" {self.unit}" if self.unit else ""
-        return f"a {self.kind.__name__} in [{lo}, {hi}]{unit}"
+        def bound(x: float) -> str:         # an integer's bounds in full (2147483647, not 2.14748e+09)
+            return str(int(x)) if self.kind is int and float(x).is_integer() else f"{x:g}"
+
+        if self.minimum is None and self.maximum is None:
+            return f"{word}{unit}"
+        if self.maximum is None:
+            return f"{word} >= {bound(self.minimum)}{unit}"
+        if self.minimum is None:
+            return f"{word} <= {bound(self.maximum)}{unit}"
+        return f"{word} in [{bound(self.minimum)}, {bound(self.maximum)}]{unit}"
 
     def check(self, value: Any, prefix: str = "") -> Any:
         """The value converted to the declared kind, or SpecError naming the field and the allowed range."""
         field = prefix + self.name
-        bad = SpecError(field, f"got {value!r}; allowed: {self.allowed()}")
+        bad = SpecError(field, f"got {shown(value)}; allowed: {self.allowed()}")
         if self.kind is bool:
             if not isinstance(value, bool):
                 raise bad
@@ -66,9 +135,12 @@ class Setting:
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad
-        if self.kind is int and not float(value).is_integer():
+        if self.kind is int and not (isinstance(value, int) or (math.isfinite(value) and value.is_integer())):
             raise bad
-        number = self.kind(value)
+        try:
+            number = self.kind(value)
+        except (OverflowError, ValueError):         # an int too large for a float; an infinite float as an int
+            raise bad from None
         if not math.isfinite(number):
             raise bad
         if (self.minimum is not None and number < self.minimum) or (
@@ -85,17 +157,21 @@ def check_section(settings: Iterable[Setting], values: Mapping[str, Any] | None,
     if not isinstance(values, Mapping):
         raise SpecError(prefix.rstrip(".") or "<root>", f"expected a mapping, got {type(values).__name__}")
     known = {s.name for s in settings}
+    found = Collector()
     for key in values:
         if key not in known:
-            raise SpecError(prefix + str(key), "unknown key; allowed keys: " + ", ".join(sorted(known)))
+            found.errors.append(SpecError(prefix + shown(key).strip("'"), "unknown key; allowed keys: "
+                                          + ", ".join(sorted(known))))
     checked = {}
     for setting in settings:
-        if setting.name in values:
-            checked[setting.name] = setting.check(values[setting.name], prefix)
-        elif setting.default is REQUIRED:
-            raise SpecError(prefix + setting.name, f"missing; allowed: {setting.allowed()}")
-        else:
-            checked[setting.name] = setting.default
+        with found.check():
+            if setting.name in values:
+                checked[setting.name] = setting.check(values[setting.name], prefix)
+            elif setting.default is REQUIRED:
+                raise SpecError(prefix + setting.name, f"missing; allowed: {setting.allowed()}")
+            else:
+                checked[setting.name] = setting.default
+    found.raise_any()
     return checked
 
 
@@ -111,11 +187,9 @@ def settings_dataclass(name: str, settings: Iterable[Setting], doc: str = "", na
 
 
 def load_yaml(path: str | Path, error: type[Exception], what: str) -> Any:
-    """A YAML file's content; `error` naming the file (as `what`) when it cannot be read or parsed."""
-    path = Path(path)
+    """A YAML file's content through the one loader (`acls_graph.loader`); `error` naming the file (as `what`)
+    when it cannot be read or parsed."""
     try:
-        return yaml.safe_load(path.read_text())
-    except OSError as failure:
-        raise error(f"{path}: cannot read {what} ({failure.strerror})") from None
-    except yaml.YAMLError as failure:
-        raise error(f"{path}: not valid YAML ({failure})") from None
+        return _load_yaml(path, what)
+    except LoadError as failure:
+        raise error(str(failure)) from None

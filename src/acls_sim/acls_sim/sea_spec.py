@@ -153,11 +153,11 @@ def check_sea(values: Mapping[str, Any] | None, prefix: str = "sea.") -> SeaSpec
     if sea_state != CUSTOM:
         low, high = SEA_STATES[sea_state].height_band
         if not low <= hs <= high:
-            raise SpecError(prefix + "significant_height", f"got {hs!r}; allowed: a float in [{low:g}, {high:g}] m "
+            raise SpecError(prefix + "significant_height", f"got {hs!r}; allowed: a number in [{low:g}, {high:g}] m "
                                                            f"with sea_state {sea_state!r} (or sea_state 'custom')")
     shortest = shortest_peak_period(hs)
     if tp < shortest:
-        raise SpecError(prefix + "peak_period", f"got {tp!r}; allowed: a float in [{shortest:.2f}, "
+        raise SpecError(prefix + "peak_period", f"got {tp!r}; allowed: a number in [{shortest:.2f}, "
                                                 f"{MAX_PEAK_PERIOD:g}] s for significant_height {hs:g} m "
                                                 "(shorter is steeper than waves can be, DNV-RP-C205)")
     if spectrum == "pierson_moskowitz":
@@ -168,7 +168,7 @@ def check_sea(values: Mapping[str, Any] | None, prefix: str = "sea.") -> SeaSpec
         checked["gamma"] = dnv_gamma(hs, tp)
     half = checked["ship_length"] / 2.0
     if not -half <= checked["lever_arm"] <= half:
-        raise SpecError(prefix + "lever_arm", f"got {checked['lever_arm']!r}; allowed: a float in [{-half:g}, "
+        raise SpecError(prefix + "lever_arm", f"got {checked['lever_arm']!r}; allowed: a number in [{-half:g}, "
                                               f"{half:g}] m for ship_length {checked['ship_length']:g} m")
     return SeaSpec(**checked)
 

@@ -62,7 +62,7 @@ def rerun_case(directory: str | Path, case_id: int, controllers: Sequence[str] |
     store = ResultStore(directory)
     spec = store.spec()
     if not 0 <= case_id < spec.total_cases:
-        raise CampaignError(f"--case: got {case_id}; allowed: an int in [0, {spec.total_cases - 1}]")
+        raise CampaignError(f"--case: got {case_id}; allowed: an integer in [0, {spec.total_cases - 1}]")
     wanted = _controllers(spec, controllers)
     stored = stored_rows(store, case_id)
     fresh = rows_table(spec, fly_case(spec, case_id)).to_pylist()   # typed as stored

@@ -14,9 +14,8 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from acls_control.configuration import supervisor_config
+from acls_graph.loader import LoadError, load_yaml
 from acls_graph.spec import SpecError
 from acls_sim.scenario import Scenario
 
@@ -86,10 +85,13 @@ def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
     """The node's parameters from its params file, checked against its declarations (LaunchError naming them)."""
     path = config_path(spec, config_dir)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as error:
-        raise LaunchError(f"{path}: cannot read params file ({error})") from None
-    params = dict((data.get(spec.name) or {}).get("ros__parameters") or {})
+        data = load_yaml(path, "params file") or {}
+        params = dict((data.get(spec.name) or {}).get("ros__parameters") or {})
+    except LoadError as error:
+        raise LaunchError(str(error)) from None
+    except (AttributeError, TypeError, ValueError):
+        raise LaunchError(f"{path}: not a params file (expected {spec.name}: ros__parameters: a mapping of "
+                          "parameter names to values)") from None
     settings = spec.settings()
     for key, value in params.items():
         if key == "use_sim_time":

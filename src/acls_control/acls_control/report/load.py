@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from acls_control.deck_forecast import DeckForecast
 from acls_control.supervisor import Mode
+from acls_graph.loader import LoadError, parse_yaml
 from acls_graph.recording import read_run
 from acls_graph.topics import (
     DECK_MEASUREMENT,
@@ -108,8 +108,8 @@ def _scenario(run) -> tuple[str, dict]:
     if not text and run.messages.get(SCENARIO.name):
         text = run.messages[SCENARIO.name][0][1].data        # a truncated file has no metadata records
     try:
-        data = yaml.safe_load(text) if text else {}
-    except yaml.YAMLError:
+        data = parse_yaml(text, "the recorded scenario") if text else {}
+    except LoadError:
         data = {}
     return text, data if isinstance(data, dict) else {}
 
@@ -121,8 +121,8 @@ def _parameters(run) -> dict:
     if not found:
         for _, m in run.messages.get(PARAMETERS.name, []):
             try:
-                found[str(yaml.safe_load(m.data).get("node", "?"))] = m.data
-            except (yaml.YAMLError, AttributeError):
+                found[str(parse_yaml(m.data, PARAMETERS.name).get("node", "?"))] = m.data
+            except (LoadError, AttributeError):
                 pass
     return found
 

@@ -16,9 +16,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
-import yaml
-
 from acls_graph import topics as graph
+from acls_graph.loader import LoadError, parse_yaml
 
 from .writer import end_of_run_filter
 
@@ -36,9 +35,9 @@ def scenario_time_step(scenario_yaml: str | None) -> float:
     if not scenario_yaml:
         return DEFAULT_TIME_STEP
     try:
-        data = yaml.safe_load(scenario_yaml)
+        data = parse_yaml(scenario_yaml, "the recorded scenario")
         value = float((data.get("simulation") or {}).get("time_step", DEFAULT_TIME_STEP))
-    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+    except (AttributeError, TypeError, ValueError, OverflowError):      # LoadError is a ValueError
         return DEFAULT_TIME_STEP
     return value if value > 0 else DEFAULT_TIME_STEP
 
@@ -75,8 +74,8 @@ class RunEnd:
 def parameters_node(text: str) -> str | None:
     """The node a /acls/parameters message's YAML names ("unknown" without a name); None if not a mapping."""
     try:
-        return str(yaml.safe_load(text).get("node", "unknown"))
-    except (yaml.YAMLError, AttributeError):
+        return str(parse_yaml(text, "parameters").get("node", "unknown"))
+    except (LoadError, AttributeError):
         return None
 
 

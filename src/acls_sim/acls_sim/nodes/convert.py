@@ -13,10 +13,11 @@ from acls_msgs.msg import DeckState as DeckStateMsg
 from acls_msgs.msg import UavState as UavStateMsg
 from std_msgs.msg import Header, String
 
+from acls_graph.loader import LoadError, parse_yaml
 from acls_graph.topics import SCENARIO
 from acls_sim.deck import Carrier, DeckState
 from acls_sim.outcome import OUTCOMES, RunResult
-from acls_sim.scenario import Scenario, scenario_from_dict
+from acls_sim.scenario import Scenario, ScenarioError, scenario_from_dict
 from acls_sim.sea_deck import DeckSample
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
@@ -85,7 +86,11 @@ def scenario_msg(scenario: Scenario) -> String:
 
 
 def scenario_from_msg(msg) -> Scenario:
-    return scenario_from_dict(yaml.safe_load(msg.data), source=SCENARIO.name)
+    try:
+        data = parse_yaml(msg.data, SCENARIO.name, "scenario YAML")
+    except LoadError as error:
+        raise ScenarioError(str(error)) from None
+    return scenario_from_dict(data, source=SCENARIO.name)
 
 
 def result_msg(header, result: RunResult) -> TouchdownResult:

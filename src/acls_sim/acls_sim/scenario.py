@@ -15,10 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
+from acls_graph.spec import Collector, Setting, SpecError, check_section, load_yaml, settings_dataclass, shown
 
 from .deck import Carrier, DeckState, HeaveModel
 from .faults import FaultSpec, check_faults, faults_to_dict
+from .scenario_rules import rule_message, rule_problems
 from .sea_deck import DeckMeasurement, SeaDeck
 from .sea_spec import (
     DECK_MEASUREMENT_SETTINGS,
@@ -98,7 +99,12 @@ SEA_MOVES_THE_DECK = ("heave", "heave_rate", "heave_input")
 
 
 class ScenarioError(ValueError):
-    """A scenario that cannot be flown; the message names the file, the field and what is allowed."""
+    """A scenario that cannot be flown; the message names the file, the field and what is allowed. `errors`:
+    each bad field's SpecError (empty for an error of the whole file, such as one that cannot be read)."""
+
+    def __init__(self, message: str, errors: tuple[SpecError, ...] = ()):
+        super().__init__(message)
+        self.errors = tuple(errors)
 
 
 def _perturbation(self) -> np.ndarray:
@@ -180,42 +186,63 @@ class Scenario:
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
-    """A validated Scenario; ScenarioError names the source, the field and the allowed range."""
+    """A validated Scenario; ScenarioError names the source, the field and the allowed range. Every bad field
+    and every broken rule across fields (`scenario_rules`) is found in one pass: the error's `errors` lists
+    them (its message joins them)."""
     try:
-        if not isinstance(data, Mapping):
-            raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
-        allowed_top = {"name", "faults", *SECTIONS}
-        for key in data:
-            if key not in allowed_top:
-                raise SpecError(str(key), "unknown section; allowed: " + ", ".join(sorted(allowed_top)))
-        name = data.get("name", Path(source).stem)
-        if not isinstance(name, str) or not name:
-            raise SpecError("name", f"got {name!r}; allowed: a non-empty string")
-        sea = check_sea(data.get("sea"))
-        carrier_settings = CARRIER_SETTINGS
-        if sea.is_spectrum:
-            carrier_settings = tuple(replace(s, default=0.0) if s.name in SEA_MOVES_THE_DECK else s
-                                     for s in CARRIER_SETTINGS)
-        sections = {key: check_section(carrier_settings if key == "carrier" else settings, data.get(key),
-                                       prefix=f"{key}.")
-                    for key, settings in SECTIONS.items() if key not in ("sea", "deck_measurement")}
-        for field_name in SEA_MOVES_THE_DECK if sea.is_spectrum else ():
-            if sections["carrier"][field_name] != 0.0:
-                value = sections["carrier"][field_name]
-                raise SpecError(f"carrier.{field_name}", f"got {value!r}; allowed: 0 (or leave it "
-                                                   "out) with sea.kind 'spectrum': the sea moves the deck")
-        measurement = check_deck_measurement(data.get("deck_measurement"))
-        if sections["controller"]["deck"] == "predicted" and not sea.is_spectrum:
-            raise SpecError("controller.deck", "got 'predicted'; allowed: 'oracle' with sea.kind 'paper_heave' "
-                                               "(the paper's heave has no measurement to predict from)")
-        faults = check_faults(data.get("faults"))
-        for i, fault in enumerate(faults):
-            if fault.target == "deck_measurement" and sections["controller"]["deck"] != "predicted":
-                raise SpecError(f"faults[{i}].target", "got 'deck_measurement'; allowed: with controller.deck "
-                                                       "'predicted' only (nobody else reads the measurement)")
+        return _scenario(data, source)
     except SpecError as error:
-        raise ScenarioError(f"{source}: {error}") from None
-    return Scenario(
+        raise ScenarioError(f"{source}: {error}", error.errors) from None
+
+
+def _scenario(data: Any, source: str) -> Scenario:
+    if not isinstance(data, Mapping):
+        raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
+    found = Collector()
+    allowed_top = {"name", "faults", *SECTIONS}
+    for key in data:
+        if key not in allowed_top:
+            found.errors.append(SpecError(shown(key).strip("'"), "unknown section; allowed: "
+                                          + ", ".join(sorted(allowed_top))))
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str) or not name:
+        found.errors.append(SpecError("name", f"got {shown(name)}; allowed: a non-empty string"))
+    sea = None
+    with found.check():
+        sea = check_sea(data.get("sea"))
+    spectrum = sea is not None and sea.is_spectrum
+    carrier_settings = CARRIER_SETTINGS
+    if spectrum:
+        carrier_settings = tuple(replace(s, default=0.0) if s.name in SEA_MOVES_THE_DECK else s
+                                 for s in CARRIER_SETTINGS)
+    sections: dict[str, dict] = {}
+    for key, settings in SECTIONS.items():
+        if key in ("sea", "deck_measurement"):
+            continue
+        with found.check():
+            sections[key] = check_section(carrier_settings if key == "carrier" else settings, data.get(key),
+                                          prefix=f"{key}.")
+    for field_name in SEA_MOVES_THE_DECK if spectrum and "carrier" in sections else ():
+        value = sections["carrier"][field_name]
+        if value != 0.0:
+            found.errors.append(SpecError(f"carrier.{field_name}", f"got {value!r}; allowed: 0 (or leave it out) "
+                                          "with sea.kind 'spectrum': the sea moves the deck"))
+    measurement = None
+    with found.check():
+        measurement = check_deck_measurement(data.get("deck_measurement"))
+    deck = sections.get("controller", {}).get("deck")
+    if deck == "predicted" and sea is not None and not spectrum:
+        found.errors.append(SpecError("controller.deck", "got 'predicted'; allowed: 'oracle' with sea.kind "
+                                      "'paper_heave' (the paper's heave has no measurement to predict from)"))
+    faults = ()
+    with found.check():
+        faults = check_faults(data.get("faults"))
+    for i, fault in enumerate(faults):
+        if fault.target == "deck_measurement" and deck is not None and deck != "predicted":
+            found.errors.append(SpecError(f"faults[{i}].target", "got 'deck_measurement'; allowed: with "
+                                          "controller.deck 'predicted' only (nobody else reads the measurement)"))
+    found.raise_any()
+    scenario = Scenario(
         name=name,
         uav=UavInitial(**sections["uav"]),
         carrier=CarrierSpec(**sections["carrier"]),
@@ -226,6 +253,16 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         deck_measurement=measurement,
         faults=faults,
     )
+    for rule, problem in rule_problems(scenario):
+        found.errors.append(SpecError(rule.fields[0], rule_message(rule, problem, scenario)))
+    found.raise_any()
+    return scenario
+
+
+def setting_at(path: str) -> Setting | None:
+    """The declaration of a dotted scenario path such as 'sea.seed' (None for no such field)."""
+    section, _, name = path.partition(".")
+    return next((s for s in SECTIONS.get(section, ()) if s.name == name), None)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -38,8 +38,8 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from acls_graph.spec import Setting, SpecError, check_section, load_yaml
-from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, shipped_scenario
+from acls_graph.spec import Collector, Setting, SpecError, check_section, load_yaml, shown
+from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, setting_at, shipped_scenario
 
 from .scoring import SCORING_SETTINGS, DeckGeometry
 
@@ -63,8 +63,18 @@ DISTRIBUTION_SETTINGS = {
 }
 
 
+# Distributions whose draws are floats: refused for an integer field (a draw of 3.7 for a seed would make
+# every case an error row).
+FLOAT_DRAWS = ("normal", "uniform")
+
+
 class CampaignError(ValueError):
-    """A campaign spec that cannot be run; the message names the source and the field."""
+    """A campaign spec that cannot be run; the message names the source and the field. `errors`: each bad
+    field's SpecError (empty for an error of the whole file)."""
+
+    def __init__(self, message: str, errors: tuple[SpecError, ...] = ()):
+        super().__init__(message)
+        self.errors = tuple(errors)
 
 
 @dataclass(frozen=True)
@@ -152,7 +162,7 @@ class CampaignSpec:
 
     def with_cases(self, cases: int) -> CampaignSpec:
         if not 1 <= cases <= 10_000_000:
-            raise CampaignError(f"--cases: got {cases}; allowed: an int in [1, 1e+07]")
+            raise CampaignError(f"--cases: got {cases}; allowed: an integer in [1, 1e+07]")
         return replace(self, cases=cases)
 
     def to_dict(self) -> dict[str, Any]:
@@ -206,6 +216,12 @@ def _dispersion(path: str, raw: Any) -> Dispersion:
     field = f"dispersions.{path}"
     raw = dict(_mapping(raw, field))
     dist = Setting("dist", str, choices=DISTRIBUTIONS).check(raw.pop("dist", None), f"{field}.")
+    target = setting_at(path)
+    if dist in FLOAT_DRAWS and target is not None and target.kind is not float:
+        words = {int: "an integer", bool: "a true/false", str: "a text"}[target.kind]
+        raise SpecError(f"{field}.dist", f"got {dist!r}, whose draws are numbers with a fraction; {path} is "
+                                         f"{words} field: allowed: 'choice' of its values"
+                                         + (" or 'seed' (an integer draw)" if target.kind is int else ""))
     if dist == "choice":
         unknown = set(raw) - {"values", "weights"}
         if unknown:
@@ -243,6 +259,8 @@ def _base_scenario(ref: str, base_dir: Path) -> dict:
 def _check_scenarios(spec: CampaignSpec) -> None:
     """Every edge value through the scenario's validation: each alone on base + set (so that the field to blame
     is the one named), then a typical case of every cell with every controller (for what only fails together)."""
+    found = Collector()
+
     def probe(what: str, values: Mapping[str, Any]) -> None:
         data = copy.deepcopy(dict(spec.base))
         try:
@@ -250,9 +268,14 @@ def _check_scenarios(spec: CampaignSpec) -> None:
                 set_path(data, path, value)
             scenario_from_dict(data, source="scenario")
         except (ScenarioError, SpecError) as error:
-            raise SpecError(what, f"the scenario refuses it: {str(error).removeprefix('scenario: ')}") from None
+            found.errors.append(SpecError(what, f"the scenario refuses it: "
+                                                f"{str(error).removeprefix('scenario: ')}"))
+            return False
+        return True
 
-    probe("set", {})
+    if not probe("set", {}):
+        found.raise_any()           # every other probe would say the same
+
     for path, values in spec.grid:
         for value in values:
             probe(f"cells.{path} = {value!r}", {path: value})
@@ -262,62 +285,92 @@ def _check_scenarios(spec: CampaignSpec) -> None:
     typical = {d.path: d.edges()[0][1] for d in spec.dispersions}
     for name, overrides in spec.controllers:
         probe(f"controllers.{name}", dict(overrides))
+    found.raise_any()               # a typical case fails for the reasons above: they are the ones to fix
+    for name, overrides in spec.controllers:
         for cell in spec.cells:
-            probe(f"controllers.{name} in cell {cell.label} with the dispersions' first edges",
-                  {**typical, **dict(cell.values), **dict(overrides)})
+            if not probe(f"controllers.{name} in cell {cell.label} with the dispersions' first edges",
+                         {**typical, **dict(cell.values), **dict(overrides)}):
+                break               # one cell says it; the others would repeat it
+    found.raise_any()
 
 
 def spec_from_dict(data: Any, source: str = "campaign", base_dir: Path = Path("."),
                    base_scenario: Mapping | None = None) -> CampaignSpec:
-    """A validated CampaignSpec; CampaignError names the source and the field. `base_scenario` (a scenario's
-    dict form, as campaign.json keeps it) is used instead of resolving `base` again."""
+    """A validated CampaignSpec; CampaignError names the source and the field (every bad field found in one
+    pass: its `errors`). `base_scenario` (a scenario's dict form, as campaign.json keeps it) is used instead of
+    resolving `base` again."""
     try:
-        if not isinstance(data, Mapping):
-            raise SpecError("<root>", f"expected a mapping, got {type(data).__name__}")
-        known = {s.name for s in TOP_SETTINGS} | set(STRUCTURED) | {"base_scenario"}
-        for key in data:
-            if key not in known:
-                raise SpecError(str(key), "unknown key; allowed keys: " + ", ".join(sorted(known - {"base_scenario"})))
+        return _spec(data, base_dir, base_scenario)
+    except SpecError as error:
+        raise CampaignError(f"{source}: {error}", error.errors) from None
+
+
+def _spec(data: Any, base_dir: Path, base_scenario: Mapping | None) -> CampaignSpec:
+    if not isinstance(data, Mapping):
+        raise SpecError("<root>", f"expected a mapping, got {type(data).__name__}")
+    found = Collector()
+    known = {s.name for s in TOP_SETTINGS} | set(STRUCTURED) | {"base_scenario"}
+    for key in data:
+        if key not in known:
+            found.errors.append(SpecError(shown(key).strip("'"), "unknown key; allowed keys: "
+                                          + ", ".join(sorted(known - {"base_scenario"}))))
+    top: dict[str, Any] = {}
+    base: dict | None = None
+    with found.check():
         top = check_section(TOP_SETTINGS, {k: v for k, v in data.items() if k in {s.name for s in TOP_SETTINGS}})
-        base = dict(base_scenario) if base_scenario is not None else _base_scenario(top["base"], base_dir)
+    with found.check():
+        if base_scenario is not None:
+            base = dict(base_scenario)
+        elif "base" in top:
+            base = _base_scenario(top["base"], base_dir)
+    fixed: tuple = ()
+    grid: tuple = ()
+    dispersions: list[Dispersion] = []
+    controllers: list = []
+    scoring = None
+    with found.check():
         fixed = tuple((_path(k, "set"), v) for k, v in _mapping(data.get("set"), "set").items())
+    with found.check():
         grid = tuple((_path(k, "cells"), _scalar_list(v, f"cells.{k}"))
                      for k, v in _mapping(data.get("cells"), "cells").items())
-        dispersions = tuple(_dispersion(_path(k, "dispersions"), v)
-                            for k, v in _mapping(data.get("dispersions"), "dispersions").items())
+    with found.check():
+        for k, v in _mapping(data.get("dispersions"), "dispersions").items():
+            with found.check():
+                dispersions.append(_dispersion(_path(k, "dispersions"), v))
+    with found.check():
         raw_controllers = _mapping(data.get("controllers"), "controllers")
         if not raw_controllers:
             raise SpecError("controllers", "missing; allowed: a mapping of names to scenario overrides, "
                                            "e.g. {lqti: {controller.kind: lqti}}")
-        controllers = []
         for name, overrides in raw_controllers.items():
             if not isinstance(name, str) or not name.strip():
-                raise SpecError(f"controllers.{name}", "allowed: a non-empty name")
+                raise SpecError(f"controllers.{shown(name)}", "allowed: a non-empty name")
             field = f"controllers.{name}"
             controllers.append((name, tuple((_path(k, field), v) for k, v in _mapping(overrides, field).items())))
+    with found.check():
         scoring = DeckGeometry(**check_section(SCORING_SETTINGS, _mapping(data.get("scoring"), "scoring"),
                                                prefix="scoring."))
         if scoring.target_wire > scoring.wire_count:
             raise SpecError("scoring.target_wire", f"got {scoring.target_wire}; allowed: at most wire_count "
                                                    f"({scoring.wire_count})")
-        seen: dict[str, str] = {}
-        groups = [("set", [p for p, _ in fixed]), ("cells", [p for p, _ in grid]),
-                  ("dispersions", [d.path for d in dispersions])]
-        for group, paths in groups:
-            for path in paths:
-                if path in seen:
-                    raise SpecError(f"{group}.{path}", f"already given in {seen[path]}; a field has one source")
-                seen[path] = group
-        for name, overrides in controllers:
-            for path, _ in overrides:
-                if path in seen:
-                    raise SpecError(f"controllers.{name}.{path}", f"already given in {seen[path]}")
-        spec = CampaignSpec(name=top["name"], description=top["description"], base_ref=top["base"], base=base,
-                            seed=top["seed"], cases=top["cases"], fixed=fixed, grid=grid, dispersions=dispersions,
-                            controllers=tuple(controllers), scoring=scoring)
-        _check_scenarios(spec)
-    except SpecError as error:
-        raise CampaignError(f"{source}: {error}") from None
+    seen: dict[str, str] = {}
+    groups = [("set", [p for p, _ in fixed]), ("cells", [p for p, _ in grid]),
+              ("dispersions", [d.path for d in dispersions])]
+    for group, paths in groups:
+        for path in paths:
+            if path in seen:
+                found.errors.append(SpecError(f"{group}.{path}", f"already given in {seen[path]}; a field has "
+                                                                 "one source"))
+            seen[path] = group
+    for name, overrides in controllers:
+        for path, _ in overrides:
+            if path in seen:
+                found.errors.append(SpecError(f"controllers.{name}.{path}", f"already given in {seen[path]}"))
+    found.raise_any()
+    spec = CampaignSpec(name=top["name"], description=top["description"], base_ref=top["base"], base=base,
+                        seed=top["seed"], cases=top["cases"], fixed=fixed, grid=grid, dispersions=tuple(dispersions),
+                        controllers=tuple(controllers), scoring=scoring)
+    _check_scenarios(spec)
     return spec
 
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acls_graph.causes import missing
-from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, run_result
+from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, no_landing, run_result
 
 
 class Mode(enum.IntEnum):
@@ -214,6 +214,9 @@ class RunSupervisor:
                 self.touchdown = touchdown
                 if self.mode is Mode.WAVE_OFF:
                     return self._end("wave_off", self.supervisor.reason + "; passed over the deck", step)
+                missed = no_landing(touchdown)
+                if missed is not None:        # the pass is kept as the result's errors: they say how far
+                    return self._end("wave_off", missed, step)
                 self.supervisor.touchdown(step)
                 return self._end("touchdown", "UAV reached the touchdown point", step)
         if step >= self.max_steps:

@@ -12,6 +12,22 @@ import math
 from dataclasses import asdict, dataclass
 
 OUTCOMES = ("touchdown", "wave_off", "aborted")     # index = TouchdownResult.OUTCOME_* value
+# A UAV that reaches the touchdown point's range more than this above or below the deck has not touched down:
+# 15 m above, on the 3 deg glide slope it would meet the deck some 290 m further on, past any flight deck;
+# 15 m below, it is into the hull (a carrier's flight deck stands about 20 m above the water, a frigate's
+# some 6 m). A gross bound, for a run whose approach failed outright: the landing's own verdict (hook,
+# ramp, wires) is the deck scoring's. No paper or sea run reaches it (LQTI's worst is about 6.4 m).
+TOUCHDOWN_HEIGHT_BOUND = 15.0       # m
+
+
+def no_landing(touchdown: Touchdown) -> str | None:
+    """Why the UAV's pass over the touchdown point is no touchdown (too far above or below the deck), or None."""
+    error = touchdown.vertical_error
+    if abs(error) <= TOUCHDOWN_HEIGHT_BOUND:
+        return None
+    where = "above" if error > 0 else "below"
+    return (f"no landing: reached the touchdown point {abs(error):.1f} m {where} the deck (a touchdown is within "
+            f"{TOUCHDOWN_HEIGHT_BOUND:g} m of it)")
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ finished the file: no summary, no footer, refused by indexed readers) as a valid
 MCAP file with rosbag2's metadata.yaml beside it: `acls_graph.recording.recover`. RUN is the
 run's directory or its .mcap file; the default output is <file>.recovered.mcap beside the
 input's file, so that the run directory becomes a bag of the recovered file. Prints what was
-recovered per topic; exit code 0, or 2 (one line on stderr) for what is not one of our runs.
+recovered per topic; exit code 0, or 2 (one line on stderr) for what is not one of our runs or an
+output that exists already (never replaced without --force: it may be the good recording).
 """
 from __future__ import annotations
 
@@ -26,10 +27,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("input", type=Path, help="the (truncated) run: its directory or .mcap file")
     parser.add_argument("-o", "--output", type=Path,
                         help="recovered .mcap file, metadata.yaml written beside it (default: INPUT.recovered.mcap)")
+    parser.add_argument("--force", action="store_true", help="replace an OUTPUT (and its metadata.yaml) that exists")
     args = parser.parse_args(argv)
     try:
         source = resolve_run(args.input)
         output = args.output or default_output(source)
+        if output.is_dir():
+            raise RunFileError(f"{output}: -o is a directory; give the recovered .mcap file's path")
+        if output.exists() and not args.force:
+            raise RunFileError(f"{output}: exists; give --force to replace it, or another -o")
         written = recover(source, output)
         run = read_run(output)
     except RunFileError as error:

@@ -1,8 +1,11 @@
 """The campaign command: run, report, rerun (see the package docstring).
 
-Exit codes: 0 done (run: every selected case written, whatever its outcome; rerun: every
-row matches), 1 a rerun that does not match or an engine failure, 2 bad input (the field
-named on stderr, nothing started), 130 interrupted (resume with the same command).
+Exit codes: 0 done (run: every selected case written and none an `error` or `crashed` row;
+rerun: every row matches; check: nothing damaged, or all of it set aside with --repair),
+1 a rerun that does not match, an engine failure, or damaged files found by check, 2 bad
+input (the field or file named on stderr, nothing started), 3 run: every case written but
+some are `error` or `crashed` rows (the first reasons on stderr), 130 interrupted (resume
+with the same command).
 """
 from __future__ import annotations
 
@@ -38,7 +41,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--report", action="store_true", help="write the report when done")
     report = sub.add_parser("report", help="tables, figures and the HTML page of DIR")
     report.add_argument("dir", type=Path)
-    report.add_argument("--out", type=Path, help="report folder (default DIR/report)")
+    report.add_argument("--out", type=Path, help="report folder (default DIR/report, rewritten each time)")
+    report.add_argument("--force", action="store_true", help="write into an --out folder that is not empty")
+    check = sub.add_parser("check", help="read campaign.json and every result part whole; name what is damaged")
+    check.add_argument("dir", type=Path)
+    check.add_argument("--repair", action="store_true",
+                       help="move damaged parts to DIR/damaged/ so that the next run flies their cases again")
     rerun = sub.add_parser("rerun", help="fly one case alone and compare it with its stored row")
     rerun.add_argument("dir", type=Path)
     rerun.add_argument("--case", type=int, required=True)
@@ -53,11 +61,12 @@ def _run(args) -> int:
     from .report import build_report
     from .run import run_campaign
     from .spec import CampaignError, load_spec
+    from .store import ResultStore
 
     if args.workers is not None and args.workers < 1:
-        raise CampaignError(f"--workers: got {args.workers}; allowed: an int >= 1")
+        raise CampaignError(f"--workers: got {args.workers}; allowed: an integer >= 1")
     if args.batch_size is not None and args.batch_size < 1:
-        raise CampaignError(f"--batch-size: got {args.batch_size}; allowed: an int >= 1")
+        raise CampaignError(f"--batch-size: got {args.batch_size}; allowed: an integer >= 1")
     if args.workers is not None and args.scheduler:
         raise CampaignError("--workers: the Dask cluster's workers are used with --scheduler; give one of the two")
     spec = load_spec(args.spec)
@@ -77,11 +86,24 @@ def _run(args) -> int:
               f"landings/s on {result.engine['engine']} with {result.engine['workers']} workers): {outcomes}")
     if args.report:
         print(f"report: {build_report(args.out).index}")
+    failed, first = ResultStore(args.out).failed_rows()
+    if failed:
+        print(f"error: {failed} landings are error or crashed rows; the first: " + "; ".join(first),
+              file=sys.stderr)
+        return 3
     return 0
 
 
 def _report(args) -> int:
     from .report import build_report
+    from .spec import CampaignError
+    from .store import ResultStore
+
+    ResultStore(args.dir).read_meta()         # a directory that is no campaign is named before any --out check
+    if args.out is not None and not args.force and args.out.exists() and (
+            not args.out.is_dir() or any(args.out.iterdir())):
+        raise CampaignError(f"--out: {args.out} exists and is not empty; give --force to write into it, or "
+                            "another --out")
     report = build_report(args.dir, args.out)
     print(report.text)
     print(f"report: {report.index}")
@@ -110,6 +132,29 @@ def _rerun(args) -> int:
     return 0 if ok else 1
 
 
+def _check(args) -> int:
+    from .store import ResultStore
+
+    store = ResultStore(args.dir)
+    if not store.exists():
+        from .spec import CampaignError
+        raise CampaignError(f"{args.dir}: holds no campaign (no campaign.json)")
+    problems, aside = store.check(repair=args.repair)
+    for problem in problems:
+        print(f"damaged: {problem}")
+    for path in aside:
+        print(f"set aside: {path} (its cases are flown again by the next run)")
+    if not problems:
+        print(f"{args.dir}: campaign.json and {len(store.parts())} result parts read whole: ok")
+        return 0
+    if aside and len(aside) == len(problems):
+        print(f"{args.dir}: repaired; run the campaign again to fly the cases set aside")
+        return 0
+    if not args.repair:
+        print(f"run: python -m acls_control.campaign check {args.dir} --repair", file=sys.stderr)
+    return 1
+
+
 def main(argv: list[str] | None = None) -> int:
     from acls_sim.scenario import ScenarioError
 
@@ -118,9 +163,12 @@ def main(argv: list[str] | None = None) -> int:
 
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        return {"run": _run, "report": _report, "rerun": _rerun}[args.command](args)
+        return {"run": _run, "report": _report, "rerun": _rerun, "check": _check}[args.command](args)
     except (CampaignError, ScenarioError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"error: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
         return 2
     except EngineError as error:
         print(f"error: {error}", file=sys.stderr)

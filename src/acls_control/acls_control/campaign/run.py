@@ -4,22 +4,51 @@ A directory holds one campaign: the first run writes campaign.json (the spec wit
 base scenario, the root seed, the selected cells, package versions, commit, machine);
 a later run on the same directory resumes it (the cases already written are skipped) if
 its spec and cell selection are the same, the number of cases per cell aside (more cases
-extend it, fewer stop early), and is refused otherwise.
+extend it, fewer stop early), and is refused otherwise. A run holds a lock (flock) on
+DIR/campaign.lock while it runs, so a second run on the same directory is refused at once.
+A run that fails before it writes a batch leaves the directory as it found it (a new one
+removed, an old one's campaign.json as it was).
 """
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import fcntl
+import os
+import shutil
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from acls_graph.preflight import directory_problem
+
 from .engine import DaskPool, ProcessPool, Tally, fly_cases
 from .spec import CampaignError, CampaignSpec
-from .store import ResultStore, provenance
+from .store import ResultStore, provenance, write_atomic
 
 FORMAT = 1
+LOCK_FILE = "campaign.lock"
+
+
+@contextlib.contextmanager
+def locked(out: Path):
+    """DIR/campaign.lock held (flock, released when the process ends, however it ends) for the block;
+    CampaignError at once when another run holds it."""
+    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise CampaignError(f"--out: {out} is in use by another campaign run (pid {holder}); wait for it to "
+                                "end, or give another --out") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)
 
 
 @dataclass
@@ -97,7 +126,7 @@ def prepare(spec: CampaignSpec, out: Path, cell_indices: Sequence[int] | None, s
     else:
         if require_existing:
             raise CampaignError(f"--resume: {out} holds no campaign (no campaign.json)")
-        if out.exists() and any(out.iterdir()):
+        if out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
             raise CampaignError(f"--out: {out} exists and is not a campaign directory (no campaign.json)")
         meta = {"format": FORMAT, "spec": wanted, "spec_file": spec_file, "root_seed": spec.seed,
                 "cells": None if cell_indices is None else list(cell_indices), "created": now, **provenance(),
@@ -117,6 +146,34 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
     calls this needs the `if __name__ == "__main__":` guard."""
     out = Path(out)
     spec, cell_indices = select(spec, cells, controllers)
+    problem = directory_problem(out, "--out")
+    if problem is not None:
+        raise CampaignError(problem)
+    created = not out.exists()
+    if require_existing and created:
+        raise CampaignError(f"--resume: {out} holds no campaign (no campaign.json)")
+    out.mkdir(parents=True, exist_ok=True)
+    before = (out / "campaign.json").read_bytes() if (out / "campaign.json").is_file() else None
+    tally = Tally()
+    held = []
+    try:
+        with locked(out):
+            held.append(True)
+            return _run(spec, out, cell_indices, workers, scheduler, batch_size, progress, spec_file,
+                        require_existing, target_batch_seconds, tally)
+    except BaseException:
+        if held and tally.landings == 0:        # nothing flown: leave no trace of this run
+            if created:
+                shutil.rmtree(out, ignore_errors=True)
+            elif before is not None:
+                write_atomic(out / "campaign.json", lambda tmp: tmp.write_bytes(before))
+            else:
+                (out / LOCK_FILE).unlink(missing_ok=True)
+        raise
+
+
+def _run(spec, out, cell_indices, workers, scheduler, batch_size, progress, spec_file, require_existing,
+         target_batch_seconds, tally: Tally) -> CampaignRun:
     store, meta = prepare(spec, out, cell_indices, spec_file, require_existing)
     wanted = case_ids(spec, cell_indices)
     done = store.done_cases()
@@ -133,7 +190,6 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
         from tqdm import tqdm
         bar = tqdm(total=len(wanted), initial=len(wanted) - len(todo), unit="case", smoothing=0.05,
                    dynamic_ncols=True, file=sys.stderr, desc=f"{spec.name} ({landings} landings a case)")
-    tally = Tally()
 
     def on_rows(rows) -> None:
         tally.add(rows)

@@ -24,8 +24,13 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from acls_graph.loader import LoadError, load_json
+
 from .cases import MEASURED_NAMES, row_columns
-from .spec import CampaignSpec, spec_from_dict
+from .spec import CampaignError, CampaignSpec, spec_from_dict
+
+REPAIR_HINT = ("restore it from a copy, or move {dir} aside and run the campaign again (the cases are "
+               "seeded: it flies the same landings)")
 
 ARROW_TYPES = {"float64": pa.float64(), "int64": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
 PACKAGES = ("numpy", "scipy", "osqp", "pyarrow", "distributed", "dask", "tqdm", "matplotlib", "pyyaml")
@@ -87,18 +92,66 @@ class ResultStore:
             path.unlink()
         return stale
 
+    def read_part(self, path: Path, columns: Sequence[str] | None = None) -> pa.Table:
+        """One part's rows; CampaignError naming the part and what to do when it cannot be read."""
+        try:
+            return pq.read_table(path, columns=None if columns is None else list(columns))
+        except (pa.ArrowException, OSError, KeyError, ValueError) as error:
+            detail = " ".join(str(error).split())[:200]
+            raise CampaignError(f"{path}: damaged result part ({detail}); set it aside with `python -m "
+                                f"acls_control.campaign check {self.dir} --repair` (its cases are flown again by "
+                                "the next run)") from None
+
     def done_cases(self) -> set[int]:
         done: set[int] = set()
         for path in self.parts():
-            done.update(pq.read_table(path, columns=["case_id"]).column("case_id").to_pylist())
+            done.update(self.read_part(path, ["case_id"]).column("case_id").to_pylist())
         return done
+
+    def failed_rows(self, limit: int = 3) -> tuple[int, list[str]]:
+        """(how many stored landings are `error` or `crashed` rows, the first `limit` of them in words)."""
+        count, first = 0, []
+        for path in self.parts():
+            rows = self.read_part(path, ["case_id", "controller", "outcome", "reason"]).to_pylist()
+            for row in rows:
+                if row["outcome"] in ("error", "crashed"):
+                    count += 1
+                    if len(first) < limit:
+                        first.append(f"case {row['case_id']} ({row['controller']}) {row['outcome']}: {row['reason']}")
+        return count, first
+
+    def check(self, repair: bool = False) -> tuple[list[str], list[Path]]:
+        """(the damaged files in words, the parts set aside): campaign.json and every part read whole. With
+        `repair`, damaged parts are moved to DIR/damaged/ (kept, not deleted): their cases are flown again by the
+        next run. A damaged campaign.json is named, never changed."""
+        problems: list[str] = []
+        try:
+            spec = self.spec()
+        except CampaignError as error:
+            return [str(error)], []
+        expected = set(schema(spec).names)
+        aside: list[Path] = []
+        for path in self.parts():
+            try:
+                table = self.read_part(path)
+                missing = expected - set(table.column_names)
+                if missing:
+                    raise CampaignError(f"{path}: damaged result part (no columns {', '.join(sorted(missing))})")
+            except CampaignError as error:
+                problems.append(str(error).split("; set it aside")[0])
+                if repair:
+                    target = self.dir / "damaged" / path.name
+                    target.parent.mkdir(exist_ok=True)
+                    os.replace(path, target)
+                    aside.append(target)
+        return problems, aside
 
     def read(self) -> pa.Table:
         """Every row, sorted by (case_id, controller_index); ValueError if a landing appears twice."""
         parts = self.parts()
         if not parts:
             raise FileNotFoundError(f"{self.results}: no result parts")
-        table = pa.concat_tables([pq.read_table(p) for p in parts])
+        table = pa.concat_tables([self.read_part(p) for p in parts])
         table = table.sort_by([("case_id", "ascending"), ("controller_index", "ascending")])
         keys = np.stack([table.column("case_id").to_numpy(), table.column("controller_index").to_numpy()])
         if keys.shape[1] > 1 and np.any(np.all(keys[:, 1:] == keys[:, :-1], axis=0)):
@@ -110,7 +163,16 @@ class ResultStore:
         return self.meta_path.is_file()
 
     def read_meta(self) -> dict:
-        return json.loads(self.meta_path.read_text())
+        """campaign.json's mapping; CampaignError naming the file and what to do when it is damaged."""
+        try:
+            meta = load_json(self.meta_path, "campaign.json")
+        except LoadError as error:
+            raise CampaignError(f"{error}; {REPAIR_HINT.format(dir=self.dir)}") from None
+        if not isinstance(meta, dict) or not isinstance(meta.get("spec"), dict) \
+                or not isinstance(meta["spec"].get("base_scenario"), dict):
+            raise CampaignError(f"{self.meta_path}: damaged campaign.json (no spec with its base_scenario); "
+                                + REPAIR_HINT.format(dir=self.dir))
+        return meta
 
     def write_meta(self, meta: dict) -> None:
         self.dir.mkdir(parents=True, exist_ok=True)

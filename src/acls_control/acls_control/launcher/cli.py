@@ -7,11 +7,8 @@
 
 Prints the touchdown summary, the graph's speed, the recording's and the
 report's paths, and with --json the run as one JSON line last (null, never
-NaN, for a value the run does not have). Exit code 0 for a touchdown, 3 for
-a wave-off or an aborted run, 2 for a bad scenario or option, 1 when the
-graph could not fly the run, 130 on SIGINT (every node stopped, the
-recording finished; also when started with SIGINT ignored, as a shell's
-background job is). `kill -USR1 PID` prints every thread's stack.
+NaN, for a value the run does not have). `kill -USR1 PID` prints every
+thread's stack.
 """
 from __future__ import annotations
 
@@ -24,17 +21,28 @@ from pathlib import Path
 
 from acls_graph.live import DEFAULT_PORT as LIVE_PORT
 from acls_graph.spec import SpecError
+from acls_sim.outcome import TOUCHDOWN_HEIGHT_BOUND
 from acls_sim.scenario import ScenarioError
 
 from .graph import LaunchError
 from .options import BY_NAME, LandingRun, LaunchOptions
 from .run import launch
 
+EXIT_STATUS = f"""exit status:
+  0    touchdown (the UAV reached the touchdown point within {TOUCHDOWN_HEIGHT_BOUND:g} m of the deck)
+  1    the graph could not fly the run (a node would not start, no result in time, an unwritable file)
+  2    bad input: a scenario, params file or option (the field named; nothing started)
+  3    no touchdown: a wave-off, no landing (the touchdown point reached far above or below the deck: a
+       wave-off whose reason starts "no landing") or an aborted run; the last line says which and why
+  130  interrupted (SIGINT: every node stopped, the recording finished; also when started with SIGINT
+       ignored, as a shell's background job is)"""
+
 _DEFAULTS = LaunchOptions()
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="launch_landing", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="launch_landing", description=__doc__.splitlines()[0], epilog=EXIT_STATUS,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default=_DEFAULTS.scenario,
                    help=f"shipped scenario name or scenario file (default {_DEFAULTS.scenario})")
     p.add_argument("--controller", default=_DEFAULTS.controller, choices=BY_NAME["controller"].choices,
@@ -121,6 +129,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, SpecError, LaunchError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1 if isinstance(error, LaunchError) else 2
+    except OSError as error:        # a file the run had to write (its directory was checked before the start)
+        print(f"error: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
+        return 1
     print(summary(run))
     if args.json:
         print(json_line(run))

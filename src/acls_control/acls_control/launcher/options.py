@@ -78,7 +78,7 @@ class LandingRun:
 
     scenario: Scenario
     run_result: RunResult
-    run_dir: Path
+    run_dir: Path | None            # None: nothing was written (no recorder, one process): no directory left
     mcap: Path | None               # the recording (None without the recorder)
     wall_time: float                # s, wall time of the flight: first step to result
     mode: str                       # how the graph ran ("one process", "one process per node")
@@ -104,6 +104,6 @@ class LandingRun:
         def number(x: float | None) -> float | None:
             return x if x is not None and math.isfinite(x) else None
 
-        return {"result": self.result, "mcap": path(self.mcap), "run_dir": str(self.run_dir), "mode": self.mode,
+        return {"result": self.result, "mcap": path(self.mcap), "run_dir": path(self.run_dir), "mode": self.mode,
                 "wall_time": number(self.wall_time), "startup_time": number(self.startup_time),
                 "real_time_factor": number(self.real_time_factor), "report": path(self.report)}

@@ -8,10 +8,14 @@ params file have been read and checked.
 from __future__ import annotations
 
 import datetime as _dt
+import shutil
 import sys
 from dataclasses import replace
 from pathlib import Path
 
+from acls_graph.live.server import DEFAULT_HOST as LIVE_HOST
+from acls_graph.preflight import directory_problem, ensure_ros_log_dir, port_problem
+from acls_graph.spec import SpecError
 from acls_sim.scenario import Scenario, resolve_scenario
 
 from . import processes, single_process
@@ -34,6 +38,32 @@ def new_run_dir(runs_dir: Path, scenario: Scenario, now: _dt.datetime | None = N
     raise LaunchError(f"no free run directory under {runs_dir}")
 
 
+def preflight(options: LaunchOptions) -> None:
+    """What would fail half-way, refused before anything starts (SpecError naming the option)."""
+    problem = directory_problem(options.runs_dir, "--runs-dir")
+    if problem is not None:
+        raise SpecError("runs_dir", problem)
+    if options.live is not None:
+        problem = port_problem(options.live, LIVE_HOST)
+        if problem is not None:
+            raise SpecError("live", problem)
+    try:
+        ensure_ros_log_dir()
+    except OSError as error:
+        raise LaunchError(error.strerror) from None
+
+
+def discard_if_empty(run_dir: Path) -> bool:
+    """Remove a run directory that holds no file (a run without its recorder, a failed start); whether it did."""
+    try:
+        if any(p.is_file() for p in run_dir.rglob("*")):
+            return False
+        shutil.rmtree(run_dir)
+    except OSError:
+        return False
+    return True
+
+
 def plan_graph(options: LaunchOptions) -> GraphPlan:
     """The run's graph, checked: ScenarioError or LaunchError before anything exists on a bad input."""
     scenario = resolve_scenario(options.scenario)
@@ -41,6 +71,7 @@ def plan_graph(options: LaunchOptions) -> GraphPlan:
         scenario = scenario.with_controller(options.controller)
     specs = tuple(graph_nodes(scenario, options.record, live=options.live is not None))
     parameters = {spec.name: config_parameters(spec, options.config_dir) for spec in specs}
+    preflight(options)
     run_dir = new_run_dir(options.runs_dir, scenario)
     mcap = run_dir / "run.mcap" if options.record else None
     uav_subscribers = sum(spec.reads_uav_state for spec in specs)
@@ -69,7 +100,13 @@ def launch(options: LaunchOptions) -> LandingRun:
     """Fly one landing through the node graph as the options say; the report too if asked and recorded."""
     plan = plan_graph(options)
     fly = single_process.fly if options.single_process else processes.fly
-    run = fly(plan, options)
+    try:
+        run = fly(plan, options)
+    except BaseException:
+        discard_if_empty(plan.run_dir)
+        raise
+    if discard_if_empty(run.run_dir):
+        run = replace(run, run_dir=None)
     if options.report and run.mcap is not None:
         run = replace(run, report=_report(run.mcap))
     return run

@@ -135,8 +135,8 @@ def test_a_case_that_kills_its_worker_is_recorded_as_crashed_and_the_campaign_go
     driver = _cli("run", str(_spec_file(tmp_path)), "--out", str(out), "--workers", "2", "--batch-size", "2",
                   "--no-progress", env={CRASH_SWITCH: str(poison)})
     stdout, stderr = driver.communicate(timeout=120)
-    assert driver.returncode == 0, stderr
-    assert "crashed 1" in stdout
+    assert driver.returncode == 3, stderr           # every case written, some as error or crashed rows
+    assert "crashed 1" in stdout and "error or crashed rows" in stderr
     stored = ResultStore(out).read()
     rows = stored.to_pylist()
     assert [r["case_id"] for r in rows] == list(range(len(rows))) and len(rows) == table.num_rows
@@ -184,7 +184,9 @@ def test_a_sigkilled_driver_resumes_to_the_same_table(serial, tmp_path):
     assert not any(_alive(pid) for pid in workers), "the pool's workers outlived their driver"
     resumed = _cli("run", str(spec_file), "--out", str(out), "--workers", "2", "--no-progress")
     stdout, stderr = resumed.communicate(timeout=120)
-    assert resumed.returncode == 0, stderr
+    # done; the spec's draws include cases the scenario refuses (error rows): exit 3, as the serial run's
+    expected = 3 if any(r["outcome"] == "error" for r in serial[1].to_pylist()) else 0
+    assert resumed.returncode == expected, stderr
     assert "cases already there" in stdout
     table = ResultStore(out).read()                    # raises if a landing were stored twice
     assert table_differences(table, serial[1]) == []

@@ -74,10 +74,10 @@ def test_summary_of_a_touchdown_keeps_the_printed_format(paper, tmp_path):
 
 
 @pytest.mark.parametrize("field, value, allowed", [
-    ("real_time_factor", 0.0, "float in [0.01, 100]"),
+    ("real_time_factor", 0.0, "number in [0.01, 100]"),
     ("controller", "pid", "one of 'scenario', 'lqti', 'lqti+mpc'"),
-    ("timeout", -1.0, "float in [0.1, 86400] s"),
-    ("domain_id", 300, "int in [0, 232]"),
+    ("timeout", -1.0, "number in [0.1, 86400] s"),
+    ("domain_id", 300, "integer in [0, 232]"),
     ("record", "yes", "true or false"),
 ])
 def test_a_bad_option_is_refused_naming_it_and_its_range(field, value, allowed):

@@ -35,7 +35,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "src/acls_sim/scenarios/paper.yaml"
-CONFIG = ROOT / "src/acls_sim/config"
+CONFIGS = (ROOT / "src/acls_sim/config", ROOT / "src/acls_control/config")
 ALIAS_BOMB = "a: &a [x,x,x,x,x,x,x,x,x]\n" + "".join(
     f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
 
@@ -146,12 +146,14 @@ def cases(tmp: Path) -> list[Case]:
                         status, (named,)))
     # params files
     config = tmp / "config"
-    shutil.copytree(CONFIG, config)
+    for source in CONFIGS:
+        shutil.copytree(source, config, dirs_exist_ok=True)
     write(config / "sim.yaml", b"sim_node:\n  ros__parameters: {x: \xff}\n")
     out.append(Case("launcher: params file not UTF-8", [*launcher, "--config-dir", str(config), "--runs-dir",
                                                          str(tmp / "runs")], 1, ("sim.yaml", "not UTF-8")))
     bomb_config = tmp / "config_bomb"
-    shutil.copytree(CONFIG, bomb_config)
+    for source in CONFIGS:
+        shutil.copytree(source, bomb_config, dirs_exist_ok=True)
     write(bomb_config / "sim.yaml", ALIAS_BOMB)
     out.append(Case("launcher: params file alias bomb", [*launcher, "--config-dir", str(bomb_config),
                                                           "--runs-dir", str(tmp / "runs")], 1, ("sim.yaml", "alias")))

@@ -23,7 +23,7 @@ import yaml
 
 from acls_sim.scenario import scenarios_dir, shipped_scenario
 
-PAPER = scenarios_dir() / "paper.yaml"
+SRC = Path(__file__).resolve().parent.parent / "src"
 MEMORY_LIMIT = 1536 * 2**20       # bytes of address space a refusing process may map (numpy, scipy loaded)
 TIMEOUT = 120.0                   # s; a refusal takes a few seconds on a loaded 2-core machine
 ALIAS_BOMB = "a: &a [x,x,x,x,x,x,x,x,x]\n" + "".join(
@@ -114,8 +114,8 @@ def test_yaml_1_2_numbers_and_an_oversized_file(tmp_path):
 @pytest.mark.ros
 def test_params_file_and_metadata_yaml_go_through_the_loader(tmp_path):
     config = tmp_path / "config"
-    shutil.copytree(Path(shipped_scenario.__code__.co_filename).parent.parent / "config", config,
-                    dirs_exist_ok=True)
+    for package in ("acls_sim", "acls_control"):
+        shutil.copytree(SRC / package / "config", config, dirs_exist_ok=True)
     write(config / "sim.yaml", b"sim_node:\n  ros__parameters: {x: \xff}\n")
     proc = run("acls_control.launcher", "--config-dir", str(config), "--runs-dir", str(tmp_path / "runs"))
     assert_clear(proc, 1, "sim.yaml", "not UTF-8")

@@ -76,9 +76,9 @@ def read_text(path: str | Path, what: str, max_bytes: int = YAML_MAX_BYTES) -> s
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
-            raise LoadError(path, f"is a directory; expected {what}, a regular file")
+            raise LoadError(path, f"is a directory; {what} must be a regular file")
         if not stat.S_ISREG(info.st_mode):
-            raise LoadError(path, f"is not a regular file (a pipe, device or socket); expected {what}")
+            raise LoadError(path, f"is not a regular file (a pipe, device or socket); {what} must be one")
         if info.st_size > max_bytes:
             raise LoadError(path, f"{info.st_size} bytes; {what} may be at most {max_bytes} bytes")
         with os.fdopen(fd, "rb", closefd=False) as stream:
@@ -93,8 +93,8 @@ def read_text(path: str | Path, what: str, max_bytes: int = YAML_MAX_BYTES) -> s
         return data.decode("utf-8")
     except UnicodeDecodeError as failure:
         line = data[:failure.start].count(b"\n") + 1
-        raise LoadError(path, f"not UTF-8 text (byte 0x{data[failure.start]:02x} at line {line}); save {what} "
-                              "as UTF-8") from None
+        raise LoadError(path, f"not UTF-8 text (byte 0x{data[failure.start]:02x} at line {line}); save it as "
+                              "UTF-8") from None
 
 
 def parse_yaml(text: str, source: str | Path, what: str = "YAML") -> Any:

@@ -261,7 +261,7 @@ def _check_scenarios(spec: CampaignSpec) -> None:
     is the one named), then a typical case of every cell with every controller (for what only fails together)."""
     found = Collector()
 
-    def probe(what: str, values: Mapping[str, Any]) -> None:
+    def probe(what: str, values: Mapping[str, Any]) -> bool:
         data = copy.deepcopy(dict(spec.base))
         try:
             for path, value in {**dict(spec.fixed), **values}.items():

@@ -150,7 +150,7 @@ def _check(args) -> int:
     if aside and len(aside) == len(problems):
         print(f"{args.dir}: repaired; run the campaign again to fly the cases set aside")
         return 0
-    if not args.repair:
+    if not args.repair and any("damaged result part" in p for p in problems):
         print(f"run: python -m acls_control.campaign check {args.dir} --repair", file=sys.stderr)
     return 1
 

@@ -164,6 +164,8 @@ class ResultStore:
 
     def read_meta(self) -> dict:
         """campaign.json's mapping; CampaignError naming the file and what to do when it is damaged."""
+        if not self.meta_path.exists():
+            raise CampaignError(f"{self.dir}: holds no campaign (no campaign.json)")
         try:
             meta = load_json(self.meta_path, "campaign.json")
         except LoadError as error:

@@ -45,6 +45,9 @@ def resolve_run(path: str | os.PathLike) -> Path:
     """The MCAP file a run path means: a file itself, or the file of a run (bag) directory."""
     path = Path(path)
     if not path.is_dir():
+        if path.exists() and not path.is_file():     # a FIFO would block the reader, /dev/zero never end
+            raise RunFileError(f"{path}: not a regular file (a pipe, device or socket); a run is an MCAP file "
+                               "or its directory")
         return path
     if (path / METADATA_FILE).is_file():
         info = read_bag_metadata(path)

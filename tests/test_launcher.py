@@ -74,10 +74,10 @@ def test_summary_of_a_touchdown_keeps_the_printed_format(paper, tmp_path):
 
 
 @pytest.mark.parametrize("field, value, allowed", [
-    ("real_time_factor", 0.0, "float in [0.01, 100]"),
+    ("real_time_factor", 0.0, "number in [0.01, 100]"),
     ("controller", "pid", "one of 'scenario', 'lqti', 'lqti+mpc'"),
-    ("timeout", -1.0, "float in [0.1, 86400] s"),
-    ("domain_id", 300, "int in [0, 232]"),
+    ("timeout", -1.0, "number in [0.1, 86400] s"),
+    ("domain_id", 300, "integer in [0, 232]"),
     ("record", "yes", "true or false"),
 ])
 def test_a_bad_option_is_refused_naming_it_and_its_range(field, value, allowed):
@@ -97,7 +97,7 @@ def test_options_convert_numbers_and_paths():
 def test_the_command_refuses_a_bad_option_before_anything_exists(tmp_path, capsys):
     runs = tmp_path / "runs"
     assert main(["--real-time", "--real-time-factor", "1000", "--runs-dir", str(runs)]) == 2
-    assert "error: real_time_factor: got 1000.0; allowed: a float in [0.01, 100]" in capsys.readouterr().err
+    assert "error: real_time_factor: got 1000.0; allowed: a number in [0.01, 100]" in capsys.readouterr().err
     assert not runs.exists()
 
 

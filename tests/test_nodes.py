@@ -378,7 +378,7 @@ def test_supervisor_node_picks_the_command_and_declares_touchdown(ros, paper):
     ros.spin_until(lambda: {"uav", "deck", "guidance", "lqti"} <= node.answers.pending.get(1, {}).keys(),
                    what="step 1 without the MPC at the supervisor")
     probe.publish(topics.MPC_DIAGNOSTICS, diagnostics(1, True))
-    ros.spin_until(lambda: "diagnostics" in node.answers.pending.get(1, {}),
+    ros.spin_until(lambda: "mpc/diagnostics" in node.answers.pending.get(1, {}),
                    what="step 1 diagnostics at the supervisor")
     assert node.answers.next_step == 1 and probe.of(topics.COMMAND, 1) == []      # solved: waits for the MPC command
     probe.publish(topics.MPC_COMMAND, command(1, 0.8, -0.05, "mpc"))

@@ -284,7 +284,7 @@ def test_lock_step_waits_for_every_expected_live_answer_however_long(paper):
     assert states(answers, 0) == [] and answers.add("guidance", 0, guidance(t_go=5.0)) == []
     wall.now += 3600.0                                  # lock-step: the wall clock decides nothing
     assert answers.give_up_late() == [] and answers.add("lqti", 0, LQTI) == []      # the final phase: the MPC too
-    assert answers.add("diagnostics", 0, DiagnosticsAnswer(True, "solved")) == []   # solved: its command follows
+    assert answers.add("mpc/diagnostics", 0, DiagnosticsAnswer(True, "solved")) == []   # solved: its command follows
     (event,) = answers.add("mpc", 0, MPC)
     assert isinstance(event, Decided) and event.step == 0 and event.tag == 0 and event.time_to_go == 5.0
     assert event.decision.controller == "mpc" and answers.next_step == 1
@@ -292,7 +292,7 @@ def test_lock_step_waits_for_every_expected_live_answer_however_long(paper):
     states(answers, 1)
     answers.add("guidance", 1, guidance(t_go=4.98))
     answers.add("lqti", 1, LQTI)
-    decision = decided(answers.add("diagnostics", 1, DiagnosticsAnswer(False, "maximum iterations reached")))[1]
+    decision = decided(answers.add("mpc/diagnostics", 1, DiagnosticsAnswer(False, "maximum iterations reached")))[1]
     assert decision.controller == "lqti"
     assert decision.reason == f"lqti flies this step: mpc {not_solved('maximum iterations reached')}"
 

@@ -31,6 +31,7 @@ setup(
             # Executables installed to lib/acls_control/ (found by `ros2 run acls_control <name>`).
             # The modules are written separately; add new nodes here.
             'guidance_node = acls_control.nodes.guidance_node:main',
+            'controller_node = acls_control.nodes.controller_node:main',   # hosts any registered kind
             'lqti_node = acls_control.nodes.lqti_node:main',
             'mpc_node = acls_control.nodes.mpc_node:main',
             'deck_predictor_node = acls_control.nodes.deck_predictor_node:main',

@@ -1,6 +1,6 @@
 """The scenario's injected faults applied where the controllers' outputs are made, for the runner and the nodes.
 
-The guidance node, the LQTI node and the MPC node call these on what their core
+The guidance node and each controller's node call these on what their core
 computed, and the runner calls the same ones at the same points in the same
 order, so both fly the same faulted outputs (`acls_sim.faults.FaultSchedule`).
 """
@@ -11,10 +11,11 @@ import dataclasses
 import numpy as np
 
 from acls_graph.causes import INJECTED_SOLVER_FAIL
+from acls_graph.controllers import kind
 from acls_sim.faults import FaultSchedule
 
+from .controllers import Answer
 from .guidance import Guidance
-from .mpc import MpcResult
 
 GUIDANCE_NUMBERS = tuple(f.name for f in dataclasses.fields(Guidance))
 
@@ -28,21 +29,31 @@ def faulted_guidance(faults: FaultSchedule, step: int, guidance: Guidance) -> Gu
 
 
 def faulted_command(faults: FaultSchedule, target: str, step: int, command: np.ndarray) -> np.ndarray | None:
-    """The LQTI's or the MPC's command sent at `step` (None: silent)."""
+    """A controller's command sent at `step` (None: silent)."""
     return faults.apply(target, step, command)
 
 
-def faulted_mpc(faults: FaultSchedule, step: int, result: MpcResult) -> MpcResult | None:
-    """The MPC's answer at `step`: None when silent (no diagnostics, no command); an injected solver failure
-    is reported unsolved with its own status text; otherwise its command faulted (a silent command: no
-    answer at all, as the diagnostics say a command follows)."""
+def faulted_answer(faults: FaultSchedule, target: str, step: int, answer: Answer) -> Answer | None:
+    """Controller `target`'s answer at `step`, None when silent.
+
+    A kind that always answers a command has it faulted. A kind with a status topic (the MPC's diagnostics) is
+    silent as a whole (no status, no command); an injected solver failure is reported without a command with its
+    own status text; otherwise its command is faulted (a silent command: no answer at all, as the status says a
+    command follows).
+    """
     if not faults.faults:
-        return result
-    if faults.silent("mpc", step):
+        return answer
+    if kind(target).status_topic is None:
+        command = None if answer.command is None else faulted_command(faults, target, step, answer.command)
+        return None if command is None else dataclasses.replace(answer, command=command)
+    if faults.silent(target, step):
         return None
-    if faults.solver_fails(step):
-        return dataclasses.replace(result, command=None, status_text=INJECTED_SOLVER_FAIL)
-    if result.command is None:
-        return result
-    command = faulted_command(faults, "mpc", step, result.command)
-    return None if command is None else dataclasses.replace(result, command=command)
+    if faults.solver_fails(target, step):
+        detail = answer.detail
+        if dataclasses.is_dataclass(detail):
+            detail = dataclasses.replace(detail, command=None, status_text=INJECTED_SOLVER_FAIL)
+        return Answer(None, INJECTED_SOLVER_FAIL, detail)
+    if answer.command is None:
+        return answer
+    command = faulted_command(faults, target, step, answer.command)
+    return None if command is None else dataclasses.replace(answer, command=command)

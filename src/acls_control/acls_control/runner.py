@@ -1,14 +1,18 @@
 """Closed-loop runner: flies a scenario to touchdown with the same cores the ROS nodes wrap, without ROS.
 
 One step k, in the order the node graph runs it: the plant's state at k gives
-the glide-slope guidance; the LQTI (always) and, in the final phase, the MPC
-compute their commands; the supervisor picks one; the plant advances to k+1
-with it. `RunSupervisor` (shared with the supervisor node) ends the run:
-touchdown between two steps, the flown wave-off, or the time limit.
-The scenario's injected faults (`acls_sim.faults`) are applied to the guidance,
-the commands and the deck measurement where the nodes apply them, and each
-answer is checked as its receiving node checks it, so that a fault gives the
-node graph's result and reason.
+the glide-slope guidance; the approach kind's core (always) and, in the final
+phase, the final kind's core (when the scenario's controller has one, e.g. the
+MPC of "lqti+mpc") answer it; the supervisor picks one; the plant advances to
+k+1 with it. `RunSupervisor` (shared with the supervisor node) ends the run:
+touchdown between two steps, the flown wave-off, or the time limit. The kinds,
+their cores, what each reads and whose answers it needs are the registry's
+(`acls_graph.controllers`). The scenario's injected faults (`acls_sim.faults`)
+are applied to the guidance, the answers and the deck measurement where the
+nodes apply them, and each answer is checked as its receiving node checks it
+and its cause worded by the supervisor node's function
+(`acls_graph.controllers.cause_of`), so that a fault gives the node graph's
+result and reason.
 """
 from __future__ import annotations
 
@@ -16,32 +20,61 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from acls_graph.causes import injected, not_solved, rejected, without
+from acls_graph.causes import injected, not_solved, rejected
+from acls_graph.controllers import cause_of, kind, step_inputs
+from acls_sim.deck import DeckState
 from acls_sim.faults import FaultSchedule
 from acls_sim.outcome import RunResult, Touchdown
 from acls_sim.plant import Plant
 from acls_sim.scenario import Scenario
-from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
+from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 from acls_sim.validation import command_values_problem, guidance_problem
 
-from .configuration import lqti_config, mpc_config, supervisor_config
+from .configuration import supervisor_config
+from .controllers import Answer, ControlView, MpcCore, as_sent, make_core
 from .deck_forecast import DeckForecast
-from .deck_knowledge import DeckObserver, mpc_input_from_estimate
-from .guidance import glide_slope_guidance
-from .injection import faulted_command, faulted_guidance, faulted_mpc
-from .lqti import LqtiController
-from .mpc import MpcController, MpcResult, mpc_input
-from .supervisor import RunSupervisor, StepInputs
+from .deck_knowledge import DeckEstimate, DeckObserver
+from .guidance import Guidance, glide_slope_guidance
+from .injection import faulted_answer, faulted_guidance
+from .mpc import MpcController, MpcResult
+from .supervisor import Decision, RunSupervisor, StepInputs
 
-SERIES = (
-    "time", "delta_speed", "delta_alpha", "delta_theta", "pitch_rate", "speed", "flight_path_angle",
-    "x", "altitude", "deck_x", "deck_heave", "deck_heave_rate", "deck_pitch", "deck_reference", "deviation", "range",
-    "time_to_go",
-    "throttle", "elevator", "mode", "mpc_status", "mpc_iterations", "mpc_solve_time", "mpc_step_time",
-)
+
+class Row(NamedTuple):
+    """One control step's values, as the series record them (a tuple underneath: rows become columns fast)."""
+
+    time: float
+    delta_speed: float
+    delta_alpha: float
+    delta_theta: float
+    pitch_rate: float
+    speed: float
+    flight_path_angle: float
+    x: float
+    altitude: float
+    deck_x: float
+    deck_heave: float
+    deck_heave_rate: float
+    deck_pitch: float
+    deck_reference: float
+    deviation: float
+    range: float
+    time_to_go: float
+    throttle: float
+    elevator: float
+    mode: int
+    mpc_status: int
+    mpc_iterations: int
+    mpc_solve_time: float
+    mpc_step_time: float
+
+
+SERIES = Row._fields
+NO_STEERING = (math.nan,) * 3
 
 
 # (sim time of the step, the plant at that step) -> the deck forecast the MPC lands on, or None for the heave
@@ -77,90 +110,145 @@ class Flight:
         return math.nan if self.result.mode_switch_time is None else self.result.mode_switch_time
 
 
+class _Run:
+    """One flight's cores and state; `step(k)` flies step k and says whether the run has ended."""
+
+    def __init__(self, scenario: Scenario, model: UavModel, mpc: MpcController | None, keep_mpc_results: bool,
+                 deck_forecaster: DeckForecaster | None):
+        self.scenario, self.model, self.deck_forecaster = scenario, model, deck_forecaster
+        self.dt = scenario.simulation.time_step
+        self.carrier = scenario.carrier_model()
+        supervisor_cfg = supervisor_config(scenario)
+        self.phases = supervisor_cfg.phases
+        self.run = RunSupervisor(supervisor_cfg, self.dt, scenario.simulation.max_time, model)
+        self.cores = {name: (MpcCore(mpc, scenario) if name == "mpc" and mpc is not None
+                             else make_core(name, scenario, model)) for name in self.phases.kinds}
+        for core in self.cores.values():
+            if hasattr(core, "diagnostics"):      # the solve's costly extras only when they are kept
+                core.diagnostics = keep_mpc_results
+        self.kinds = {name: kind(name) for name in self.phases.kinds}
+        self.plant = Plant(scenario, model)
+        self.faults = FaultSchedule(scenario.faults, self.dt)
+        self.observer = DeckObserver(scenario, self.plant.sea)
+        c = scenario.controller
+        self.oracle, self.reference, self.glide_slope = c.deck == "oracle", c.glide_slope_reference, c.glide_slope
+        self.inputs = step_inputs(self.phases, predicted=not self.oracle)
+        self.rows: list[Row] = []
+        self.keep_mpc_results, self.mpc_results = keep_mpc_results, []
+
+    def step(self, k: int) -> bool:
+        uav, deck, run = self.plant.uav, self.plant.deck, self.run
+        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
+            return True
+        speed = absolute_speed(self.model, uav.perturbation)
+        self.observer.observe(k)
+        estimate = self.observer.estimate(k, deck, self.carrier.ship_speed,
+                                          forecast=not self.oracle and self.reference == "heaving")
+        deck_reference = estimate.glide_slope_height(self.reference, deck.heave if self.oracle else None)
+        guidance = faulted_guidance(self.faults, k, glide_slope_guidance(
+            uav.x, uav.altitude, speed, estimate.x, deck_reference, estimate.ship_speed, self.glide_slope))
+        # the guidance checked as its receivers check it
+        problem = None if guidance is None else guidance_problem(guidance)
+        guidance_cause = injected("silent") if guidance is None else None if problem is None else rejected(problem)
+        if guidance_cause is not None:
+            guidance = None
+        answers = {} if guidance is None else self._answers(k, guidance, estimate)
+        causes, approach, final = self._commands(k, guidance_cause, answers)
+        decision = run.decide(StepInputs(k, k * self.dt, None if guidance is None else guidance.time_to_go,
+                                         None if guidance is None else guidance.deviation, approach, final,
+                                         uav.perturbation, estimate.status, causes))
+        if run.result is not None:          # the climb-out has been flown for its duration
+            return True
+        self.plant.advance(decision.command)
+        self.rows.append(self._row(k, uav, deck, speed, deck_reference, guidance, decision,
+                                   answers.get(self.phases.final)))
+        return False
+
+    def _view(self, k: int, guidance: Guidance, estimate: DeckEstimate, reads_deck: bool) -> ControlView:
+        plant = self.plant
+        view = ControlView(k, k * self.dt, plant.uav, plant.applied, guidance)
+        if not reads_deck:
+            return view
+        if self.deck_forecaster is not None:
+            view.deck, view.forecast = plant.deck, self.deck_forecaster(k * self.dt, plant)
+        elif self.oracle:
+            view.deck, view.forecast = plant.deck, self.observer.with_forecast(k, estimate).forecast
+        else:
+            view.estimate = self.observer.with_forecast(k, estimate)
+        return view
+
+    def _answers(self, k: int, guidance: Guidance, estimate: DeckEstimate) -> dict[str, Answer | None]:
+        """The answers of the kinds flying step k (the approach kind's always; the final kind's in its phase)."""
+        flying = [self.phases.approach]
+        if self.phases.has_final_kind and self.run.expects_final(guidance.time_to_go):
+            flying.append(self.phases.final)
+        answers = {}
+        for name in flying:
+            answer = as_sent(self.kinds[name], self.cores[name].answer(self._view(k, guidance, estimate,
+                                                                               self.kinds[name].reads_deck)))
+            if self.keep_mpc_results and isinstance(answer.detail, MpcResult):
+                self.mpc_results.append(answer.detail)
+            answers[name] = faulted_answer(self.faults, name, k, answer)
+        return answers
+
+    def _commands(self, k: int, guidance_cause: str | None, answers: dict[str, Answer | None]):
+        """Each sender's cause, as the supervisor node words it, and the approach and final commands used."""
+
+        def own(sender: str) -> str | None:
+            if sender == "guidance":
+                return guidance_cause
+            if "silent" in self.faults.kinds(sender, k):
+                return injected("silent")
+            answer = answers.get(sender)
+            problem = None if answer is None or answer.command is None else command_values_problem(answer.command)
+            return None if problem is None else rejected(problem)
+
+        causes = {}
+        for sender in ("guidance", *self.phases.kinds):
+            cause = cause_of(sender, self.inputs, own)
+            if cause is not None:
+                causes[sender] = cause
+        approach, final = answers.get(self.phases.approach), answers.get(self.phases.final)
+        approach_command = None if approach is None or self.phases.approach in causes else approach.command
+        final_command = None
+        if self.phases.has_final_kind and final is not None and self.phases.final not in causes:
+            final_command = final.command
+            if final.command is None:
+                causes[self.phases.final] = not_solved(final.status_text)
+        return causes, approach_command, final_command
+
+    def _row(self, k: int, uav: UavState, deck: DeckState, speed: float, deck_reference: float,
+             guidance: Guidance | None, decision: Decision, final: Answer | None) -> Row:
+        """Step k's states (before the step is flown), its guidance and the command flown."""
+        model = self.model
+        steering = NO_STEERING if guidance is None else (guidance.deviation, guidance.range, guidance.time_to_go)
+        mpc = final.detail if final is not None and isinstance(final.detail, MpcResult) else None
+        # as Python floats, which the columns convert from several times faster than from numpy scalars
+        return Row(k * self.dt, *uav.perturbation.tolist(), speed, flight_path_angle(model, uav.perturbation),
+                   uav.x, uav.altitude, deck.x, deck.heave, self.carrier.heave_rate(deck), deck.pitch,
+                   deck_reference, *steering, *self.plant.applied.tolist(), int(decision.mode),
+                   mpc.status if mpc else 0, mpc.iterations if mpc else 0,
+                   mpc.solve_time if mpc else math.nan, mpc.step_time if mpc else math.nan)
+
+    def flight(self) -> Flight:
+        columns = zip(*self.rows, strict=True) if self.rows else [()] * len(SERIES)
+        series = {name: np.asarray(values) for name, values in zip(SERIES, columns, strict=True)}
+        return Flight(self.scenario, series, self.run.result, self.run.touchdown, mpc_results=self.mpc_results)
+
+
 def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | None = None,
         keep_mpc_results: bool = False, deck_forecaster: DeckForecaster | None = None) -> Flight:
-    """Fly the scenario with its controller ("lqti" or "lqti+mpc") until the run ends (touchdown, wave-off,
-    or max_time).
+    """Fly the scenario with its controller (its phases' kinds: "lqti", "lqti+mpc", ...) until the run ends
+    (touchdown, wave-off, or max_time).
 
-    With `deck_forecaster` the MPC lands on its forecast of the deck whenever it gives one.
+    `mpc`: the MPC to fly with (else one from the scenario). With `deck_forecaster` the kinds that read the
+    deck land on its forecast whenever it gives one.
     """
-    model = model or UavModel()
-    dt = scenario.simulation.time_step
-    carrier = scenario.carrier_model()
-    gamma_r = scenario.controller.glide_slope
-    lqti = LqtiController(model, lqti_config(scenario), dt)
-    supervisor_cfg = supervisor_config(scenario)
-    run = RunSupervisor(supervisor_cfg, dt, scenario.simulation.max_time, model)
-    if supervisor_cfg.uses_mpc and mpc is None:
-        mpc = MpcController(model, carrier.heave, mpc_config(scenario))
-
-    plant = Plant(scenario, model)
-    faults = FaultSchedule(scenario.faults, dt)
-    observer = DeckObserver(scenario, plant.sea)
-    oracle, reference = scenario.controller.deck == "oracle", scenario.controller.glide_slope_reference
-    guidance_reads_forecast = not oracle and reference == "heaving"
-    rows: list[tuple] = []          # one per step, in SERIES order
-    results: list[MpcResult] = []
+    run = _Run(scenario, model or UavModel(), mpc, keep_mpc_results, deck_forecaster)
     for k in itertools.count():
-        uav, deck = plant.uav, plant.deck
-        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
+        if run.step(k):
             break
-        speed = absolute_speed(model, uav.perturbation)
-        observer.observe(k)
-        estimate = observer.estimate(k, deck, carrier.ship_speed, forecast=guidance_reads_forecast)
-        deck_reference = estimate.glide_slope_height(reference, deck.heave if oracle else None)
-        guidance = faulted_guidance(faults, k, glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x,
-                                                                    deck_reference, estimate.ship_speed, gamma_r))
-        # each answer checked as its receiving node checks it; the causes worded as the supervisor node words them
-        causes: dict[str, str] = {}
-        problem = None if guidance is None else guidance_problem(guidance)
-        if guidance is None or problem is not None:
-            causes["guidance"] = injected("silent") if guidance is None else rejected(problem)
-            guidance = None
-        lqti_command = result = None
-        if guidance is not None:
-            lqti_command = faulted_command(faults, "lqti", k, lqti.command(uav.perturbation, guidance.deviation))
-            if run.expects_mpc(guidance.time_to_go):
-                if deck_forecaster is not None:
-                    inputs = mpc_input(uav, deck, carrier, plant.applied, k * dt, deck_forecaster(k * dt, plant))
-                else:
-                    estimate = observer.with_forecast(k, estimate)
-                    inputs = (mpc_input(uav, deck, carrier, plant.applied, k * dt, estimate.forecast) if oracle
-                              else mpc_input_from_estimate(uav, estimate, plant.applied, k * dt))
-                result = mpc.solve(inputs, diagnostics=keep_mpc_results)
-                if keep_mpc_results:
-                    results.append(result)
-                result = faulted_mpc(faults, k, result)
-        for sender, answer in (("lqti", lqti_command), ("mpc", None if result is None else result.command)):
-            problem = None if answer is None else command_values_problem(answer)
-            if "silent" in faults.kinds(sender, k):
-                causes[sender] = injected("silent")
-            elif "guidance" in causes:
-                causes[sender] = without("guidance", causes["guidance"])
-            elif problem is not None:
-                causes[sender] = rejected(problem)
-        if "lqti" in causes:
-            lqti_command = None
-        mpc_command = None if result is None or "mpc" in causes else result.command
-        if result is not None and result.command is None and "mpc" not in causes:
-            causes["mpc"] = not_solved(result.status_text)
-        decision = run.decide(StepInputs(k, k * dt, None if guidance is None else guidance.time_to_go,
-                                         None if guidance is None else guidance.deviation, lqti_command,
-                                         mpc_command, uav.perturbation, estimate.status, causes))
-        if run.result is not None:          # the climb-out has been flown for its duration
-            break
-        plant.advance(decision.command)
-
-        steering = (math.nan,) * 3 if guidance is None else (guidance.deviation, guidance.range, guidance.time_to_go)
-        # as Python floats, which the columns convert from several times faster than from numpy scalars
-        rows.append((k * dt, *uav.perturbation.tolist(), speed, flight_path_angle(model, uav.perturbation), uav.x,
-                     uav.altitude, deck.x, deck.heave, carrier.heave_rate(deck), deck.pitch, deck_reference,
-                     *steering, *plant.applied.tolist(), int(decision.mode),
-                     result.status if result else 0, result.iterations if result else 0,
-                     result.solve_time if result else math.nan, result.step_time if result else math.nan))
-    columns = zip(*rows, strict=True) if rows else [()] * len(SERIES)
-    series = {name: np.asarray(values) for name, values in zip(SERIES, columns, strict=True)}
-    return Flight(scenario, series, run.result, run.touchdown, mpc_results=results)
+    return run.flight()
 
 
 def true_deck_forecaster(scenario: Scenario, offset: float = 0.0) -> DeckForecaster:

@@ -1,9 +1,11 @@
 """The supervisor node's waiting: which answers step k waits for, which count as missing and why, and when to decide.
 
 For step k the supervisor needs the UAV and deck states and the answers to them:
-the guidance, the LQTI command, the deck prediction (predicted deck only) and,
-when `RunSupervisor.expects_mpc`, the MPC diagnostics (and the MPC command when
-solved). `StepAnswers` is fed what arrives (`add`), the senders DDS declares
+the guidance, the approach kind's command, the deck prediction (predicted deck
+only) and, when `RunSupervisor.expects_final`, the final kind's answer (for the
+MPC: its diagnostics, and its command when solved). Which kinds those are, their
+answers and whose answers each needs are the registry's
+(`acls_graph.controllers`). `StepAnswers` is fed what arrives (`add`), the senders DDS declares
 gone (`lose`) or back (`back`), and the wall clock's ticks (`give_up_late`,
 `stall`); it asks the `RunSupervisor` (the runner's too) whether the run ended
 between k-1 and k and for the decision, and returns what happened as events
@@ -17,8 +19,9 @@ meanwhile, so a slow, paused or debugged node changes nothing). A sender is lost
 only when DDS says it is gone (the node's liveliness watch). From the step being
 waited for when the loss is seen, its answers count as missing, with the cause
 "lost (liveliness lapsed at step k)", and so do those of the senders that need
-its answers (`inputs`: the LQTI and the MPC the guidance's; guidance and MPC the
-prediction's). A lost sender whose liveliness comes back rejoins from the step
+its answers (`acls_graph.controllers.step_inputs`: the LQTI and the MPC the
+guidance's; guidance and MPC the prediction's; worded by `cause_of`, the
+runner's too). A lost sender whose liveliness comes back rejoins from the step
 after the one then waited for. An answer that fails its check is missing too
 ("rejected (...)"). Real time (`lock_step` false): late is late: an answer not in
 when the next step's states are, or `answer_timeout` wall seconds after its own
@@ -26,7 +29,7 @@ step's states, is missing ("late (...)"). A sender silent at a step by the
 scenario's injected faults (`acls_sim.faults`) is not waited for either, and
 neither are the senders that need its answer: "mpc silent (injected)".
 
-The core then falls back (an MPC step missing or not solved: the LQTI flies it),
+The core then falls back (a final step missing or not solved: the approach kind flies it),
 holds trim, and once no valid command has come for stale_wave_off_time of sim
 time (stamps, not wall time) waves off, naming the sender and cause. ROS-free.
 """
@@ -37,20 +40,32 @@ from dataclasses import dataclass
 
 from acls_control.guidance import Guidance
 from acls_control.supervisor import Decision, Mode, RunSupervisor, StepInputs
-from acls_graph.causes import injected, late, lost, missing, not_solved, rejected, without
+from acls_graph.causes import injected, late, lost, missing, not_solved, rejected
+from acls_graph.controllers import ControllerKind, cause_of, kinds, senders, step_inputs
 from acls_sim.faults import FaultSchedule
 from acls_sim.outcome import RunResult
 from acls_sim.uav import UavState
 
-SENDER = {"diagnostics": "mpc"}                # input name -> the node that sends it (else the same name)
-ANSWERS = {"mpc": ("diagnostics", "mpc")}      # sender -> its input names (else its own name)
-SENDERS = ("prediction", "guidance", "lqti", "mpc")
 STALL_LOG = 5.0     # s of wall time between "still waiting" reports in lock-step (a log only, never a decision)
+
+
+def status_name(k: ControllerKind) -> str | None:
+    """The input name of the kind's status ("mpc/diagnostics"), None for a kind without one."""
+    return None if k.status_topic is None else k.status_topic.name.removeprefix("/acls/")
+
+
+def answer_names(sender: str) -> tuple[str, ...]:
+    """The input names a sender answers with: a kind's status (if it has one) and its command; else its name."""
+    k = kinds().get(sender)
+    return (sender,) if k is None or k.status_topic is None else (status_name(k), sender)
 
 
 def sender_of(name: str) -> str:
     """The node that sends input `name`; its liveliness decides whether the input is waited for."""
-    return SENDER.get(name, name)
+    for k in kinds().values():
+        if name == status_name(k):
+            return k.name
+    return name
 
 
 # ------------------------------------------------------------------ what comes in
@@ -151,7 +166,8 @@ class StepAnswers:
         self.wall = wall                           # s, a steady clock: only real time's give-up and the stall log
         self.run: RunSupervisor | None = None      # None until the scenario arrives (answers are kept meanwhile)
         self.predicted = False
-        self.inputs: dict[str, tuple[str, ...]] = {"lqti": ("guidance",), "mpc": ("guidance",)}
+        self.inputs: dict[str, tuple[str, ...]] = {}   # sender -> whose answers it needs (acls_graph.controllers)
+        self.senders: tuple[str, ...] = ()
         self.faults = FaultSchedule((), 1.0)       # a sender silent by injection is not waited for
         self.pending: dict[int, dict] = {}         # step -> input name -> its answer
         self.next_step = 0                         # the step waited for
@@ -163,8 +179,8 @@ class StepAnswers:
 
     def configure(self, run: RunSupervisor, predicted: bool, faults: FaultSchedule) -> list[Event]:
         self.run, self.predicted, self.faults = run, predicted, faults
-        if predicted:          # the final phase waits for a converged deck prediction
-            self.inputs = {"guidance": ("prediction",), "lqti": ("guidance",), "mpc": ("guidance", "prediction")}
+        phases = run.config.phases
+        self.inputs, self.senders = step_inputs(phases, predicted), senders(phases, predicted)
         return self._advance()
 
     # ------------------------------------------------------------------ what has come, what is lost
@@ -193,33 +209,36 @@ class StepAnswers:
 
     def cause(self, sender: str, step: int, msgs: dict) -> str | None:
         """Why the sender's answer to the step is (or will be) unusable: lost, rejected, or an input missing."""
-        loss = self.losses.get(sender)
-        if loss is not None and loss.covers(step):
-            return loss.cause
-        if "silent" in self.faults.kinds(sender, step):
-            return injected("silent")
-        for name in ANSWERS.get(sender, (sender,)):
-            if isinstance(msgs.get(name), Rejected):
-                return rejected(msgs[name].problem)
-        for source in self.inputs.get(sender, ()):
-            cause = self.cause(source, step, msgs)
-            if cause is not None:
-                return without(source, cause)
-        return None
+
+        def own(sender: str) -> str | None:
+            loss = self.losses.get(sender)
+            if loss is not None and loss.covers(step):
+                return loss.cause
+            if "silent" in self.faults.kinds(sender, step):
+                return injected("silent")
+            for name in answer_names(sender):
+                if isinstance(msgs.get(name), Rejected):
+                    return rejected(msgs[name].problem)
+            return None
+
+        return cause_of(sender, self.inputs, own)
 
     @staticmethod
     def _has(sender: str, msgs: dict) -> bool:
-        if sender != "mpc":
+        names = answer_names(sender)
+        if len(names) == 1:
             return sender in msgs
-        diagnostics = msgs.get("diagnostics")     # 'mpc': diagnostics plus, when solved, the command
-        return diagnostics is not None and (not diagnostics.solved or "mpc" in msgs)
+        status = msgs.get(names[0])     # a kind's status plus, when solved, its command
+        return status is not None and (not status.solved or sender in msgs)
 
     def awaited(self, step: int, msgs: dict) -> set[str]:
         """The answers step k still waits for: expected, from a sender not lost, and not in yet."""
-        senders = ["guidance", "lqti", *(("prediction",) if self.predicted else ())]
+        phases = self.run.config.phases
+        senders = ["guidance", phases.approach, *(("prediction",) if self.predicted else ())]
         guidance = msgs.get("guidance")
-        if guidance is not None and not isinstance(guidance, Rejected) and self.run.expects_mpc(guidance.time_to_go):
-            senders.append("mpc")
+        if (guidance is not None and not isinstance(guidance, Rejected)
+                and self.run.expects_final(guidance.time_to_go)):
+            senders.append(phases.final)
         return {s for s in senders if not self._has(s, msgs) and self.cause(s, step, msgs) is None}
 
     # ------------------------------------------------------------------ the wall clock
@@ -273,7 +292,7 @@ class StepAnswers:
 
     def _decide(self, step: int, msgs: dict, late_answers: set[str]) -> Decided | Ended:
         causes = {}
-        for sender in SENDERS:
+        for sender in self.senders:
             cause = self.cause(sender, step, msgs)
             if cause is None and sender in late_answers:
                 cause = late(self.answer_timeout)
@@ -285,17 +304,23 @@ class StepAnswers:
 
         uav: UavAnswer = msgs["uav"]
         guidance: Guidance | None = usable("guidance")
-        lqti, mpc, diagnostics, prediction = map(usable, ("lqti", "mpc", "diagnostics", "prediction"))
-        if diagnostics is not None and not diagnostics.solved:
-            causes["mpc"] = not_solved(diagnostics.status_text)
+        phases = self.run.config.phases
+        prediction = usable("prediction")
+        final_command = None
+        if phases.has_final_kind:
+            final_command, names = usable(phases.final), answer_names(phases.final)
+            if len(names) > 1:        # a kind with a status: its command only when solved
+                status = usable(names[0])
+                if status is not None and not status.solved:
+                    causes[phases.final] = not_solved(status.status_text)
+                final_command = final_command if status is not None and status.solved else None
         deck_unknown = ("" if not self.predicted
                         else missing("prediction", causes.get("prediction")) if prediction is None
                         else "" if prediction.converged else prediction.status)
-        mpc_command = mpc if diagnostics is not None and diagnostics.solved else None
         decision = self.run.decide(StepInputs(
             step, step * self.run.time_step, None if guidance is None else guidance.time_to_go,
-            None if guidance is None else guidance.deviation, lqti, mpc_command, uav.state.perturbation,
-            deck_unknown=deck_unknown, causes=causes))
+            None if guidance is None else guidance.deviation, usable(phases.approach), final_command,
+            uav.state.perturbation, deck_unknown=deck_unknown, causes=causes))
         if isinstance(decision, RunResult):
             return self._end(step, decision, uav.tag)
         self.next_step = step + 1

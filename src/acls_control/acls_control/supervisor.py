@@ -1,10 +1,12 @@
 """Supervisor logic: which controller flies, when the final phase starts, when to wave off, and touchdown.
 
-The LQTI flies the approach; once the time to go is at or below the switch
-value the final phase starts and the MPC flies to the deck (for the
-"lqti+mpc" controller; "lqti" keeps the LQTI to the end). An MPC step that is
-not solved is flown by the LQTI for that step; too many in a row command a
-wave-off. Each step's inputs say why an answer is missing (`StepInputs.causes`,
+The scenario's controller names the kinds of the two phases
+(`acls_graph.controllers.Phases`): the approach kind flies the approach; once
+the time to go is at or below the switch value the final phase starts and the
+final kind flies to the deck (the paper's "lqti+mpc": the LQTI, then the MPC;
+"lqti" keeps the LQTI to the end). A final-phase step without a command (the
+MPC not solved) is flown by the approach kind for that step; too many in a row
+command a wave-off. Each step's inputs say why an answer is missing (`StepInputs.causes`,
 worded by `acls_graph.causes`: lost, not solved, rejected, late), and the hold,
 fallback and wave-off reasons name the sender and that cause. Guarding as
 carrier landing systems do: a missing or stale command is replaced by a safe
@@ -19,12 +21,13 @@ UAV reaches the touchdown point's x, found inside the step by interpolation.
 shared by the ROS-free runner and the supervisor node so that both end a run
 the same way: for step k it tells whether the run ended between k-1 and k
 (touchdown, the pass over the deck while waving off, the time limit), which
-answers step k needs (the MPC's only in the final phase of an lqti+mpc run,
-not while waving off), the decision, and the run's result.
+answers step k needs (the final kind's only in the final phase of a run whose
+final phase has a kind of its own, not while waving off), the decision, and the run's result.
 """
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -32,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acls_graph.causes import missing
+from acls_graph.controllers import Phases, phases
 from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, run_result
 
 
@@ -48,7 +52,7 @@ class Mode(enum.IntEnum):
 
 @dataclass(frozen=True)
 class SupervisorConfig:
-    controller: str = "lqti+mpc"           # "lqti" or "lqti+mpc"
+    controller: str = "lqti+mpc"           # the phases' kinds: "lqti", "lqti+mpc", ... (acls_graph.controllers)
     final_phase_time_to_go: float = 6.0    # s
     window_enabled: bool = False           # wave off outside the vertical window
     window_start_time_to_go: float = 12.5  # s, the window is checked from here ...
@@ -59,9 +63,9 @@ class SupervisorConfig:
     wave_off_duration: float = 5.0         # s flown after the wave-off before the run ends
     wave_off_pitch: float = math.radians(10.0)   # rad, pitch attitude held in the climb-out
 
-    @property
-    def uses_mpc(self) -> bool:
-        return self.controller == "lqti+mpc"
+    @functools.cached_property
+    def phases(self) -> Phases:
+        return phases(self.controller)
 
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
@@ -71,7 +75,7 @@ class Decision:
     controller: str            # who produced the command
     reason: str                # why the last transition happened; on a held or fallback step, why this one is
     transition_step: int       # step of the last transition
-    fallback_count: int        # steps so far in which an unsolved MPC step was flown by LQTI
+    fallback_count: int        # final-phase steps so far without a final command, flown by the approach kind
 
 
 def in_final_phase(time_to_go: float, config: SupervisorConfig) -> bool:
@@ -95,11 +99,11 @@ class StepInputs:
     time: float                          # s, sim time of the step
     time_to_go: float | None             # s (None: no guidance this step)
     deviation: float | None              # m
-    lqti_command: np.ndarray | None
-    mpc_command: np.ndarray | None       # None: not solved, missing or not run
+    approach_command: np.ndarray | None  # the approach kind's (also the final phase's fallback)
+    final_command: np.ndarray | None     # the final kind's; None: no command, missing or not run
     perturbation: np.ndarray             # UAV state, for the wave-off hold
     deck_unknown: str = ""               # why the deck prediction cannot be trusted yet ("": it can)
-    # sender ("guidance", "lqti", "mpc") -> why its answer is missing this step (acls_graph.causes wording)
+    # sender ("guidance", a kind) -> why its answer is missing this step (acls_graph.causes wording)
     causes: Mapping[str, str] = field(default_factory=dict)
 
 
@@ -122,14 +126,14 @@ class Supervisor:
 
     def decide(self, inputs: StepInputs) -> Decision:
         """The command for this step from the controllers' commands."""
-        c = self.config
+        c, p = self.config, self.config.phases
         if self.mode is Mode.WAVE_OFF:
             if inputs.time - self.wave_off_time >= c.wave_off_duration - 1e-9:
                 self.ended = "wave_off"
             return self._wave_off_decision(inputs)
-        if inputs.lqti_command is None or inputs.time_to_go is None:
+        if inputs.approach_command is None or inputs.time_to_go is None:
             stale = inputs.time - self.last_valid_time
-            sender = "guidance" if inputs.time_to_go is None else "lqti"
+            sender = "guidance" if inputs.time_to_go is None else p.approach
             cause = inputs.causes.get(sender)
             if stale >= c.stale_wave_off_time - 1e-9:
                 self._wave_off(inputs, f"no valid command for {stale:.2f} s (limit {c.stale_wave_off_time:g} s)"
@@ -147,24 +151,24 @@ class Supervisor:
                                    f"at time to go {t_go:.2f} s")
             return self._wave_off_decision(inputs)
         if self.mode is Mode.APPROACH and in_final_phase(t_go, c):
-            if inputs.deck_unknown:       # the MPC would land on a deck nobody can predict
+            if inputs.deck_unknown:       # the final phase would land on a deck nobody can predict
                 self._wave_off(inputs, f"deck prediction not converged at the final phase ({inputs.deck_unknown})")
                 return self._wave_off_decision(inputs)
             self._transition(Mode.FINAL, inputs.step, f"time to go {t_go:.3f} s <= {c.final_phase_time_to_go:g} s")
-        command, controller = inputs.lqti_command, "lqti"
-        if self.mode is Mode.FINAL and c.uses_mpc:
-            if inputs.mpc_command is not None:
-                command, controller = inputs.mpc_command, "mpc"
+        command, controller = inputs.approach_command, p.approach
+        if self.mode is Mode.FINAL and p.has_final_kind:
+            if inputs.final_command is not None:
+                command, controller = inputs.final_command, p.final
                 self.consecutive_mpc_failures = 0
             else:
                 # the cause of the last of the failures in a row names the wave-off
-                cause = missing("mpc", inputs.causes.get("mpc"))
+                cause = missing(p.final, inputs.causes.get(p.final))
                 self.fallback_count += 1
                 self.consecutive_mpc_failures += 1
                 if self.consecutive_mpc_failures >= c.max_mpc_failures:
                     self._wave_off(inputs, f"{cause} for {self.consecutive_mpc_failures} steps in a row")
                     return self._wave_off_decision(inputs)
-                return Decision(self.mode, command, controller, f"lqti flies this step: {cause}",
+                return Decision(self.mode, command, controller, f"{p.approach} flies this step: {cause}",
                                 self.transition_step, self.fallback_count)
         return Decision(self.mode, command, controller, self.reason, self.transition_step, self.fallback_count)
 
@@ -189,7 +193,7 @@ Point = tuple[float, float]     # (x, height): the UAV's altitude or the deck's 
 
 
 class RunSupervisor:
-    """One run of the supervisor: `observe` each step's states, `expects_mpc`, then `decide`; `result` at the end."""
+    """One run of the supervisor: `observe` each step's states, `expects_final`, then `decide`; `result` at the end."""
 
     def __init__(self, config: SupervisorConfig, time_step: float, max_time: float, model=None):
         self.config = config
@@ -221,9 +225,9 @@ class RunSupervisor:
         self.previous = (uav, deck)
         return None
 
-    def expects_mpc(self, time_to_go: float) -> bool:
-        """Whether step k waits for (and the runner runs) the MPC."""
-        return (self.config.uses_mpc and in_final_phase(time_to_go, self.config)
+    def expects_final(self, time_to_go: float) -> bool:
+        """Whether step k waits for (and the runner runs) the final kind (when it is not the approach kind)."""
+        return (self.config.phases.has_final_kind and in_final_phase(time_to_go, self.config)
                 and self.mode is not Mode.WAVE_OFF)
 
     def decide(self, inputs: StepInputs) -> Decision | RunResult:

@@ -79,6 +79,7 @@ class Topic:
     qos: Qos                # publisher QoS (subscribers use the same)
     role: Role
     stamped: bool = True    # the message begins with a std_msgs/Header (or, for /clock, a Time)
+    judged: bool = False    # its sender is judged by liveliness on it, besides JUDGED (a controller kind's answer)
 
     @property
     def lock_step(self) -> bool:
@@ -115,6 +116,6 @@ JUDGED = frozenset(t.name for t in (GUIDANCE, LQTI_COMMAND, MPC_DIAGNOSTICS, DEC
 def liveliness_topic(topic: Topic) -> Topic | None:
     """The companion of a judged topic, whose idle writer's liveliness stands for the topic's publisher; None
     for a topic nobody is judged by."""
-    if topic.name not in JUDGED:
+    if topic.name not in JUDGED and not topic.judged:
         return None
     return Topic(f"{topic.name}/alive", "std_msgs/msg/Empty", LIVELINESS_QOS, Role.LIVELINESS, stamped=False)

@@ -21,23 +21,19 @@ from typing import Any
 
 import numpy as np
 
+from acls_graph.controllers import fault_inputs, fault_targets
 from acls_graph.spec import Setting, SpecError, check_section
 
 from .sea_deck import DeckSample
 
-TARGETS = ("guidance", "lqti", "mpc", "deck_measurement")
-COMMON_KINDS = ("silent", "nan", "frozen", "bias", "noise", "delay")
-# the deck measurement carries the ship's position every step: a step without its samples is a dropout, and
-# samples arrive in varying numbers a step, so neither silence nor a delay in steps is defined for them
-KINDS = {"guidance": COMMON_KINDS, "lqti": COMMON_KINDS, "mpc": (*COMMON_KINDS, "solver_fail"),
-         "deck_measurement": ("nan", "frozen", "bias", "noise", "dropout")}
-ALL_KINDS = tuple(dict.fromkeys(k for kinds in KINDS.values() for k in kinds))
-# who needs whose output in the same step: a sender whose input is silent is silent too
-INPUTS = {"lqti": ("guidance",), "mpc": ("guidance",)}
+# The targets, the kinds each accepts and who needs whose output in the same step (a sender whose input is
+# silent is silent too) are the registry's (`acls_graph.controllers.fault_targets`, `fault_inputs`). The deck
+# measurement carries the ship's position every step: a step without its samples is a dropout, and samples
+# arrive in varying numbers a step, so neither silence nor a delay in steps is defined for it.
 
 FAULT_SETTINGS = (
-    Setting("target", str, choices=TARGETS, doc="whose output is faulted"),
-    Setting("kind", str, choices=ALL_KINDS, doc="what happens to it"),
+    Setting("target", str, doc="whose output is faulted: guidance, a controller kind, deck_measurement"),
+    Setting("kind", str, doc="what happens to it (the kinds the target accepts)"),
     Setting("start", float, minimum=0.0, maximum=1000.0, unit="s", doc="first sim time faulted"),
     Setting("end", float, minimum=0.0, maximum=1000.0, unit="s", doc="last sim time faulted (>= start)"),
     Setting("value", float, 0.0, -1e6, 1e6, doc="bias: added to every number of the output (SI units)"),
@@ -71,9 +67,13 @@ def check_faults(entries: Any, prefix: str = "faults") -> tuple[FaultSpec, ...]:
         if not isinstance(entry, Mapping):
             raise SpecError(name, f"expected a mapping {{target, kind, start, end}}, got {type(entry).__name__}")
         spec = FaultSpec(**check_section(FAULT_SETTINGS, entry, prefix=name + "."))
-        if spec.kind not in KINDS[spec.target]:
+        targets = fault_targets()
+        if spec.target not in targets:
+            raise SpecError(f"{name}.target", f"got {spec.target!r}; allowed: one of "
+                                              + ", ".join(repr(t) for t in targets))
+        if spec.kind not in targets[spec.target]:
             raise SpecError(f"{name}.kind", f"got {spec.kind!r}; allowed for target {spec.target!r}: "
-                                            + ", ".join(KINDS[spec.target]))
+                                            + ", ".join(targets[spec.target]))
         if spec.end < spec.start:
             raise SpecError(f"{name}.end", f"got {spec.end!r}; allowed: >= start ({spec.start!r})")
         faults.append(spec)
@@ -101,7 +101,8 @@ class FaultSchedule:
         self.faults = tuple(faults)
         self.windows = tuple((first_step(f.start, time_step), last_step(f.end, time_step)) for f in self.faults)
         depth = 1 + max((f.steps for f in self.faults if f.kind == "delay"), default=0)
-        self._history = {t: deque(maxlen=depth) for t in TARGETS}      # the owner's true outputs, newest last
+        self._history = {t: deque(maxlen=depth) for t in fault_targets()}    # the owner's true outputs, newest last
+        self._inputs = fault_inputs()
         self._held: dict[int, np.ndarray] = {}                          # fault index -> the frozen value
 
     def active(self, target: str, step: int) -> tuple[int, ...]:
@@ -117,11 +118,11 @@ class FaultSchedule:
         return tuple(self.faults[i].kind for i in self.active(target, step))
 
     def silent(self, target: str, step: int) -> bool:
-        """Whether `target` sends nothing at `step` by injection (its own fault, or an input's: `INPUTS`)."""
-        return "silent" in self.kinds(target, step) or any(self.silent(s, step) for s in INPUTS.get(target, ()))
+        """Whether `target` sends nothing at `step` by injection (its own fault, or an input's)."""
+        return "silent" in self.kinds(target, step) or any(self.silent(s, step) for s in self._inputs.get(target, ()))
 
-    def solver_fails(self, step: int) -> bool:
-        return "solver_fail" in self.kinds("mpc", step)
+    def solver_fails(self, target: str, step: int) -> bool:
+        return "solver_fail" in self.kinds(target, step)
 
     def apply(self, target: str, step: int, values: np.ndarray | None) -> np.ndarray | None:
         """The output `target` sends at `step` for the `values` it computed (None: it sends nothing).

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from acls_graph import controllers
 from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
 
 from .deck import Carrier, DeckState, HeaveModel
@@ -30,7 +31,6 @@ from .sea_spec import (
 )
 from .uav import UavState
 
-CONTROLLERS = ("lqti", "lqti+mpc")
 DECK_MODES = ("oracle", "predicted")
 GLIDE_SLOPE_REFERENCES = ("heaving", "stabilised")
 
@@ -58,7 +58,8 @@ SIMULATION_SETTINGS = (
     Setting("seed", int, 0, 0, 2**31 - 1),
 )
 CONTROLLER_SETTINGS = (
-    Setting("kind", str, "lqti+mpc", choices=CONTROLLERS),
+    Setting("kind", str, "lqti+mpc", doc="the phases' controller kinds (acls_graph.controllers): the approach "
+                                        "kind, or 'approach+final' (the paper's 'lqti+mpc')"),
     Setting("glide_slope_deg", float, 3.0, 0.5, 10.0, unit="deg", doc="gamma_R"),
     Setting("final_phase_time_to_go", float, 6.0, 0.1, 30.0, unit="s", doc="MPC takes over at t_go <= this"),
     Setting("mpc_horizon", float, 2.0, 0.2, 10.0, unit="s", doc="Te"),
@@ -112,6 +113,11 @@ def _glide_slope(self) -> float:
     return math.radians(self.glide_slope_deg)
 
 
+def _phases(self) -> controllers.Phases:
+    """Who flies the approach and who the final phase (the kind validated against the registry)."""
+    return controllers.phases(self.kind)
+
+
 # The sections as the file states them (angles in degrees: the file form is kept exactly, so a scenario
 # carried in a recording gives back bit-identical radians); fields and defaults come from the tables above.
 UavInitial = settings_dataclass("UavInitial", UAV_SETTINGS, "Initial UAV state.",
@@ -119,7 +125,8 @@ UavInitial = settings_dataclass("UavInitial", UAV_SETTINGS, "Initial UAV state."
 CarrierSpec = settings_dataclass("CarrierSpec", CARRIER_SETTINGS, "The ship and its paper heave model.")
 SimulationSpec = settings_dataclass("SimulationSpec", SIMULATION_SETTINGS)
 ControllerOptions = settings_dataclass("ControllerOptions", CONTROLLER_SETTINGS,
-                                       "Controller options of the scenario.", {"glide_slope": property(_glide_slope)})
+                                       "Controller options of the scenario.",
+                                       {"glide_slope": property(_glide_slope), "phases": property(_phases)})
 WaveOffOptions = settings_dataclass("WaveOffOptions", WAVE_OFF_SETTINGS,
                                     "When the supervisor abandons the approach (field practice).")
 
@@ -164,8 +171,10 @@ class Scenario:
             self.carrier.heave, self.carrier.heave_rate))
 
     def with_controller(self, kind: str) -> Scenario:
-        if kind not in CONTROLLERS:
-            raise ScenarioError(f"controller.kind: got {kind!r}; allowed: one of {', '.join(CONTROLLERS)}")
+        try:
+            kind = controllers.phases(kind).name
+        except SpecError as error:
+            raise ScenarioError(str(error)) from None
         return replace(self, controller=replace(self.controller, kind=kind))
 
     def to_dict(self) -> dict[str, Any]:
@@ -191,6 +200,9 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         name = data.get("name", Path(source).stem)
         if not isinstance(name, str) or not name:
             raise SpecError("name", f"got {name!r}; allowed: a non-empty string")
+        controller = data.get("controller")
+        if isinstance(controller, Mapping) and isinstance(controller.get("kind"), list | tuple):
+            data = {**data, "controller": {**controller, "kind": "+".join(map(str, controller["kind"]))}}
         sea = check_sea(data.get("sea"))
         carrier_settings = CARRIER_SETTINGS
         if sea.is_spectrum:
@@ -204,6 +216,8 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
                 value = sections["carrier"][field_name]
                 raise SpecError(f"carrier.{field_name}", f"got {value!r}; allowed: 0 (or leave it "
                                                    "out) with sea.kind 'spectrum': the sea moves the deck")
+        # a list of the phases' kinds is the same controller as their name
+        sections["controller"]["kind"] = controllers.phases(sections["controller"]["kind"], "controller.kind").name
         measurement = check_deck_measurement(data.get("deck_measurement"))
         if sections["controller"]["deck"] == "predicted" and not sea.is_spectrum:
             raise SpecError("controller.deck", "got 'predicted'; allowed: 'oracle' with sea.kind 'paper_heave' "

@@ -1,7 +1,9 @@
 """The graph as data: which nodes a run needs, where each one's params file is, and what the launcher sets on top.
 
 `NodeSpec` names a node's package, installed executable, Python class and
-params file; `graph_nodes` picks the nodes a scenario flies with. Params files
+params file; `graph_nodes` picks the nodes a scenario flies with: a
+controller kind's node comes from its registry entry (`controller_spec`:
+the generic `controller_node` hosting the kind, or the kind's own node). Params files
 are read and checked against the node's own declarations (its module's
 `SETTINGS`) here, before anything is started, so that a bad one stops the
 launch with the file, the parameter and its allowed range. `GraphPlan` is all
@@ -10,6 +12,7 @@ of that for one run, handed to either way of running it (`processes`,
 """
 from __future__ import annotations
 
+import functools
 import importlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from acls_control.configuration import supervisor_config
+from acls_graph import controllers
 from acls_graph.spec import SpecError
 from acls_sim.scenario import Scenario
 
@@ -32,14 +36,23 @@ class NodeSpec:
     executable: str      # installed in lib/<package>/ (what `ros2 run` starts)
     module: str          # Python module of the node class; its SETTINGS declare the parameters
     class_name: str
-    config: str          # params file in the package's share/<package>/config/
+    config: str | None   # params file in the package's share/<package>/config/ (None: the settings' defaults)
     reads_uav_state: bool = True     # the sim's lock-step start waits for every such subscriber
+    kind: str | None = None          # the controller kind it hosts, if a controller node
 
     def node_class(self):
-        return getattr(importlib.import_module(self.module), self.class_name)
+        cls = getattr(importlib.import_module(self.module), self.class_name)
+        return functools.partial(cls, kind=self.kind) if self.hosted else cls
+
+    @property
+    def hosted(self) -> bool:
+        """Whether it is the generic controller node (given its kind), not a kind's own node."""
+        return self.kind is not None and self.executable == "controller_node"
 
     def settings(self) -> dict:
-        return {s.name: s for s in importlib.import_module(self.module).SETTINGS}
+        own = importlib.import_module(self.module).SETTINGS
+        kind = () if self.kind is None else controllers.kind(self.kind).load_settings()
+        return {s.name: s for s in (*own, *kind)}
 
 
 SIM = NodeSpec("sim_node", "acls_sim", "sim_node", "acls_sim.nodes.sim_node", "SimNode", "sim.yaml",
@@ -49,23 +62,32 @@ DECK_PREDICTOR = NodeSpec("deck_predictor_node", "acls_control", "deck_predictor
                           reads_uav_state=False)
 GUIDANCE = NodeSpec("guidance_node", "acls_control", "guidance_node", "acls_control.nodes.guidance_node",
                     "GuidanceNode", "guidance.yaml")
-LQTI = NodeSpec("lqti_node", "acls_control", "lqti_node", "acls_control.nodes.lqti_node", "LqtiNode", "lqti.yaml")
-MPC = NodeSpec("mpc_node", "acls_control", "mpc_node", "acls_control.nodes.mpc_node", "MpcNode", "mpc.yaml")
 SUPERVISOR = NodeSpec("supervisor_node", "acls_control", "supervisor_node", "acls_control.nodes.supervisor_node",
                       "SupervisorNode", "supervisor.yaml")
 RECORDER = NodeSpec("recorder", "acls_sim", "recorder", "acls_sim.nodes.recorder_node", "RecorderNode",
                     "recorder.yaml")
 LIVE_VIEW = NodeSpec("live_view", "acls_sim", "live_view", "acls_sim.nodes.live_view_node", "LiveViewNode",
                      "live_view.yaml", reads_uav_state=False)    # subscribes only while a viewer watches
+
+
+def controller_spec(name: str) -> NodeSpec:
+    """The node of a registered controller kind: its own node, or the generic one hosting it."""
+    kind = controllers.kind(name)
+    module, _, class_name = kind.node.partition(":")
+    return NodeSpec(f"{name}_node", "acls_control", module.rsplit(".", 1)[-1], module, class_name, kind.config,
+                    kind=name)
+
+
+LQTI, MPC = controller_spec("lqti"), controller_spec("mpc")
+# the nodes acls ships (each with its params file); an outside kind's node is `controller_spec(name)`
 NODES = (SIM, DECK_PREDICTOR, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER, LIVE_VIEW)
 
 
 def graph_nodes(scenario: Scenario, record: bool, live: bool = False) -> list[NodeSpec]:
-    """The nodes that fly the scenario: the deck predictor for a predicted deck, the MPC only for a controller
-    that uses it, the recorder if recording, the live view if asked for."""
-    nodes = [SIM, *((DECK_PREDICTOR,) if scenario.controller.deck == "predicted" else ()), GUIDANCE, LQTI]
-    if supervisor_config(scenario).uses_mpc:
-        nodes.append(MPC)
+    """The nodes that fly the scenario: the deck predictor for a predicted deck, the node of each of its
+    controller's kinds, the recorder if recording, the live view if asked for."""
+    nodes = [SIM, *((DECK_PREDICTOR,) if scenario.controller.deck == "predicted" else ()), GUIDANCE]
+    nodes += [controller_spec(name) for name in supervisor_config(scenario).phases.kinds]
     nodes.append(SUPERVISOR)
     if record:
         nodes.append(RECORDER)
@@ -74,10 +96,14 @@ def graph_nodes(scenario: Scenario, record: bool, live: bool = False) -> list[No
     return nodes
 
 
-def config_path(spec: NodeSpec, config_dir: Path | None = None) -> Path:
-    """The node's params file: in `config_dir` if given (the user's own), else the one its package ships."""
+def config_path(spec: NodeSpec, config_dir: Path | None = None) -> Path | None:
+    """The node's params file: in `config_dir` if given (the user's own), else the one its package ships; None
+    for a controller kind that ships none (its settings' defaults, unless `config_dir` has `<kind>.yaml`)."""
     if config_dir is not None:
-        return Path(config_dir) / spec.config
+        path = Path(config_dir) / (spec.config or f"{spec.kind}.yaml")
+        return path if spec.config is not None or path.is_file() else None
+    if spec.config is None:
+        return None
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory(spec.package)) / "config" / spec.config
 
@@ -85,6 +111,8 @@ def config_path(spec: NodeSpec, config_dir: Path | None = None) -> Path:
 def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
     """The node's parameters from its params file, checked against its declarations (LaunchError naming them)."""
     path = config_path(spec, config_dir)
+    if path is None:
+        return {}
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as error:

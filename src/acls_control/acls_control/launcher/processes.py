@@ -50,7 +50,10 @@ def executable(spec: NodeSpec) -> str:
 
 def ros_args(spec: NodeSpec, params: dict, config_dir: Path | None = None) -> list[str]:
     """The node's --ros-args: its params file, sim time, and `params` on top."""
-    args = ["--ros-args", "--params-file", str(config_path(spec, config_dir)), "-p", "use_sim_time:=true"]
+    path = config_path(spec, config_dir)
+    args = ["--ros-args", *(() if path is None else ("--params-file", str(path))), "-p", "use_sim_time:=true"]
+    if spec.hosted:         # the generic controller node: named for, and given, its kind
+        args += ["-r", f"__node:={spec.name}", "-p", f"kind:={spec.kind}"]
     for key, value in params.items():
         text = json.dumps(value) if isinstance(value, bool) else str(value)
         args += ["-p", f"{key}:={text}"]

@@ -3,20 +3,20 @@
 Inputs that are not finite or out of range are rejected (counted in `rejected`, logged) and not answered.
 The scenario's injected faults on the MPC are applied here (`acls_control.injection`): an injected
 solver_fail is reported in the diagnostics (solved false, status text 'injected solver_fail').
+The MPC keeps a node of its own (its registry entry names it): its diagnostics are output no other kind has.
 """
 from __future__ import annotations
 
 from rclpy.node import Node
 
-from acls_control.configuration import mpc_config, supervisor_config
-from acls_control.deck_knowledge import mpc_input_from_estimate, oracle_forecast, predictor_config
-from acls_control.injection import faulted_mpc
-from acls_control.mpc import MpcConfig, MpcController, mpc_input
+from acls_control.configuration import supervisor_config
+from acls_control.controllers import MPC_SETTINGS, ControlView, make_core
+from acls_control.deck_knowledge import oracle_forecast, predictor_config
+from acls_control.injection import faulted_answer
 from acls_control.supervisor import in_final_phase
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
 from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
-from acls_graph.spec import Setting
 from acls_graph.topics import GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
 from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, scenario_from_msg, uav_from_msg
@@ -24,18 +24,10 @@ from acls_sim.sea_deck import SeaTrack
 from acls_sim.uav import UavModel
 from acls_sim.validation import guidance_problem, uav_state_problem
 
-from .convert import command_msg, diagnostics_msg
+from .convert import command_msg, diagnostics_msg, guidance_from_msg
 from .deck_input import prediction_estimate, subscribe_deck
 
-_D = MpcConfig()
-SETTINGS = (
-    Setting("deviation_weight", float, _D.deviation_weight, 0.0, 1e6, doc="q_d on stage deviations, 1/m^2"),
-    Setting("throttle_increment_weight", float, _D.throttle_increment_weight, 0.0, 1e6),
-    Setting("elevator_increment_weight", float, _D.elevator_increment_weight, 0.0, 1e6, doc="per rad^2"),
-    Setting("eps_abs", float, _D.eps_abs, 1e-10, 1e-1, doc="OSQP absolute tolerance"),
-    Setting("eps_rel", float, _D.eps_rel, 1e-10, 1e-1, doc="OSQP relative tolerance"),
-    Setting("max_iter", int, _D.max_iter, 1, 1_000_000, doc="OSQP iteration limit"),
-)
+SETTINGS = MPC_SETTINGS
 
 
 class MpcNode(Node):
@@ -54,8 +46,7 @@ class MpcNode(Node):
 
     def _configure(self, scenario) -> None:
         self.supervisor_config = supervisor_config(scenario)
-        self.carrier = scenario.carrier_model()
-        self.mpc = MpcController(UavModel(), self.carrier.heave, mpc_config(scenario, **self.params))
+        self.mpc = make_core("mpc", scenario, UavModel(), self.params)
         self.time_step, self.oracle = scenario.simulation.time_step, scenario.controller.deck == "oracle"
         sea = scenario.sea_deck()
         self.sea = None if sea is None else SeaTrack(sea, self.time_step)
@@ -67,20 +58,21 @@ class MpcNode(Node):
 
     def _on_step(self, step: int, msgs: dict) -> None:
         uav, deck, guidance = msgs["uav"], msgs["deck"], msgs["guidance"]
-        if not (self.supervisor_config.uses_mpc and in_final_phase(guidance.time_to_go, self.supervisor_config)):
+        if not in_final_phase(guidance.time_to_go, self.supervisor_config):
             return
-        t, state, applied = step * self.time_step, uav_from_msg(uav), applied_from_msg(uav)
+        view = ControlView(step, step * self.time_step, uav_from_msg(uav), applied_from_msg(uav),
+                           guidance_from_msg(guidance))
         if self.oracle:       # the paper's heave model, or the sea's true future
-            forecast = None if self.sea is None else oracle_forecast(self.sea, step, self.forecast_config)
-            inputs = mpc_input(state, deck_from_msg(deck), self.carrier, applied, t, forecast)
+            view.deck = deck_from_msg(deck)
+            view.forecast = None if self.sea is None else oracle_forecast(self.sea, step, self.forecast_config)
         else:
-            inputs = mpc_input_from_estimate(state, prediction_estimate(deck), applied, t)
-        result = faulted_mpc(self.faults, step, self.mpc.solve(inputs))
-        if result is None:          # silent by an injected fault: no diagnostics, no command
+            view.estimate = prediction_estimate(deck)
+        answer = faulted_answer(self.faults, "mpc", step, self.mpc.answer(view))
+        if answer is None:          # silent by an injected fault: no diagnostics, no command
             return
-        if result.command is not None:
-            self.command_pub.publish(command_msg(uav.header, step, result.command, "mpc"))
-        self.diagnostics_pub.publish(diagnostics_msg(uav.header, step, result))
+        if answer.command is not None:
+            self.command_pub.publish(command_msg(uav.header, step, answer.command, "mpc"))
+        self.diagnostics_pub.publish(diagnostics_msg(uav.header, step, answer.detail))
 
 
 def main(args=None) -> int:

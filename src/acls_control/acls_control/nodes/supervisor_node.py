@@ -1,8 +1,10 @@
 """supervisor_node: picks the command on time to go, forwards it to the sim, publishes its status and the result.
 
 For step k it waits for the UAV and deck states and the answers to them (the
-guidance, the LQTI command, the deck prediction when the deck is predicted, the
-MPC's diagnostics and command in the final phase). Which answers a step waits
+guidance, the approach kind's command, the deck prediction when the deck is
+predicted, the final kind's answer in the final phase: for the MPC its
+diagnostics and command). It listens to every registered kind's topics
+(`acls_graph.controllers`). Which answers a step waits
 for, which count as missing and why (lost, rejected, silent by injection, late
 in real time), and when the step is decided is `acls_control.step_answers` (see
 there); the decision and the run's end are `acls_control.supervisor.RunSupervisor`,
@@ -20,8 +22,9 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from acls_control.configuration import supervisor_config
-from acls_control.step_answers import Back, Decided, Ended, Lost, Rejected, StepAnswers, sender_of
+from acls_control.step_answers import Back, Decided, Ended, Lost, Rejected, StepAnswers, sender_of, status_name
 from acls_control.supervisor import RunSupervisor
+from acls_graph import controllers
 from acls_graph.causes import missing
 from acls_graph.node.parameters import (
     LIVELINESS_LEASE,
@@ -38,9 +41,6 @@ from acls_graph.topics import (
     DECK_PREDICTION,
     DECK_STATE,
     GUIDANCE,
-    LQTI_COMMAND,
-    MPC_COMMAND,
-    MPC_DIAGNOSTICS,
     SCENARIO,
     SUPERVISOR_STATUS,
     TOUCHDOWN,
@@ -74,13 +74,19 @@ SETTINGS = (
             doc="real time only: wall time after a step's states within which its answers must come (one not in "
                 "by then, or when the next step's states are, is missing); lock-step waits for live nodes instead"),
 )
-# input name, topic, check, its value for the core; a rejected state is not handed on (the step waits for states)
-INPUTS = (("uav", UAV_STATE, uav_state_problem, uav_answer), ("deck", DECK_STATE, deck_state_problem, deck_answer),
-          ("guidance", GUIDANCE, guidance_problem, guidance_from_msg),
-          ("lqti", LQTI_COMMAND, command_problem, command_from_msg),
-          ("mpc", MPC_COMMAND, command_problem, command_from_msg),
-          ("diagnostics", MPC_DIAGNOSTICS, lambda m: None, diagnostics_answer))
-JUDGED = ("guidance", "lqti", "diagnostics", "prediction")     # a sender's liveliness is judged on one topic
+
+
+def inputs() -> tuple:
+    """Input name, topic, check, its value for the core, whether its sender is judged on it: the states, the
+    guidance and every registered kind's answers (a rejected state is not handed on: the step waits for states)."""
+    table = [("uav", UAV_STATE, uav_state_problem, uav_answer, False),
+             ("deck", DECK_STATE, deck_state_problem, deck_answer, False),
+             ("guidance", GUIDANCE, guidance_problem, guidance_from_msg, True)]
+    for kind in controllers.kinds().values():
+        table.append((kind.name, kind.command_topic, command_problem, command_from_msg, kind.status_topic is None))
+        if kind.status_topic is not None:
+            table.append((status_name(kind), kind.status_topic, lambda m: None, diagnostics_answer, True))
+    return tuple(table)
 
 
 class SupervisorNode(Node):
@@ -98,8 +104,8 @@ class SupervisorNode(Node):
         self.command_pub = publisher(self, COMMAND)
         self.status_pub = publisher(self, SUPERVISOR_STATUS)
         self.result_pub = publisher(self, TOUCHDOWN)
-        for name, topic, check, answer in INPUTS:
-            self._subscribe(name, topic, check, answer)
+        for name, topic, check, answer, judged in inputs():
+            self._subscribe(name, topic, check, answer, judged)
         if self.lock_step:
             self.create_timer(1.0, self._log_stall, clock=self._wall)
         else:
@@ -107,12 +113,13 @@ class SupervisorNode(Node):
                               clock=self._wall)
         subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))
 
-    def _subscribe(self, name: str, topic, check, answer) -> None:
-        """A rejected answer is handed on as such (the step does not wait for it)."""
+    def _subscribe(self, name: str, topic, check, answer, judged: bool) -> None:
+        """A rejected answer is handed on as such (the step does not wait for it); a sender's liveliness is
+        judged on one of its topics."""
         sender = sender_of(name)
         watch = (LivelinessWatch(self.lease, lambda how: self._emit(self.answers.lose(sender, how)),
                                  lambda: self._emit(self.answers.back(sender)))
-                 if name in JUDGED else None)
+                 if judged else None)
         on_rejected = (None if name in ("uav", "deck")
                        else lambda m, problem: self._emit(self.answers.add(name, m.step, Rejected(problem))))
         guarded_subscription(self, topic, check, lambda m: self._emit(self.answers.add(name, m.step, answer(m))),
@@ -122,7 +129,7 @@ class SupervisorNode(Node):
         run = RunSupervisor(supervisor_config(scenario), scenario.simulation.time_step, scenario.simulation.max_time)
         predicted = scenario.controller.deck == "predicted"
         if predicted:          # the final phase waits for a converged deck prediction
-            self._subscribe("prediction", DECK_PREDICTION, deck_prediction_problem, prediction_answer)
+            self._subscribe("prediction", DECK_PREDICTION, deck_prediction_problem, prediction_answer, True)
         self._emit(self.answers.configure(run, predicted, FaultSchedule(scenario.faults, run.time_step)))
 
     def _now(self) -> float:

@@ -17,6 +17,7 @@ import yaml
 
 from acls_control.deck_forecast import DeckForecast
 from acls_control.supervisor import Mode
+from acls_graph.controllers import label as controller_label
 from acls_graph.recording import read_run
 from acls_graph.topics import (
     DECK_MEASUREMENT,
@@ -31,9 +32,7 @@ from acls_graph.topics import (
     UAV_STATE,
 )
 from acls_sim.outcome import RunResult, result_from_message
-from acls_sim.scenario import CONTROLLERS
 
-CONTROLLER_LABELS = dict(zip(CONTROLLERS, ("LQTI only", "LQTI+MPC"), strict=True))
 _NS = 1e9
 
 # column name -> message field, per topic
@@ -195,7 +194,7 @@ def load_run(path: str | Path) -> RunData:
 
 def label_runs(runs: list[RunData]) -> None:
     """Give each run its label for the table and legends: the controller, told apart when repeated."""
-    base = [CONTROLLER_LABELS.get(r.controller, r.controller or f"run {i + 1}") for i, r in enumerate(runs)]
+    base = [controller_label(r.controller) if r.controller else f"run {i + 1}" for i, r in enumerate(runs)]
     named = [f"{b} ({r.path.parent.name or r.path.stem})" for b, r in zip(base, runs, strict=True)]
     for i, run in enumerate(runs):
         label = base[i]

@@ -37,7 +37,7 @@ from acls_graph.topics import CLOCK, COMMAND, DECK_MEASUREMENT, DECK_STATE, SCEN
 from acls_sim.faults import FaultSchedule, faulted_samples
 from acls_sim.outcome import run_result
 from acls_sim.plant import Plant
-from acls_sim.scenario import CONTROLLERS, ScenarioError, resolve_scenario
+from acls_sim.scenario import ScenarioError, resolve_scenario
 from acls_sim.sea_deck import measurement_window
 from acls_sim.validation import command_problem
 
@@ -45,8 +45,8 @@ from .convert import deck_measurement_msg, deck_state_msg, result_msg, scenario_
 
 SETTINGS = (
     Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
-    Setting("controller", str, "scenario", choices=("scenario", *CONTROLLERS),
-            doc="controller to fly; 'scenario' keeps the scenario's"),
+    Setting("controller", str, "scenario",
+            doc="controller to fly (its phases' kinds, e.g. 'lqti+mpc'); 'scenario' keeps the scenario's"),
     LOCK_STEP,
     Setting("real_time_factor", float, 1.0, 0.01, 100.0, doc="speed of the real-time mode"),
     Setting("min_subscribers", int, 1, 0, 100, doc="lock-step start waits for this many UAV-state subscribers"),

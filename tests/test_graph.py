@@ -129,3 +129,45 @@ def test_sea_state_on_the_predicted_deck_lands_exactly_as_the_runner(tmp_path):
     predictions = [m for _, m in recording.messages[DECK_PREDICTION.name]]
     assert len(predictions) == len(recording.messages[UAV_STATE.name]) - 1 and all(p.converged for p in predictions)
     assert len(recording.messages[DECK_MEASUREMENT.name]) == len(recording.messages[DECK_STATE.name])
+
+
+# ------------------------------------------------------------------------------------------------ controller kinds
+
+def test_every_registered_kind_has_its_node_in_the_graph_with_its_settings(paper):
+    """Each kind of the registry (the built-in ones and the example package's 'pd') gets its node in the launcher's
+    graph, declaring its settings: its own node (the MPC's, for its diagnostics) or the generic controller node."""
+    from acls_control.launcher.graph import config_parameters, controller_spec, graph_nodes
+    from acls_graph import controllers
+
+    for name, kind in controllers.kinds().items():
+        flown = name if set(controllers.PHASES) <= set(kind.phases) else f"lqti+{name}"
+        spec = controller_spec(name)
+        assert spec in graph_nodes(paper.with_controller(flown), record=False) and spec.name == f"{name}_node"
+        assert {s.name for s in kind.load_settings()} <= set(spec.settings())
+    assert controller_spec("pd").hosted and not controller_spec("mpc").hosted
+    assert config_parameters(controller_spec("pd")) == {}           # it ships no params file: its defaults
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["pd", "pd+mpc"])
+def test_an_outside_kind_flies_through_the_graph_exactly_as_the_runner(tmp_path, paper, controller):
+    """The example package's 'pd', registered through the acls.controllers entry point and hosted by the generic
+    controller node, alone and as the approach before the MPC: the graph's result is the runner's, bit for bit."""
+    from acls_control.runner import fly
+
+    with DomainLease() as domain_id:
+        run = run_landing("paper", controller, single_process=True, runs_dir=tmp_path, timeout=120,
+                          domain_id=domain_id)
+    assert run.result == fly(paper.with_controller(controller)).result.to_dict()
+    assert run.result["outcome"] == "touchdown" and run.result["controller"] == controller
+
+
+@pytest.mark.slow
+def test_an_outside_kind_flies_in_a_process_of_its_own_exactly_as_the_runner(tmp_path, paper):
+    """Across processes the generic executable `controller_node` is started for the kind (named pd_node)."""
+    from acls_control.runner import fly
+
+    with launched(tmp_path / "runs", "--controller", "pd", timeout=120.0) as run:
+        assert run.communicate() == 0, run.report()
+        printed = run.printed
+    assert printed["result"] == fly(paper.with_controller("pd")).result.to_dict()

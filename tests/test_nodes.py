@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -38,7 +39,7 @@ from acls_control.nodes.mpc_node import MpcNode
 from acls_control.nodes.supervisor_node import SupervisorNode
 from acls_control.runner import fly
 from acls_control.supervisor import Mode
-from acls_graph import topics
+from acls_graph import controllers, topics
 from acls_graph.node.parameters import ParameterError
 from acls_graph.node.runtime import stamp, stamp_ns, step_duration_ns
 from acls_sim.deck import DeckState
@@ -164,7 +165,7 @@ def fly_lqti_node(ros, scenario, steps):
         approach.plant.advance(np.array([msg.throttle, msg.elevator]))
         previous = (uav, guidance)
     assert probe.steps(topics.LQTI_COMMAND) == list(range(steps))
-    np.testing.assert_array_equal(node.lqti.integral, reference.integral)
+    np.testing.assert_array_equal(node.core.controller.integral, reference.integral)
     return np.array([[m.throttle, m.elevator] for m in probe.of(topics.LQTI_COMMAND)])
 
 
@@ -500,7 +501,8 @@ def test_sim_node_refuses_a_bad_scenario_by_field_and_range(ros, paper, tmp_path
     message = str(error.value)
     assert "parameter scenario" in message and "carrier.ship_speed" in message, message
     assert "got -1.0" in message and "allowed: a float in [0, 40] m/s" in message, message
-    with pytest.raises(ParameterError, match=r"parameter controller: .*one of 'scenario', 'lqti', 'lqti\+mpc'"):
+    names = ", ".join(repr(n) for n in ("scenario", *controllers.names()))      # every registered kind's
+    with pytest.raises(ParameterError, match=r"parameter controller: got 'pid'; allowed: one of " + re.escape(names)):
         SimNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("controller", value="pid")])
     with pytest.raises(ParameterError, match="no shipped scenario 'nowhere'"):
         SimNode(context=ros.ctx, parameter_overrides=[SIM_TIME, Parameter("scenario", value="nowhere")])

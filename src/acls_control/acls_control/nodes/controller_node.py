@@ -38,7 +38,8 @@ SETTINGS = (KIND,)       # and the hosted kind's own settings
 class ControllerNode(Node):
     def __init__(self, kind: str | None = None, **kwargs):
         super().__init__(f"{kind}_node" if kind else "controller_node", **kwargs)
-        name = declare_settings(self, (KIND,))["kind"] or kind
+        # declared alone first: which settings follow depends on it
+        name = self.declare_parameter(KIND.name, kind or KIND.default).value or kind
         if name not in controllers.kinds():
             raise ParameterError(f"{self.get_name()}: parameter kind: got {name!r}; allowed: one of "
                                  + ", ".join(controllers.kinds()))

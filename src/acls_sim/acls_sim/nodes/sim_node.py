@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
+from acls_graph import controllers
 from acls_graph.causes import lost, missing
 from acls_graph.node.parameters import (
     LIVELINESS_LEASE,
@@ -60,10 +61,15 @@ class SimNode(Node):
         params = declare_settings(self, SETTINGS)
         try:
             scenario = resolve_scenario(params["scenario"])
-            if params["controller"] != "scenario":
-                scenario = scenario.with_controller(params["controller"])
         except ScenarioError as error:
             raise ParameterError(f"{self.get_name()}: parameter scenario: {error}") from None
+        if params["controller"] != "scenario":
+            try:
+                scenario = scenario.with_controller(params["controller"])
+            except ScenarioError:
+                raise ParameterError(f"{self.get_name()}: parameter controller: got {params['controller']!r}; "
+                                     "allowed: one of 'scenario', " + ", ".join(map(repr, controllers.names()))
+                                     + " (the kind of both phases, or 'approach+final')") from None
         self.scenario = scenario
         self.lock_step = params["lock_step"]
         self.min_subscribers = params["min_subscribers"]

@@ -3,6 +3,7 @@
 limits, with DMC bringing the touchdown height error down."""
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -21,6 +22,7 @@ from acls_sim.uav import UavModel, UavState, absolute_speed
 MODEL = UavModel()
 
 
+@functools.cache      # a landing per config, shared by the tests that read it
 def land(config: AclsConfig) -> tuple[Touchdown, np.ndarray, list[tuple[float, float, float, str]]]:
     """The paper's scenario flown by the baseline alone, on the glide slope stabilised at the deck's mean height
     (0: the paper's heave oscillates about it), reading the true deck as its measurement.
@@ -152,7 +154,7 @@ def test_the_fade_gives_no_step_in_the_rate_command():
         window = [rate for time_to_go, rate, _, _ in trace if 9.0 <= time_to_go <= 13.0]
         return float(np.max(np.abs(np.diff(window))))
 
-    _, _, trace = land(acls_config(free))
+    _, _, trace = land(acls_config({**free, "dmc_fade_time": 2.5}))
     weights = [weight for *_, weight, _ in trace]
     assert weights[0] == 0.0 and weights[-1] == 1.0 and np.all(np.diff(weights) >= 0.0)
     assert largest_change(2.5) < 0.3 * largest_change(0.0)

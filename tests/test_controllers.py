@@ -42,7 +42,7 @@ def flights(paper):
 def test_the_example_package_registers_its_kind_from_outside():
     pd = controllers.kinds()["pd"]      # installed by scripts/setup.sh --test (requirements-test.txt)
     assert pd.label == "PD" and pd.core.startswith("acls_pd_controller.")
-    assert controllers.names() == ("lqti", "pd", "lqti+mpc", "pd+mpc")
+    assert controllers.names() == ("lqti", "acls", "pd", "lqti+mpc", "acls+mpc", "pd+mpc")
 
 
 def test_every_registered_kind_flies_in_the_runner(flights, paper_flights):
@@ -81,14 +81,14 @@ def test_every_registered_kind_has_its_label_in_the_report():
     runs = [RunData(path=Path(f"/r/{i}/run.mcap"), controller=name_flying(kind))
             for i, kind in enumerate(controllers.kinds())]
     label_runs(runs)
-    assert [r.label for r in runs] == ["LQTI only", "LQTI+MPC", "PD"]
+    assert [r.label for r in runs] == ["LQTI only", "LQTI+MPC", "ACLS", "PD"]
     assert controllers.label("pd+mpc") == "PD+MPC"
 
 
 # ------------------------------------------------------------------------------------------------ a scenario's phases
 
 @pytest.mark.parametrize("kind, message", [
-    ("mpc", r"controller\.kind: got 'mpc'; allowed: one of 'lqti', 'pd', 'lqti\+mpc', 'pd\+mpc' .*'mpc' cannot fly "
+    ("mpc", r"controller\.kind: got 'mpc'; allowed: one of 'lqti', 'acls', 'pd', 'lqti\+mpc', .*'mpc' cannot fly "
             r"the approach phase"),
     ("lqti+pid", r"controller\.kind: got 'lqti\+pid'; .*no controller kind 'pid'"),
     ("lqti+mpc+pd", r"controller\.kind: got 'lqti\+mpc\+pd'; .*two phases at most"),

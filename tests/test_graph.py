@@ -171,3 +171,18 @@ def test_an_outside_kind_flies_in_a_process_of_its_own_exactly_as_the_runner(tmp
         assert run.communicate() == 0, run.report()
         printed = run.printed
     assert printed["result"] == fly(paper.with_controller("pd")).result.to_dict()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario_name", ["paper", "ss5_carrier"])
+def test_the_acls_baseline_flies_through_the_graph_exactly_as_the_runner(tmp_path, scenario_name):
+    """The field's baseline (kind 'acls', hosted by the generic controller node with its params file) on the
+    paper's heaving deck and on SS5 from the carrier's predicted deck: the graph's result is the runner's."""
+    from acls_control.runner import fly
+    from acls_sim.scenario import shipped_scenario
+
+    with DomainLease() as domain_id:
+        run = run_landing(scenario_name, "acls", single_process=True, runs_dir=tmp_path, timeout=120,
+                          domain_id=domain_id)
+    assert run.result == fly(shipped_scenario(scenario_name).with_controller("acls")).result.to_dict()
+    assert run.result["outcome"] == "touchdown" and run.result["controller"] == "acls"

@@ -515,6 +515,9 @@ CONFIG_FILES = sorted(ROOT.glob("src/*/config/*.yaml"))
 
 
 def node_class_and_settings(spec):
+    """The class the launcher constructs and the settings of its params file (a controller kind's own)."""
+    if spec.kind is not None:
+        return spec.node_class(), controllers.kind(spec.kind).load_settings()
     module = importlib.import_module(spec.module)
     return getattr(module, spec.class_name), module.SETTINGS
 
@@ -549,6 +552,9 @@ def test_params_file_loads_into_its_node_with_the_declared_settings(ros, path, p
         assert node.config == lqti_config(paper) and lqti_config_from(params) == lqti_config(paper)
     if node_class is MpcNode:
         assert mpc_config(paper, **node.params) == mpc_config(paper)
+    if name == "acls_node":                           # the baseline as tuned
+        from acls_control.acls_baseline import acls_config
+        assert acls_config(node.params) == acls_config()
 
 
 def test_on_a_predicted_deck_no_controller_or_guidance_subscribes_to_the_true_deck(ros):

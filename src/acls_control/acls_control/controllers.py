@@ -21,6 +21,7 @@ from acls_sim.deck import DeckState
 from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState
 
+from .acls_baseline import AclsController, acls_config
 from .configuration import mpc_config
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckEstimate, mpc_input_from_estimate
@@ -144,3 +145,27 @@ class MpcCore:
 
 def mpc_core(scenario: Scenario, model: UavModel, params: Mapping[str, Any]) -> MpcCore:
     return MpcCore(MpcController(model, scenario.carrier_model().heave, mpc_config(scenario, **params)), scenario)
+
+
+# ------------------------------------------------------------------ acls (the field's baseline)
+
+class AclsCore:
+    """The ACLS baseline (`acls_baseline.AclsController`) on the deck's motion at the touchdown point now: the
+    true deck's on an oracle deck, the deck predictor's estimate of it now (never its forecast) on a predicted
+    one. Its status says what it flies (approach, deck motion compensation, frozen)."""
+
+    def __init__(self, controller: AclsController, scenario: Scenario):
+        self.controller, self.carrier = controller, scenario.carrier_model()
+
+    def answer(self, view: ControlView) -> Answer:
+        if view.estimate is not None:
+            forecast = view.estimate.forecast
+            heave, rate = float(forecast.height[0]), float(forecast.rate[0])
+        else:
+            heave, rate = view.deck.heave, self.carrier.heave_rate(view.deck)
+        command = self.controller.command(view.time, view.uav, view.guidance, heave, rate)
+        return Answer(command, self.controller.status)
+
+
+def acls_core(scenario: Scenario, model: UavModel, params: Mapping[str, Any]) -> AclsCore:
+    return AclsCore(AclsController(model, acls_config(params), scenario.simulation.time_step), scenario)

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -114,7 +114,7 @@ class _Run:
     """One flight's cores and state; `step(k)` flies step k and says whether the run has ended."""
 
     def __init__(self, scenario: Scenario, model: UavModel, mpc: MpcController | None, keep_mpc_results: bool,
-                 deck_forecaster: DeckForecaster | None):
+                 deck_forecaster: DeckForecaster | None, params: Mapping[str, Mapping[str, Any]]):
         self.scenario, self.model, self.deck_forecaster = scenario, model, deck_forecaster
         self.dt = scenario.simulation.time_step
         self.carrier = scenario.carrier_model()
@@ -122,7 +122,10 @@ class _Run:
         self.phases = supervisor_cfg.phases
         self.run = RunSupervisor(supervisor_cfg, self.dt, scenario.simulation.max_time, model)
         self.cores = {name: (MpcCore(mpc, scenario) if name == "mpc" and mpc is not None
-                             else make_core(name, scenario, model)) for name in self.phases.kinds}
+                             else make_core(name, scenario, model, params.get(name))) for name in self.phases.kinds}
+        unknown = set(params) - set(self.cores)
+        if unknown:
+            raise ValueError(f"params for {', '.join(sorted(unknown))}: not a kind of {self.phases.name!r}")
         for core in self.cores.values():
             if hasattr(core, "diagnostics"):      # the solve's costly extras only when they are kept
                 core.diagnostics = keep_mpc_results
@@ -237,14 +240,16 @@ class _Run:
 
 
 def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | None = None,
-        keep_mpc_results: bool = False, deck_forecaster: DeckForecaster | None = None) -> Flight:
+        keep_mpc_results: bool = False, deck_forecaster: DeckForecaster | None = None,
+        params: Mapping[str, Mapping[str, Any]] | None = None) -> Flight:
     """Fly the scenario with its controller (its phases' kinds: "lqti", "lqti+mpc", ...) until the run ends
     (touchdown, wave-off, or max_time).
 
     `mpc`: the MPC to fly with (else one from the scenario). With `deck_forecaster` the kinds that read the
-    deck land on its forecast whenever it gives one.
+    deck land on its forecast whenever it gives one. `params`: kind -> its settings changed from their defaults
+    (what its node's params file sets in the graph).
     """
-    run = _Run(scenario, model or UavModel(), mpc, keep_mpc_results, deck_forecaster)
+    run = _Run(scenario, model or UavModel(), mpc, keep_mpc_results, deck_forecaster, params or {})
     for k in itertools.count():
         if run.step(k):
             break

@@ -90,6 +90,9 @@ BUILT_IN = (
                    phases=("final",), inputs=("guidance", "prediction"), reads_deck=True,
                    fault_kinds=(*COMMON_FAULT_KINDS, "solver_fail"), status_topic=MPC_DIAGNOSTICS,
                    node="acls_control.nodes.mpc_node:MpcNode", config="mpc.yaml"),
+    # the field's baseline (glide-path PI, flight-path and pitch loops, APC, deck motion compensation)
+    ControllerKind("acls", "ACLS", "acls_control.controllers:acls_core", "acls_control.acls_baseline:ACLS_SETTINGS",
+                   inputs=("guidance", "prediction"), reads_deck=True, config="acls.yaml"),
 )
 # how the reports have always called the paper's two controllers
 LABELS = {"lqti": "LQTI only", "lqti+mpc": "LQTI+MPC"}

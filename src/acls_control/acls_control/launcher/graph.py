@@ -80,7 +80,8 @@ def controller_spec(name: str) -> NodeSpec:
 
 LQTI, MPC = controller_spec("lqti"), controller_spec("mpc")
 # the nodes acls ships (each with its params file); an outside kind's node is `controller_spec(name)`
-NODES = (SIM, DECK_PREDICTOR, GUIDANCE, LQTI, MPC, SUPERVISOR, RECORDER, LIVE_VIEW)
+NODES = (SIM, DECK_PREDICTOR, GUIDANCE, *(controller_spec(k.name) for k in controllers.BUILT_IN), SUPERVISOR,
+         RECORDER, LIVE_VIEW)
 
 
 def graph_nodes(scenario: Scenario, record: bool, live: bool = False) -> list[NodeSpec]:

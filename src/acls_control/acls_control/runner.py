@@ -78,8 +78,8 @@ NO_STEERING = (math.nan,) * 3
 
 
 # (sim time of the step, the plant at that step) -> the deck forecast the MPC lands on, or None for the heave
-# model (the paper's exact-model assumption, the "oracle" mode). Called every step, so that a predictor sees
-# the whole deck history; whether an unconverged forecast is handed on is the forecaster's choice.
+# model (the paper's exact-model assumption, the "oracle" mode). Called once for each step a kind that reads
+# the deck flies (the MPC: its final phase); whether an unconverged forecast is handed on is the forecaster's.
 DeckForecaster = Callable[[float, Plant], DeckForecast | None]
 
 
@@ -167,28 +167,28 @@ class _Run:
                                    answers.get(self.phases.final)))
         return False
 
-    def _view(self, k: int, guidance: Guidance, estimate: DeckEstimate, reads_deck: bool) -> ControlView:
+    def _deck(self, k: int, estimate: DeckEstimate) -> tuple:
+        """What the kinds that read the deck are given at step k: (true deck, its forecast, the prediction)."""
         plant = self.plant
-        view = ControlView(k, k * self.dt, plant.uav, plant.applied, guidance)
-        if not reads_deck:
-            return view
         if self.deck_forecaster is not None:
-            view.deck, view.forecast = plant.deck, self.deck_forecaster(k * self.dt, plant)
-        elif self.oracle:
-            view.deck, view.forecast = plant.deck, self.observer.with_forecast(k, estimate).forecast
-        else:
-            view.estimate = self.observer.with_forecast(k, estimate)
-        return view
+            return plant.deck, self.deck_forecaster(k * self.dt, plant), None
+        if self.oracle:
+            return plant.deck, self.observer.with_forecast(k, estimate).forecast, None
+        return None, None, self.observer.with_forecast(k, estimate)
 
     def _answers(self, k: int, guidance: Guidance, estimate: DeckEstimate) -> dict[str, Answer | None]:
         """The answers of the kinds flying step k (the approach kind's always; the final kind's in its phase)."""
         flying = [self.phases.approach]
         if self.phases.has_final_kind and self.run.expects_final(guidance.time_to_go):
             flying.append(self.phases.final)
-        answers = {}
+        answers, deck = {}, None
         for name in flying:
-            answer = as_sent(self.kinds[name], self.cores[name].answer(self._view(k, guidance, estimate,
-                                                                               self.kinds[name].reads_deck)))
+            kind = self.kinds[name]
+            view = ControlView(k, k * self.dt, self.plant.uav, self.plant.applied, guidance)
+            if kind.reads_deck:
+                deck = deck or self._deck(k, estimate)         # once a step, whoever reads it
+                view.deck, view.forecast, view.estimate = deck
+            answer = as_sent(kind, self.cores[name].answer(view))
             if self.keep_mpc_results and isinstance(answer.detail, MpcResult):
                 self.mpc_results.append(answer.detail)
             answers[name] = faulted_answer(self.faults, name, k, answer)

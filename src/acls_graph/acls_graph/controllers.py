@@ -30,12 +30,11 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from .spec import SpecError
-from .topics import LOCK_STEP_QOS, MPC_DIAGNOSTICS, RUN_TOPICS, Role, Topic
+from .topics import MPC_DIAGNOSTICS, RUN_TOPICS, Topic, controller_command
 
 ENTRY_POINT_GROUP = "acls.controllers"
 PHASES = ("approach", "final")
 COMMON_FAULT_KINDS = ("silent", "nan", "frozen", "bias", "noise", "delay")
-COMMAND_TYPE = "acls_msgs/msg/ControlCommand"
 # senders that are not controllers, and whose answers they need: the guidance reads the deck prediction
 GUIDANCE_INPUTS = ("prediction",)
 
@@ -64,8 +63,7 @@ class ControllerKind:
 
     @property
     def command_topic(self) -> Topic:
-        return Topic(f"/acls/{self.name}/command", COMMAND_TYPE, LOCK_STEP_QOS, Role.LOCK_STEP,
-                     judged=self.status_topic is None)
+        return controller_command(self.name, judged=self.status_topic is None)
 
     @property
     def topics(self) -> tuple[Topic, ...]:

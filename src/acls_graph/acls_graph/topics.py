@@ -93,8 +93,16 @@ PARAMETERS = Topic("/acls/parameters", "std_msgs/msg/String", LATCHED_MANY_QOS, 
 UAV_STATE = Topic("/acls/uav_state", "acls_msgs/msg/UavState", LOCK_STEP_QOS, Role.LOCK_STEP)
 DECK_STATE = Topic("/acls/deck_state", "acls_msgs/msg/DeckState", LOCK_STEP_QOS, Role.LOCK_STEP)
 GUIDANCE = Topic("/acls/guidance", "acls_msgs/msg/GlideSlopeGuidance", LOCK_STEP_QOS, Role.LOCK_STEP)
-LQTI_COMMAND = Topic("/acls/lqti/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP)
-MPC_COMMAND = Topic("/acls/mpc/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP)
+
+
+def controller_command(kind: str, judged: bool = False) -> Topic:
+    """The command topic of a controller kind (`acls_graph.controllers`): /acls/<kind>/command."""
+    return Topic(f"/acls/{kind}/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS, Role.LOCK_STEP,
+                 judged=judged)
+
+
+LQTI_COMMAND = controller_command("lqti")
+MPC_COMMAND = controller_command("mpc")
 MPC_DIAGNOSTICS = Topic("/acls/mpc/diagnostics", "acls_msgs/msg/MpcDiagnostics", LOCK_STEP_QOS, Role.LOCK_STEP)
 COMMAND = Topic("/acls/command", "acls_msgs/msg/ControlCommand", LOCK_STEP_QOS,
                 Role.LOCK_STEP)       # the supervisor's choice, flown by the sim

@@ -15,6 +15,7 @@ from acls_control.launcher import LandingRun, LaunchError, LaunchOptions, main
 from acls_control.launcher.cli import json_line, summary
 from acls_control.launcher.graph import MPC, RECORDER, SIM
 from acls_control.launcher.run import new_run_dir, plan_graph
+from acls_graph import controllers
 from acls_graph.spec import SpecError
 from acls_sim.outcome import Touchdown, result_from_message, run_result
 
@@ -75,7 +76,8 @@ def test_summary_of_a_touchdown_keeps_the_printed_format(paper, tmp_path):
 
 @pytest.mark.parametrize("field, value, allowed", [
     ("real_time_factor", 0.0, "float in [0.01, 100]"),
-    ("controller", "pid", "one of 'scenario', 'lqti', 'lqti+mpc'"),
+    ("controller", "pid", "one of 'scenario', " + ", ".join(repr(n) for n in controllers.names())
+     + " (the kind of both phases, or 'approach+final')"),      # every registered kind's
     ("timeout", -1.0, "float in [0.1, 86400] s"),
     ("domain_id", 300, "int in [0, 232]"),
     ("record", "yes", "true or false"),

@@ -22,6 +22,7 @@ import signal
 import sys
 from pathlib import Path
 
+from acls_graph import controllers
 from acls_graph.live import DEFAULT_PORT as LIVE_PORT
 from acls_graph.spec import SpecError
 from acls_sim.scenario import ScenarioError
@@ -38,7 +39,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=_DEFAULTS.scenario,
                    help=f"shipped scenario name or scenario file (default {_DEFAULTS.scenario})")
     p.add_argument("--controller", default=_DEFAULTS.controller, choices=BY_NAME["controller"].choices,
-                   help="controller to fly (default: the scenario's)")
+                   help="controller to fly: " + ", ".join(controllers.names()) + " (default: the scenario's)")
     p.add_argument("--single-process", action="store_true", help=BY_NAME["single_process"].doc)
     p.add_argument("--real-time", action="store_true", help="step on a wall timer instead of lock-step")
     p.add_argument("--real-time-factor", type=float, default=_DEFAULTS.real_time_factor,

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from acls_graph import controllers
 from acls_graph.node.parameters import LIVELINESS_LEASE
 from acls_graph.spec import Setting, SpecError
 from acls_graph.topics import PUBLISHER_LEASE
@@ -35,6 +36,12 @@ SETTINGS = (
                                       "can sit in a debugger's breakpoint (a node process that exits still is)"),
 )
 BY_NAME = {s.name: s for s in SETTINGS}
+
+
+def allowed_controllers() -> str:
+    """The controllers a launch may be given: the scenario's own, or a registered kind's name."""
+    return ("one of 'scenario', " + ", ".join(repr(n) for n in controllers.names())
+            + " (the kind of both phases, or 'approach+final')")
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,11 @@ class LaunchOptions:
             if value is not None or setting.default is not None:
                 object.__setattr__(self, setting.name, setting.check(value))
         object.__setattr__(self, "runs_dir", Path(self.runs_dir))
+        if self.controller != "scenario":
+            try:
+                controllers.phases(self.controller, "controller")
+            except SpecError:
+                raise SpecError("controller", f"got {self.controller!r}; allowed: {allowed_controllers()}") from None
         if self.liveliness_lease is not None and 0.0 < self.liveliness_lease < PUBLISHER_LEASE:
             raise SpecError("liveliness_lease", f"got {self.liveliness_lease!r}; allowed: 0 (unlimited) or at least "
                                                 f"{PUBLISHER_LEASE:g} s, the publishers' own lease")

@@ -136,6 +136,9 @@ class _Run:
         c = scenario.controller
         self.oracle, self.reference, self.glide_slope = c.deck == "oracle", c.glide_slope_reference, c.glide_slope
         self.inputs = step_inputs(self.phases, predicted=not self.oracle)
+        p = self.phases         # read every step: as plain attributes
+        self.approach, self.final, self.has_final = p.approach, p.final, p.has_final_kind
+        self.senders = ("guidance", *p.kinds)
         self.rows: list[Row] = []
         self.keep_mpc_results, self.mpc_results = keep_mpc_results, []
 
@@ -164,7 +167,7 @@ class _Run:
             return True
         self.plant.advance(decision.command)
         self.rows.append(self._row(k, uav, deck, speed, deck_reference, guidance, decision,
-                                   answers.get(self.phases.final)))
+                                   answers.get(self.final)))
         return False
 
     def _deck(self, k: int, estimate: DeckEstimate) -> tuple:
@@ -178,9 +181,9 @@ class _Run:
 
     def _answers(self, k: int, guidance: Guidance, estimate: DeckEstimate) -> dict[str, Answer | None]:
         """The answers of the kinds flying step k (the approach kind's always; the final kind's in its phase)."""
-        flying = [self.phases.approach]
-        if self.phases.has_final_kind and self.run.expects_final(guidance.time_to_go):
-            flying.append(self.phases.final)
+        flying = [self.approach]
+        if self.has_final and self.run.expects_final(guidance.time_to_go):
+            flying.append(self.final)
         answers, deck = {}, None
         for name in flying:
             kind = self.kinds[name]
@@ -206,18 +209,21 @@ class _Run:
             problem = None if answer is None or answer.command is None else command_values_problem(answer.command)
             return None if problem is None else rejected(problem)
 
+        senders = self.senders
+        owns = {sender: own(sender) for sender in senders}
         causes = {}
-        for sender in ("guidance", *self.phases.kinds):
-            cause = cause_of(sender, self.inputs, own)
-            if cause is not None:
-                causes[sender] = cause
-        approach, final = answers.get(self.phases.approach), answers.get(self.phases.final)
-        approach_command = None if approach is None or self.phases.approach in causes else approach.command
+        if any(owns.values()):          # else nothing is missing, of its own or for want of an input
+            for sender in senders:
+                cause = cause_of(sender, self.inputs, owns.get)
+                if cause is not None:
+                    causes[sender] = cause
+        approach, final = answers.get(self.approach), answers.get(self.final)
+        approach_command = None if approach is None or self.approach in causes else approach.command
         final_command = None
-        if self.phases.has_final_kind and final is not None and self.phases.final not in causes:
+        if self.has_final and final is not None and self.final not in causes:
             final_command = final.command
             if final.command is None:
-                causes[self.phases.final] = not_solved(final.status_text)
+                causes[self.final] = not_solved(final.status_text)
         return causes, approach_command, final_command
 
     def _row(self, k: int, uav: UavState, deck: DeckState, speed: float, deck_reference: float,

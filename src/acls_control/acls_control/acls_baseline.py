@@ -121,7 +121,8 @@ class AclsController:
     Reads, each step, only what the node graph publishes anyway: the UAV state (its perturbation about
     the trim: speed, angle of attack, pitch attitude and rate), the glide-slope guidance (deviation d,
     horizontal range, height above the reference deck, time to go, glide-slope angle) and the deck
-    measurement at the touchdown point (measured heave and heave rate; never a forecast). The guidance's
+    measurement at the touchdown point (measured heave and heave rate: the newest sample that has arrived,
+    which the host holds between samples; never a forecast), at the step's sim time. The guidance's
     glide slope is taken to be the inertially stabilised one (scenario glide_slope_reference
     'stabilised'): the DMC's input is the measured heave minus the height the guidance anchored the
     glide slope at, so that against a heaving glide slope it adds nothing.
@@ -137,7 +138,6 @@ class AclsController:
         self._dmc = dmc_filter(c, self.period)
         self._dmc_state: np.ndarray | None = None      # set at the first sample, in steady state
         self._washout_decay = math.exp(-dt / c.apc_washout_time)
-        self._step = 0
         self._height_integral = 0.0
         self._path_integral = 0.0
         self._alpha_integral = 0.0
@@ -158,8 +158,7 @@ class AclsController:
     def command(self, time: float, uav: UavState, guidance: Guidance, deck_heave: float,
                 deck_heave_rate: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the input limits for this step; advances the state by dt."""
-        k = self._step
-        self._step += 1
+        k = round(time / self.dt)      # the hold's grid and the link's delay on sim time, whatever calls were missed
         if k % self.hold_steps == 0 and not self._frozen:
             self._sent = self._ship_side(uav, guidance, deck_heave, deck_heave_rate)
             self._link.append((k + self.delay_steps, self._sent))

@@ -165,3 +165,25 @@ def test_the_freeze_holds_the_vertical_command_from_its_time_to_go():
     frozen = [rate for time_to_go, rate, _, status in trace if time_to_go <= 1.2]
     assert len(set(frozen)) == 1
     assert trace[-1][3] == "vertical command frozen"
+
+
+def test_against_a_heaving_glide_slope_dmc_adds_next_to_nothing():
+    """The DMC's input is the measured heave about the height the guidance anchored its glide slope at: a glide
+    slope anchored at the heaving deck itself leaves it next to nothing to compensate (the anchor's rate is
+    differenced over the hold period), while against the stabilised one it moves the command by metres a second."""
+
+    def rates(enabled: bool, heaving: bool) -> np.ndarray:
+        controller = AclsController(MODEL, acls_config({"dmc_enabled": enabled}), 0.02)
+        flown = []
+        for k in range(750):
+            t = 0.02 * k
+            heave, rate = 3.0 * math.sin(0.6 * t), 1.8 * math.cos(0.6 * t)
+            guidance = replace(_guidance(0.5), height_above_deck=26.2 - (heave if heaving else 0.0),
+                               time_to_go=15.0 - t)
+            controller.command(t, UavState(np.zeros(4), 500.0, 26.2), guidance, heave, rate)
+            flown.append(controller.rate_command)
+        assert controller.dmc_weight == 1.0 or not enabled
+        return np.array(flown)
+
+    assert np.max(np.abs(rates(True, heaving=True) - rates(False, heaving=True))) < 0.1
+    assert np.max(np.abs(rates(True, heaving=False) - rates(False, heaving=False))) > 0.5

@@ -137,6 +137,7 @@ class AclsController:
         self.period = self.hold_steps * dt
         self._dmc = dmc_filter(c, self.period)
         self._dmc_state: np.ndarray | None = None      # set at the first sample, in steady state
+        self._anchor: float | None = None               # m, the height the glide slope was anchored at, last sample
         self._washout_decay = math.exp(-dt / c.apc_washout_time)
         self._height_integral = 0.0
         self._path_integral = 0.0
@@ -176,8 +177,12 @@ class AclsController:
             self._frozen = True             # the last command sent is the one flown to the deck
             self.status = "vertical command frozen"
             return self._sent
-        # the deck's motion about the height the glide slope is anchored at
-        deck_motion = np.array((deck_heave - (uav.altitude - guidance.height_above_deck), deck_heave_rate))
+        # the deck's motion about the height the glide slope is anchored at (and that height's rate, by
+        # difference: the stabilised anchor, the deck's slowly varying mean, hardly moves)
+        anchor = uav.altitude - guidance.height_above_deck
+        anchor_rate = 0.0 if self._anchor is None else (anchor - self._anchor) / self.period
+        self._anchor = anchor
+        deck_motion = np.array((deck_heave - anchor, deck_heave_rate - anchor_rate))
         Ad, Bd, Cd, Dd = self._dmc
         if self._dmc_state is None:                     # filter started in steady state on the first sample
             self._dmc_state = np.linalg.solve(np.eye(len(Ad)) - Ad, Bd @ deck_motion)

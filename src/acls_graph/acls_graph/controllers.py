@@ -30,12 +30,11 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from .spec import SpecError
-from .topics import LOCK_STEP_QOS, MPC_DIAGNOSTICS, RUN_TOPICS, Role, Topic
+from .topics import MPC_DIAGNOSTICS, RUN_TOPICS, Topic, controller_command
 
 ENTRY_POINT_GROUP = "acls.controllers"
 PHASES = ("approach", "final")
 COMMON_FAULT_KINDS = ("silent", "nan", "frozen", "bias", "noise", "delay")
-COMMAND_TYPE = "acls_msgs/msg/ControlCommand"
 # senders that are not controllers, and whose answers they need: the guidance reads the deck prediction
 GUIDANCE_INPUTS = ("prediction",)
 
@@ -64,8 +63,7 @@ class ControllerKind:
 
     @property
     def command_topic(self) -> Topic:
-        return Topic(f"/acls/{self.name}/command", COMMAND_TYPE, LOCK_STEP_QOS, Role.LOCK_STEP,
-                     judged=self.status_topic is None)
+        return controller_command(self.name, judged=self.status_topic is None)
 
     @property
     def topics(self) -> tuple[Topic, ...]:
@@ -90,6 +88,9 @@ BUILT_IN = (
                    phases=("final",), inputs=("guidance", "prediction"), reads_deck=True,
                    fault_kinds=(*COMMON_FAULT_KINDS, "solver_fail"), status_topic=MPC_DIAGNOSTICS,
                    node="acls_control.nodes.mpc_node:MpcNode", config="mpc.yaml"),
+    # the field's baseline (glide-path PI, flight-path and pitch loops, APC, deck motion compensation)
+    ControllerKind("acls", "ACLS", "acls_control.controllers:acls_core", "acls_control.acls_baseline:ACLS_SETTINGS",
+                   inputs=("guidance", "prediction"), reads_deck=True, config="acls.yaml"),
 )
 # how the reports have always called the paper's two controllers
 LABELS = {"lqti": "LQTI only", "lqti+mpc": "LQTI+MPC"}

@@ -7,8 +7,9 @@ its measurement, heave-stabilised glide slope) flown by the ROS-free runner (`ac
 `seeds` sea and measurement seeds (sea seed s, measurement seed 100 + s), each case by every controller:
 
 - lqti, lqti+mpc: the paper's two;
-- acls-dmc-off, acls-dmc-on, acls-dmc-freeze: the field's baseline (kind "acls") with deck motion
-  compensation off, on, and on with the vertical command frozen from 1.5 s to go.
+- acls-dmc-off, acls-dmc-on, acls-dmc-freeze: the field's baseline (kind "acls", its settings given to the
+  runner as `params`) with deck motion compensation off, on, and on with the vertical command frozen from
+  1.5 s to go.
 
 Printed per controller: landings, |vertical error| p50 / p95, sink rate relative to the deck p95 and
 hook-to-ramp clearance p5 (`acls_control.campaign.scoring`, the field's deck geometry), over the cases that
@@ -18,7 +19,6 @@ the run time is indicative only.
 from __future__ import annotations
 
 import argparse
-import inspect
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -80,10 +80,6 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
         parser.error(f"--only: unknown {', '.join(unknown)}; allowed: {', '.join(CONTROLLERS)}")
-    if any(CONTROLLERS[n][1] is not None for n in names) and "params" not in inspect.signature(fly).parameters:
-        print("runner.fly takes no per-kind settings (params) in this checkout: the acls variants need them; "
-              "run with --only lqti,lqti+mpc", file=sys.stderr)
-        return 2
     jobs = [(name, seed) for name in names for seed in range(args.seeds)]
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:

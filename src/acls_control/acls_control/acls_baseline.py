@@ -121,7 +121,8 @@ class AclsController:
     Reads, each step, only what the node graph publishes anyway: the UAV state (its perturbation about
     the trim: speed, angle of attack, pitch attitude and rate), the glide-slope guidance (deviation d,
     horizontal range, height above the reference deck, time to go, glide-slope angle) and the deck
-    measurement at the touchdown point (measured heave and heave rate; never a forecast). The guidance's
+    measurement at the touchdown point (measured heave and heave rate: the newest sample that has arrived,
+    which the host holds between samples; never a forecast), at the step's sim time. The guidance's
     glide slope is taken to be the inertially stabilised one (scenario glide_slope_reference
     'stabilised'): the DMC's input is the measured heave minus the height the guidance anchored the
     glide slope at, so that against a heaving glide slope it adds nothing.
@@ -136,8 +137,8 @@ class AclsController:
         self.period = self.hold_steps * dt
         self._dmc = dmc_filter(c, self.period)
         self._dmc_state: np.ndarray | None = None      # set at the first sample, in steady state
+        self._anchor: float | None = None               # m, the height the glide slope was anchored at, last sample
         self._washout_decay = math.exp(-dt / c.apc_washout_time)
-        self._step = 0
         self._height_integral = 0.0
         self._path_integral = 0.0
         self._alpha_integral = 0.0
@@ -158,8 +159,7 @@ class AclsController:
     def command(self, time: float, uav: UavState, guidance: Guidance, deck_heave: float,
                 deck_heave_rate: float) -> np.ndarray:
         """Absolute [throttle, elevator] inside the input limits for this step; advances the state by dt."""
-        k = self._step
-        self._step += 1
+        k = round(time / self.dt)      # the hold's grid and the link's delay on sim time, whatever calls were missed
         if k % self.hold_steps == 0 and not self._frozen:
             self._sent = self._ship_side(uav, guidance, deck_heave, deck_heave_rate)
             self._link.append((k + self.delay_steps, self._sent))
@@ -177,8 +177,12 @@ class AclsController:
             self._frozen = True             # the last command sent is the one flown to the deck
             self.status = "vertical command frozen"
             return self._sent
-        # the deck's motion about the height the glide slope is anchored at
-        deck_motion = np.array((deck_heave - (uav.altitude - guidance.height_above_deck), deck_heave_rate))
+        # the deck's motion about the height the glide slope is anchored at (and that height's rate, by
+        # difference: the stabilised anchor, the deck's slowly varying mean, hardly moves)
+        anchor = uav.altitude - guidance.height_above_deck
+        anchor_rate = 0.0 if self._anchor is None else (anchor - self._anchor) / self.period
+        self._anchor = anchor
+        deck_motion = np.array((deck_heave - anchor, deck_heave_rate - anchor_rate))
         Ad, Bd, Cd, Dd = self._dmc
         if self._dmc_state is None:                     # filter started in steady state on the first sample
             self._dmc_state = np.linalg.solve(np.eye(len(Ad)) - Ad, Bd @ deck_motion)

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from acls_graph import controllers
 from acls_graph.spec import DEFAULT, Collector, Setting, SpecError, check_section, load_yaml, section, shown
 
 from .deck import Carrier, DeckState, HeaveModel
@@ -31,7 +32,6 @@ from .sea_spec import (
 )
 from .uav import UavState
 
-CONTROLLERS = ("lqti", "lqti+mpc")
 DECK_MODES = ("oracle", "predicted")
 GLIDE_SLOPE_REFERENCES = ("heaving", "stabilised")
 
@@ -60,7 +60,8 @@ SIMULATION_SETTINGS = (
                                               "own seeds"),
 )
 CONTROLLER_SETTINGS = (
-    Setting("kind", str, "lqti+mpc", choices=CONTROLLERS, doc="the LQTI alone, or the LQTI then the MPC"),
+    Setting("kind", str, "lqti+mpc", doc="the phases' controller kinds (acls_graph.controllers): the approach "
+                                        "kind, or 'approach+final' (the paper's 'lqti+mpc')"),
     Setting("glide_slope_deg", float, 3.0, 0.5, 10.0, unit="deg", doc="gamma_R"),
     Setting("final_phase_time_to_go", float, 6.0, 0.1, 30.0, unit="s", doc="MPC takes over at t_go <= this"),
     Setting("mpc_horizon", float, 2.0, 0.2, 10.0, unit="s", doc="Te"),
@@ -172,6 +173,11 @@ class ControllerOptions:
         """gamma_R, rad."""
         return math.radians(self.glide_slope_deg)
 
+    @property
+    def phases(self) -> controllers.Phases:
+        """Who flies the approach and who the final phase (the kind validated against the registry)."""
+        return controllers.phases(self.kind)
+
 
 @section(WAVE_OFF_SETTINGS)
 class WaveOffOptions:
@@ -227,8 +233,10 @@ class Scenario:
             self.carrier.heave, self.carrier.heave_rate))
 
     def with_controller(self, kind: str) -> Scenario:
-        if kind not in CONTROLLERS:
-            raise ScenarioError(f"controller.kind: got {kind!r}; allowed: one of {', '.join(CONTROLLERS)}")
+        try:
+            kind = controllers.phases(kind).name
+        except SpecError as error:
+            raise ScenarioError(str(error)) from None
         return replace(self, controller=replace(self.controller, kind=kind))
 
     def to_dict(self) -> dict[str, Any]:
@@ -264,6 +272,9 @@ def _scenario(data: Any, source: str) -> Scenario:
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
         found.errors.append(SpecError("name", f"got {shown(name)}; allowed: a non-empty string"))
+    controller = data.get("controller")
+    if isinstance(controller, Mapping) and isinstance(controller.get("kind"), list | tuple):
+        data = {**data, "controller": {**controller, "kind": "+".join(map(str, controller["kind"]))}}
     sea = None
     with found.check():
         sea = check_sea(data.get("sea"))
@@ -284,6 +295,10 @@ def _scenario(data: Any, source: str) -> Scenario:
         if value != 0.0:
             found.errors.append(SpecError(f"carrier.{field_name}", f"got {value!r}; allowed: 0 (or leave it out) "
                                           "with sea.kind 'spectrum': the sea moves the deck"))
+    if "controller" in sections:
+        with found.check():     # a list of the phases' kinds is the same controller as their name
+            sections["controller"]["kind"] = controllers.phases(sections["controller"]["kind"],
+                                                                "controller.kind").name
     measurement = None
     with found.check():
         measurement = check_deck_measurement(data.get("deck_measurement"))

@@ -24,8 +24,9 @@ from pathlib import Path
 from acls_control.campaign.cases import IDENTITY, MEASURED, MEASURED_NAMES
 from acls_control.campaign.scoring import METRICS, SCORING_SETTINGS, Column
 from acls_control.campaign.spec import DISTRIBUTION_SETTINGS, TOP_SETTINGS
+from acls_graph import controllers
 from acls_graph.spec import Setting
-from acls_sim.faults import FAULT_SETTINGS, KINDS
+from acls_sim.faults import FAULT_SETTINGS
 from acls_sim.scenario import SEA_MOVES_THE_DECK, SECTIONS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,6 +46,12 @@ SECTION_NOTES = {
     "deck_measurement": "Used only on a sea (`sea.kind: spectrum`).",
 }
 PRESET = {"sea": "*preset*"}        # a section whose fields without a default are filled in before the check
+
+
+# the reference documents acls itself, whatever outside controller packages this environment has installed
+BUILT_IN = {k.name for k in controllers.BUILT_IN}
+BUILT_IN_TARGETS = {t: k for t, k in controllers.fault_targets().items()
+                    if t in BUILT_IN or t not in controllers.kinds()}
 
 
 def _cell(text: str) -> str:
@@ -123,12 +130,14 @@ def page() -> str:
         "### `faults` (a list of entries)",
         "",
         "Each entry injects one fault from sim time `start` to `end` (inclusive); what each kind does is in",
-        "[faults.md](faults.md#injected-faults). The kinds each target accepts:",
+        "[faults.md](faults.md#injected-faults). The kinds each target accepts (the built-in controller kinds; an",
+        "outside kind declares its own):",
         "",
         "| target | kinds |",
         "|---|---|",
     ]
-    out += [f"| `{target}` | " + ", ".join(f"`{k}`" for k in kinds) + " |" for target, kinds in KINDS.items()]
+    out += [f"| `{target}` | " + ", ".join(f"`{k}`" for k in kinds) + " |"
+            for target, kinds in BUILT_IN_TARGETS.items()]
     out += [""] + settings_table(FAULT_SETTINGS) + [""]
     out += [
         "## Campaign specs",

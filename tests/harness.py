@@ -1,8 +1,9 @@
 """The one test harness for everything that runs real ROS 2: DDS domains, graphs, probes, launched runs, waits.
 
-- `DomainLease` / the `domain_id` fixture (conftest): a DDS domain id that no other test, pytest-xdist worker
-  or concurrent test run on this machine holds, for as long as the test runs. Leases are advisory file locks
-  (flock) on one file per id, so they are released by the kernel even when a run is killed.
+- `DomainLease` / the `domain_id` fixture (conftest): a DDS domain id that no other test, pytest-xdist worker,
+  concurrent test run or launch on this machine holds, for as long as the test runs: the product's own lease
+  (`acls_graph.node.domain`, flock on one file per id, released by the kernel even when a run is killed). Each
+  lease goes on from the last one in the process, so a test never gets the domain the test before it used.
 - `RosGraph`: a private rclpy context on a leased domain with a single-threaded executor; `spin_until` is
   the bounded wait every test uses (nothing sleeps and hopes).
 - `Probe`: plays the rest of the graph for a node under test, publishing and subscribing with the topic
@@ -14,63 +15,23 @@
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
+from acls_graph.node.domain import DOMAIN_IDS, DomainLease  # noqa: F401  (the tests' leases)
+
 ROOT = Path(__file__).resolve().parent.parent
 WAIT = 10.0             # s, bound on every wait for discovery or an answer in in-process graphs
 QUIET = 0.25            # s, spin window for "nothing more is published" where no sentinel exists
 PROCESS_WAIT = 120.0    # s, bound on a launched run ending by itself
-# Fast DDS maps a domain id to UDP ports; ids up to 232 are valid. 0 is left to people running ROS by hand.
-DOMAIN_IDS = range(1, 233)
-_LOCK_DIR = Path(tempfile.gettempdir()) / "acls-test-domains"
-
-
-class DomainLease:
-    """An exclusive DDS domain id (see the module docstring); `release()` or use as a context manager."""
-
-    _next: int | None = None    # where this process's next lease starts looking
-
-    def __init__(self):
-        _LOCK_DIR.mkdir(exist_ok=True)
-        # Start at a pid-dependent id so that concurrent runs rarely contend for the same lock first, and go
-        # on from the last lease: a test never gets the domain the one before it used, whose Fast DDS state
-        # (shared-memory ports of processes killed or stopped by a fault test) may still be about: the likely
-        # cause of three graphs in a row that never started (no discovery), right after a pause-and-kill test.
-        ids = list(DOMAIN_IDS)
-        start = os.getpid() % len(ids) if DomainLease._next is None else DomainLease._next
-        for domain_id in ids[start:] + ids[:start]:
-            handle = open(_LOCK_DIR / f"{domain_id}.lock", "w")
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id, self._handle = domain_id, handle
-            DomainLease._next = (ids.index(domain_id) + 1) % len(ids)
-            return
-        raise RuntimeError(f"no free DDS domain id in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}")
-
-    def release(self) -> None:
-        if self._handle is not None:
-            self._handle.close()        # closing the file drops the lock
-            self._handle = None
-
-    def __enter__(self) -> int:
-        return self.domain_id
-
-    def __exit__(self, *exc) -> None:
-        self.release()
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, what: str | Callable[[], str],
@@ -261,12 +222,17 @@ def alive(pid: int) -> bool:
 class Launch:
     """`python -m acls_control.launcher --json --runs-dir ...` as a subprocess on a domain of its own."""
 
-    def __init__(self, runs: Path, domain_id: int, *args: str, timeout: float = 60.0,
-                 sigint_ignored: bool = False):
+    def __init__(self, runs: Path, domain_id: int | None, *args: str, timeout: float = 60.0,
+                 sigint_ignored: bool = False, shared: bool = False):
+        """domain_id None: ROS_DOMAIN_ID unset, the launcher leases a domain itself; `shared`: another graph may
+        already be on the domain (the launcher is expected to refuse it)."""
         self.domain_id = domain_id
         self.runs = runs
-        assert not acls_processes(domain_id), f"acls processes already running on domain {domain_id}"
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+        env = dict(os.environ)
+        env.pop("ROS_DOMAIN_ID", None)
+        if domain_id is not None:
+            assert shared or not acls_processes(domain_id), f"acls processes already running on domain {domain_id}"
+            env["ROS_DOMAIN_ID"] = str(domain_id)
         command = [sys.executable, "-m", "acls_control.launcher", "--json", "--runs-dir", str(runs), "--timeout",
                    str(timeout), *args]
         if sigint_ignored:

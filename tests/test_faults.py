@@ -15,7 +15,8 @@
   rejected answer is not waited for; a supervisor gone before answering step 0 aborts the run (no hang).
 - The recorder dies mid-run: the flight still lands, the launcher says how to recover the file, and
   `recover` gives a complete file with the early steps.
-- SIGINT to the launcher: exit code 130, no node left running, the recording finished and readable.
+- SIGINT, SIGTERM or SIGHUP to the launcher: exit code 128 + the signal, no node left running, the recording
+  finished and readable; the launcher killed outright (SIGKILL): every node gone within 3 s all the same.
 - A bad params file or scenario is refused before anything starts, naming the file, the field and what is
   allowed.
 - Two recorded runs of the paper scenario record the same messages.
@@ -70,6 +71,7 @@ from harness import (
     first_index,
     launched,
     ros_graph,
+    wait_until,
 )
 
 pytestmark = pytest.mark.ros
@@ -653,17 +655,24 @@ def test_a_sigint_inside_a_callback_lets_it_finish_ends_the_spin_and_is_raised_a
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sigint_ignored", [False, True], ids=["foreground", "started-with-sigint-ignored"])
-def test_sigint_to_the_launcher_stops_every_node_and_finishes_the_recording(tmp_path, sigint_ignored):
-    """Also when the launcher inherited SIGINT ignored, as a shell's background job does (`launch ... &`)."""
+@pytest.mark.parametrize("signum, sigint_ignored", [(signal.SIGINT, False), (signal.SIGINT, True),
+                                                    (signal.SIGTERM, False), (signal.SIGHUP, False)],
+                         ids=["SIGINT", "SIGINT-started-with-sigint-ignored", "SIGTERM", "SIGHUP"])
+def test_a_stop_signal_to_the_launcher_stops_every_node_and_finishes_the_recording(tmp_path, signum, sigint_ignored):
+    """SIGINT (also when the launcher inherited it ignored, as a shell's background job does: `launch ... &`),
+    SIGTERM (timeout, systemd, a CI cancel, docker stop) and SIGHUP (a closed terminal) alike: exit code
+    128 + the signal, every node gone within the stop grace, the recording finished and readable."""
     with launched(tmp_path / "runs", "--controller", "lqti", sigint_ignored=sigint_ignored) as run:
         run.node_pid("lib/acls_sim/sim_node")
         run.wait_for_step(100)
-        run.proc.send_signal(signal.SIGINT)
+        signalled = time.monotonic()
+        run.proc.send_signal(signum)
         code = run.communicate(timeout=40.0)
+        took = time.monotonic() - signalled
         report = run.report()
-        assert code == 130, report
-        assert "interrupted" in run.stderr and "Traceback" not in run.stderr, report
+        assert code == 128 + signum, report
+        assert f"interrupted ({signal.Signals(signum).name})" in run.stderr and "Traceback" not in run.stderr, report
+        assert took < STOP_GRACE + 2.0, (took, report)
         left = acls_processes(run.domain_id)
         assert not left, f"acls processes still running on domain {run.domain_id}: {left}"
         assert not [p for p in run.nodes if alive(p)]
@@ -677,6 +686,28 @@ def test_sigint_to_the_launcher_stops_every_node_and_finishes_the_recording(tmp_
     # to it are not waited for): the first steps, in order, no gaps, and no result (interrupted mid-run).
     assert steps and steps == list(range(len(steps))), steps[:5]
     assert recording.messages[topics.TOUCHDOWN.name] == []
+
+
+@pytest.mark.slow
+def test_a_launcher_killed_outright_takes_every_node_with_it(tmp_path):
+    """SIGKILL (or the OOM killer): no clean-up runs in the launcher, yet every node process is gone within 3 s
+    (their parent-death signal: SIGKILL, SIGTERM for the recorder), and the recorder still finishes its file."""
+    with launched(tmp_path / "runs", "--controller", "lqti") as run:
+        run.node_pid("lib/acls_sim/sim_node")
+        run.wait_for_step(100)
+        nodes = set(run.nodes)
+        assert len(nodes) >= 5, nodes
+        run.proc.send_signal(signal.SIGKILL)
+        run.proc.wait()
+        wait_until(lambda: not [p for p in nodes if alive(p)], 3.0,
+                   lambda: f"node processes still alive 3 s after the launcher's SIGKILL: "
+                           f"{[p for p in nodes if alive(p)]}")
+        assert not acls_processes(run.domain_id)
+        (run_dir,) = run.run_dirs()
+    recording = read_run(run_dir / "run.mcap")
+    assert recording.complete, recording.problem
+    steps = [m.step for _, m in recording.messages[topics.UAV_STATE.name]]
+    assert len(steps) > 100 and steps == list(range(len(steps)))
 
 
 # ------------------------------------------------------------------------------------------------ 7: bad input files

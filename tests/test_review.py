@@ -194,7 +194,9 @@ def test_replay_recorded_again_gives_the_same_run(runs, mpc_run, tmp_path):
         assert a.channels[topic] == b.channels[topic], topic           # type and offered QoS
         assert [t for t, _ in a.messages[topic]] == [t for t, _ in b.messages[topic]], topic   # log times
         assert decoded(a, topic) == decoded(b, topic), topic           # payloads, stamps included
-    assert a.metadata == b.metadata                                     # scenario, parameters:*, run
+    # scenario, parameters:*, run; but for the graph each was recorded in (the replay's own domain, no run id)
+    assert without_graph(a.metadata) == without_graph(b.metadata)
+    assert b.metadata["run"]["run_id"] == "" and a.metadata["run"]["run_id"] == runs["lqti+mpc"].run_id
     assert raw(source) == raw(target)                                   # the very CDR bytes, in file order
     for run_dir in (source, target.parent):
         check_bag(run_dir)
@@ -202,6 +204,12 @@ def test_replay_recorded_again_gives_the_same_run(runs, mpc_run, tmp_path):
     result = a.messages[topics.TOUCHDOWN.name][0][1]
     for topic in CONTROLLER_TOPICS:
         assert all(m.step <= result.step for _, m in b.messages[topic])
+
+
+def without_graph(metadata: dict) -> dict:
+    """A recording's metadata without what names the graph that recorded it (its DDS domain and run id)."""
+    return {name: {k: v for k, v in record.items() if name != "run" or k not in ("domain_id", "run_id")}
+            for name, record in metadata.items()}
 
 
 def fly_mpc_on_replay(source: Path, run, weights: dict) -> list[ControlCommand]:
@@ -292,9 +300,10 @@ class Graph:
         self.acks = True
         self.sent: list[tuple[str, int]] = []
         self.warnings: list[str] = []
+        self.infos: list[str] = []
         self.endpoints = Endpoints(subscribers=self.subscribers.get, acked=lambda topic, wait: self.acks,
                                    publish=lambda m: self.sent.append((m.topic, m.log_time)),
-                                   warn=self.warnings.append)
+                                   warn=self.warnings.append, info=self.infos.append)
 
     def wall(self) -> float:
         return self.now
@@ -382,10 +391,25 @@ def test_pacer_waits_for_subscribers_but_sends_the_scenario_once_its_own_topic_h
     graph.subscribers[SCENARIO] = 1             # the nodes it configures may subscribe the rest only after it
     pacer.tick()
     assert graph.sent == [(SCENARIO, 0)] and pacer.started_at is None
-    graph.now += 30.01                          # nobody else comes within wait_timeout: started anyway, warned
+    # it says what it waits for, with the counts, at once and then every WAIT_REPORT s
+    assert len(graph.infos) == 1 and "waiting for 1 subscriber(s) on each of" in graph.infos[0]
+    assert f"{UAV} 0" in graph.infos[0]
+    graph.now += 5.0
     pacer.tick()
-    assert pacer.started_at == graph.now and graph.sent[1] == (CLOCK, 0)
-    assert graph.warnings == [f"starting without 1 subscriber(s) on {', '.join(sorted(PACED[1:]))} after 30 s"]
+    assert len(graph.infos) == 2 and "(5 s of at most 30 s)" in graph.infos[1]
+    graph.now += 25.01                          # nobody else comes within wait_timeout: it gives up
+    assert pacer.tick() and pacer.started_at is None and graph.sent == [(SCENARIO, 0)]
+    assert pacer.gave_up.startswith("gave up after 30 s waiting for 1 subscriber(s) on every replayed topic")
+    assert f"{UAV} 0" in pacer.gave_up and graph.warnings == []
+
+
+def test_pacer_reports_the_start_once_the_subscribers_it_waited_for_are_there():
+    graph = Graph(subscribers=0)
+    pacer = ReplayPacer(paced_plan(), 0.0, graph.endpoints, graph.wall, min_subscribers=1, wait_timeout=30.0)
+    pacer.tick()
+    graph.subscribers.update(dict.fromkeys(PACED, 1))
+    pacer.tick()
+    assert pacer.started_at == graph.now and graph.infos[-1] == "every replayed topic has 1 subscriber(s): starting"
     graph.finish(pacer)
     assert graph.sent.count((SCENARIO, 0)) == 1 and pacer.published == 17
 

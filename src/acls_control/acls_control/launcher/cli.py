@@ -2,16 +2,19 @@
 
     launch_landing [--scenario paper|FILE] [--controller lqti|lqti+mpc] [--single-process]
                    [--real-time [--real-time-factor F]] [--runs-dir DIR] [--no-record] [--no-report]
-                   [--timeout S] [--config-dir DIR] [--live [PORT] [--live-hold S]]
+                   [--timeout S] [--config-dir DIR] [--live [PORT] [--live-hold S]] [--domain-id N]
                    [--liveliness-lease S] [--debug] [--json]
 
 Prints the touchdown summary, the graph's speed, the recording's and the
 report's paths, and with --json the run as one JSON line last (null, never
 NaN, for a value the run does not have). Exit code 0 for a touchdown, 3 for
 a wave-off or an aborted run, 2 for a bad scenario or option, 1 when the
-graph could not fly the run, 130 on SIGINT (every node stopped, the
-recording finished; also when started with SIGINT ignored, as a shell's
-background job is). `kill -USR1 PID` prints every thread's stack.
+graph could not fly the run, and 128 + the signal's number on a stop signal:
+130 on SIGINT (also when started with SIGINT ignored, as a shell's background
+job is), 143 on SIGTERM, 129 on SIGHUP; every node is stopped and the
+recording finished first. A launcher killed outright (SIGKILL) takes its
+nodes with it within a second (their parent-death signal). `kill -USR1 PID`
+prints every thread's stack.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import sys
 from pathlib import Path
 
 from acls_graph.live import DEFAULT_PORT as LIVE_PORT
+from acls_graph.node import signals
 from acls_graph.spec import SpecError
 from acls_sim.scenario import ScenarioError
 
@@ -52,6 +56,9 @@ def parser() -> argparse.ArgumentParser:
                    help=f"wall seconds to wait for the result (default {_DEFAULTS.timeout:g})")
     p.add_argument("--config-dir", type=Path, help="directory of params files (sim.yaml, lqti.yaml, ...) to use "
                                                    "instead of the shipped ones")
+    p.add_argument("--domain-id", type=int, metavar="N",
+                   help="DDS domain to fly on (default: ROS_DOMAIN_ID if set, else a free one leased for the run; "
+                        "another graph already on a chosen domain is refused before step 0)")
     p.add_argument("--liveliness-lease", type=float, metavar="S",
                    help="wall seconds a node may go without asserting its liveliness before it is lost "
                         "(default: the params files', 5 s; a pause shorter than that changes nothing)")
@@ -71,7 +78,7 @@ def options_from(args: argparse.Namespace) -> LaunchOptions:
                          runs_dir=args.runs_dir, record=not args.no_record, report=not args.no_report,
                          live=args.live, live_hold=args.live_hold,
                          timeout=args.timeout, config_dir=args.config_dir, liveliness_lease=args.liveliness_lease,
-                         debug=args.debug)
+                         debug=args.debug, domain_id=args.domain_id)
 
 
 def summary(run: LandingRun) -> str:
@@ -86,7 +93,12 @@ def summary(run: LandingRun) -> str:
         line = f"{r.outcome} ({r.controller}) at t {r.time:.3f} s: {r.reason}"
     factor = "-" if run.real_time_factor is None else f"{run.real_time_factor:.1f}x"
     lines = [line, f"graph: {run.mode}, flight {run.wall_time:.2f} s wall, real-time factor {factor} "
-                   f"(start-up {run.startup_time:.1f} s)"]
+                   f"(start-up {run.startup_time:.1f} s)"
+                   + ("" if run.domain_id is None else f", DDS domain {run.domain_id}"
+                      + (" (leased)" if run.domain_leased else "") + f", run {run.run_id}")]
+    if run.foreign:
+        lines.append("warning: another graph shared the domain; its messages were ignored: "
+                     + ", ".join(f"{n} on {topic}" for topic, n in sorted(run.foreign.items())))
     if run.mcap is not None:
         lines.append(f"recording: {run.mcap}")
     if run.report is not None:
@@ -101,9 +113,9 @@ def json_line(run: LandingRun) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
-    # SIGINT stops the run even when the launcher was started with it ignored (a shell starts a background
-    # job so, and Python then keeps it ignored): a script's `kill -INT` must still stop every node cleanly.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # SIGINT, SIGTERM and SIGHUP stop the run (SIGINT even when the launcher was started with it ignored: a
+    # shell starts a background job so, and Python then keeps it ignored); inside the spins they are deferred.
+    signals.install()
     # `kill -USR1 PID` prints where each thread of a launcher that seems stuck is (the tests ask before they
     # kill one that did not end by itself); to the process's own stderr, which a caller's capture may replace
     if sys.__stderr__ is not None:
@@ -114,10 +126,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"live view: ws://localhost:{options.live} (Foxglove: Open connection -> Foxglove WebSocket)",
                   flush=True)
         run = launch(options)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         # Every node has been sent SIGINT and waited for; the recorder finished its file on the way out.
-        print("interrupted: all nodes stopped, the recording is finished and readable", file=sys.stderr)
-        return 130
+        name, code = (stop.name, stop.exit_code) if isinstance(stop, signals.Stopped) else ("SIGINT", 130)
+        print(f"interrupted ({name}): all nodes stopped, the recording is finished and readable", file=sys.stderr)
+        return code
     except (ScenarioError, SpecError, LaunchError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1 if isinstance(error, LaunchError) else 2

@@ -132,6 +132,7 @@ class GraphPlan:
     overrides: dict[str, dict]        # node name -> what the launcher sets on top
     run_dir: Path
     mcap: Path | None                 # the recording, if the recorder runs
+    run_id: str = ""                  # every node's run_id: the run's frame on its messages (acls_graph.node.domain)
 
     def node_parameters(self, spec: NodeSpec) -> dict:
         """Everything the node gets in one process: its params file, the launcher's overrides, sim time."""

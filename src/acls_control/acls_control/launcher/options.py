@@ -26,7 +26,8 @@ SETTINGS = (
     Setting("record", bool, True, doc="record the run to run.mcap in its run directory"),
     Setting("report", bool, False, doc="write the run's report (report/ beside its recording)"),
     Setting("timeout", float, 300.0, 0.1, 86400.0, unit="s", doc="wall time to wait for the result"),
-    Setting("domain_id", int, None, 0, 232, doc="ROS domain of the run (None: ROS_DOMAIN_ID or 0)"),
+    Setting("domain_id", int, None, 0, 232,
+            doc="DDS domain of the run (None: ROS_DOMAIN_ID if set, else a free domain leased for the run)"),
     Setting("live", int, None, 0, 65535, doc="serve the run to Foxglove on this WebSocket port (None: no live view)"),
     Setting("live_hold", float, 0.0, 0.0, 3600.0, unit="s",
             doc="with the live view, hold the lock-step start until a viewer subscribes, at most this long"),
@@ -85,6 +86,10 @@ class LandingRun:
     logs: dict[str, Path] = field(default_factory=dict)     # node name -> its log (one process per node)
     startup_time: float = 0.0       # s, wall time from launch to the first step
     report: Path | None = None      # the report's index.html, if one was written
+    domain_id: int | None = None    # the DDS domain the graph ran on
+    domain_leased: bool = False     # taken free for the run (no domain given); else the user's choice
+    run_id: str = ""                # the run's id (its lock-step messages' frame: acls_graph.node.domain)
+    foreign: dict[str, int] = field(default_factory=dict)   # topic -> messages of another graph ignored
 
     @property
     def result(self) -> dict:
@@ -106,4 +111,6 @@ class LandingRun:
 
         return {"result": self.result, "mcap": path(self.mcap), "run_dir": str(self.run_dir), "mode": self.mode,
                 "wall_time": number(self.wall_time), "startup_time": number(self.startup_time),
-                "real_time_factor": number(self.real_time_factor), "report": path(self.report)}
+                "real_time_factor": number(self.real_time_factor), "report": path(self.report),
+                "domain_id": self.domain_id, "domain_leased": self.domain_leased, "run_id": self.run_id,
+                "foreign_messages": dict(self.foreign)}

@@ -27,6 +27,17 @@ import time
 from pathlib import Path
 
 from acls_graph.causes import lost, missing
+from acls_graph.topics import (
+    CLOCK,
+    COMMAND,
+    DECK_PREDICTION,
+    DECK_STATE,
+    GUIDANCE,
+    LQTI_COMMAND,
+    MPC_COMMAND,
+    SCENARIO,
+    UAV_STATE,
+)
 from acls_sim.outcome import result_from_message, run_result
 
 from .graph import RECORDER, SIM, SUPERVISOR, GraphPlan, LaunchError, NodeSpec, config_path
@@ -37,6 +48,9 @@ STARTUP_GRACE = 5.0       # s of wall time a node's death before the first step 
 RECORDER_GRACE = 15.0     # s the recorder gets to finish its file by itself once the result is in
 STOP_GRACE = 12.0         # s every node gets to stop on SIGINT (its flush included) before it is killed
 LOSS_GRACE = 2.0          # s beyond the liveliness lease the graph gets to go on after a node process exited
+# one publisher each in a graph: a node of another graph on one of them is seen
+GRAPH_TOPICS = (CLOCK, SCENARIO, UAV_STATE, DECK_STATE, GUIDANCE, LQTI_COMMAND, MPC_COMMAND, DECK_PREDICTION, COMMAND)
+DISCOVERY_WAIT = 1.5      # s an explicit domain is watched for another graph before any node is started
 
 
 def executable(spec: NodeSpec) -> str:
@@ -129,21 +143,80 @@ def loss_grace(plan: GraphPlan) -> float:
     return max(leases, default=LIVELINESS_LEASE.default) + LOSS_GRACE
 
 
-def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
-    """Start every node of the plan as its own process, wait for the result, stop them all."""
+class ForeignCheck:
+    """Another graph on the run's domain: refused before step 0 (LaunchError naming what was seen), reported
+    once if it appears later (its messages are never taken: acls_graph.node.domain)."""
+
+    def __init__(self, monitor, domain_id: int | None):
+        self.monitor, self.domain_id, self.reported = monitor, domain_id, False
+
+    def before_start(self) -> None:
+        """Before any node of ours exists: whatever publishes on the graph's topics is another graph's. DDS
+        discovery of what is already there takes well under DISCOVERY_WAIT on one machine."""
+        from acls_graph.node.domain import foreign_publishers
+
+        deadline = time.monotonic() + DISCOVERY_WAIT
+        while time.monotonic() < deadline:
+            seen = foreign_publishers(self.monitor, GRAPH_TOPICS)
+            if seen:
+                self.refuse(seen)
+            time.sleep(0.05)
+
+    def during(self, under_way: bool) -> None:
+        """Our graph has one publisher on each of GRAPH_TOPICS: a second one is another graph's."""
+        doubled = [t.name for t in GRAPH_TOPICS if self.monitor.count_publishers(t.name) > 1]
+        if not doubled:
+            return
+        from acls_graph.node.domain import foreign_publishers
+
+        seen = [what for what in foreign_publishers(self.monitor, GRAPH_TOPICS) if what.split()[-1] in doubled]
+        if not under_way:
+            self.refuse(seen)
+        if not self.reported:
+            self.reported = True
+            print(f"warning: another graph joined DDS domain {self.domain_id} during the run ({'; '.join(seen)}): "
+                  "its messages are ignored and counted", file=sys.stderr)
+
+    def refuse(self, seen: list[str]) -> None:
+        raise LaunchError(f"another graph is on DDS domain {self.domain_id}: {'; '.join(seen)}; the run is refused "
+                          "before step 0 (leave ROS_DOMAIN_ID unset and give no --domain-id for a free domain of "
+                          "its own, or choose another)")
+
+
+def foreign_counts(monitor, logs: dict[str, Path]) -> dict[str, int]:
+    """Messages of another graph the nodes ignored, by topic (each node logs its counts when it leaves)."""
+    import re
+
+    counts = dict(monitor.__dict__.get("foreign", {}))
+    for log in logs.values():
+        try:
+            text = log.read_text(errors="replace")
+        except OSError:
+            continue
+        for n, topic in re.findall(r"ignored (\d+) messages? of another graph on (\S+)", text):
+            counts[topic] = counts.get(topic, 0) + int(n)
+    return counts
+
+
+def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = False) -> LandingRun:
+    """Start every node of the plan as its own process, wait for the result, stop them all. `lease` (a
+    DomainLease of options.domain_id) is held by every node process too, until it exits; a domain not `leased`
+    free for the run is first watched for another graph."""
     import rclpy
     from rclpy.context import Context
     from rclpy.task import Future
     from std_msgs.msg import Header
 
     from acls_graph.node import signals
+    from acls_graph.node.domain import run_frame
     from acls_graph.node.qos import publisher, subscription
     from acls_graph.node.runtime import make_executor, spin_until, stamp, stamp_ns, step_duration_ns
-    from acls_graph.topics import CLOCK, TOUCHDOWN
+    from acls_graph.topics import TOUCHDOWN
     from acls_sim.nodes.convert import result_msg
 
     env = dict(os.environ)
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env[signals.LAUNCHER_PID] = str(os.getpid())     # each node goes with this process (signals.die_with_launcher)
     if options.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(options.domain_id)
     log_dir = plan.run_dir / "logs"
@@ -153,6 +226,10 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     context = Context()
     rclpy.init(context=context, domain_id=options.domain_id)
     monitor = rclpy.create_node("launch_landing", context=context)
+    monitor.__dict__["run_frame"] = run_frame(plan.run_id)      # a result of another graph is not ours
+    check = ForeignCheck(monitor, options.domain_id)
+    if not leased:
+        check.before_start()
     result: Future = Future()
     subscription(monitor, TOUCHDOWN, lambda m: result.done() or result.set_result(m))
     result_pub = publisher(monitor, TOUCHDOWN)      # only for a run the graph cannot end by itself
@@ -176,15 +253,17 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             with open(logs[spec.name], "w") as log:
                 processes[spec.name] = subprocess.Popen(
                     [executable(spec), *ros_args(spec, plan.overrides[spec.name], options.config_dir)], env=env,
-                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                    pass_fds=() if lease is None else (lease.fileno(),))
         watch = _Watch(processes, logs, plan.mcap)
         grace = loss_grace(plan)
-        # A SIGINT is taken between spins (never inside the monitor's callbacks) and raised as
-        # KeyboardInterrupt at the block's end: the finally below stops every node.
-        with signals.deferred(signal.SIGINT):
+        # A stop signal is taken between spins (never inside the monitor's callbacks) and raised as
+        # signals.Stopped at the block's end: the finally below stops every node.
+        with signals.deferred():
             while not result.done() and not signals.noted():
                 spin_until(executor, result, 0.2, context)
                 if not result.done():
+                    check.during(under_way=bool(first_step))
                     watch.check(under_way=bool(first_step), step=clock["step"])
                     reason = watch.stalled(clock["tick"], grace)
                     if reason is not None:
@@ -192,7 +271,8 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
                               "the run", file=sys.stderr)
                         aborted = run_result("aborted", reason, plan.scenario.controller.kind, None, None, time_step,
                                              max(clock["step"] - 1, 0))
-                        msg = result_msg(Header(stamp=stamp(clock["step"], step_ns), frame_id="world"), aborted)
+                        msg = result_msg(Header(stamp=stamp(clock["step"], step_ns),
+                                                frame_id=run_frame(plan.run_id)), aborted)
                         result_pub.publish(msg)          # the sim stops, the recorder records the end
                         result.set_result(msg)
                 if time.perf_counter() > start + options.timeout:
@@ -208,7 +288,8 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             except subprocess.TimeoutExpired:
                 pass          # stopped with SIGINT below; it finishes its file on the way out
         return LandingRun(plan.scenario, result_from_message(result.result()), plan.run_dir, plan.mcap,
-                          end - flight_start, MODE, logs, startup_time=flight_start - start)
+                          end - flight_start, MODE, logs, startup_time=flight_start - start,
+                          foreign=foreign_counts(monitor, logs))
     finally:
         stop(processes)
         monitor.destroy_node()

@@ -3,20 +3,27 @@
 `launch(LaunchOptions(...))` is the entry point; `run_landing(...)` takes the
 options' fields as arguments (`run_landing("paper", "lqti", single_process=True)`).
 Nothing is started, and no run directory made, before the scenario and every
-params file have been read and checked.
+params file have been read and checked. A launch without a domain (no
+domain_id, ROS_DOMAIN_ID unset) flies on a free DDS domain leased for it
+(`acls_graph.node.domain.DomainLease`); an explicit one is used as given, and
+leased too when free, so that other launches keep off it.
 """
 from __future__ import annotations
 
 import datetime as _dt
+import os
+import secrets
 import sys
 from dataclasses import replace
 from pathlib import Path
 
+from acls_graph.node.domain import DomainBusy, DomainLease
+from acls_graph.spec import SpecError
 from acls_sim.scenario import Scenario, resolve_scenario
 
 from . import processes, single_process
 from .graph import LIVE_VIEW, GraphPlan, LaunchError, config_parameters, graph_nodes, node_overrides
-from .options import LandingRun, LaunchOptions
+from .options import BY_NAME, LandingRun, LaunchOptions
 
 
 def new_run_dir(runs_dir: Path, scenario: Scenario, now: _dt.datetime | None = None) -> Path:
@@ -49,11 +56,39 @@ def plan_graph(options: LaunchOptions) -> GraphPlan:
     # --debug: unlimited, nothing is ever lost. One process is one DDS participant, inside which DDS asserts
     # liveliness only with each message: there is no other process to lose, so nothing is judged either.
     lease = 0.0 if options.debug or options.single_process else options.liveliness_lease
-    overrides = {spec.name: node_overrides(spec, options.scenario, scenario.controller.kind, options.lock_step,
-                                           options.real_time_factor, uav_subscribers, mcap, lease,
-                                           live_port=options.live, live_hold=options.live_hold)
+    run_id = secrets.token_hex(4)
+    overrides = {spec.name: {**node_overrides(spec, options.scenario, scenario.controller.kind, options.lock_step,
+                                              options.real_time_factor, uav_subscribers, mcap, lease,
+                                              live_port=options.live, live_hold=options.live_hold),
+                             "run_id": run_id}
                  for spec in specs}
-    return GraphPlan(scenario, specs, parameters, overrides, run_dir, mcap)
+    return GraphPlan(scenario, specs, parameters, overrides, run_dir, mcap, run_id)
+
+
+def explicit_domain(options: LaunchOptions) -> int | None:
+    """The domain the user chose (the option, else ROS_DOMAIN_ID), or None: lease one."""
+    if options.domain_id is not None:
+        return options.domain_id
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return None
+    setting = BY_NAME["domain_id"]
+    try:
+        return setting.check(int(text))
+    except (ValueError, SpecError):
+        raise SpecError("ROS_DOMAIN_ID", f"got {text!r}; allowed: {setting.allowed()}") from None
+
+
+def take_domain(options: LaunchOptions) -> tuple[int, DomainLease | None]:
+    """The run's domain and its lease (None: an explicit domain another process holds, e.g. a test's lease)."""
+    chosen = explicit_domain(options)
+    if chosen is None:
+        lease = DomainLease()
+        return lease.domain_id, lease
+    try:
+        return chosen, DomainLease(chosen)
+    except DomainBusy:
+        return chosen, None
 
 
 def _report(mcap: Path) -> Path | None:
@@ -69,7 +104,16 @@ def launch(options: LaunchOptions) -> LandingRun:
     """Fly one landing through the node graph as the options say; the report too if asked and recorded."""
     plan = plan_graph(options)
     fly = single_process.fly if options.single_process else processes.fly
-    run = fly(plan, options)
+    domain_id, lease = take_domain(options)
+    leased = options.domain_id is None and explicit_domain(options) is None
+    print(f"domain: {domain_id} " + ("(free, leased for this run; --domain-id or ROS_DOMAIN_ID chooses one)" if leased
+                                     else "(as given; another graph on it is refused before step 0)"), flush=True)
+    try:
+        run = fly(plan, replace(options, domain_id=domain_id), lease, leased)
+    finally:
+        if lease is not None:
+            lease.release()
+    run = replace(run, domain_id=domain_id, domain_leased=leased, run_id=plan.run_id)
     if options.report and run.mcap is not None:
         run = replace(run, report=_report(run.mcap))
     return run

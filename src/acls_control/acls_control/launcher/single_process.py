@@ -8,20 +8,21 @@ landings can follow one another in one process.
 """
 from __future__ import annotations
 
-import signal
 import time
 
 from acls_sim.outcome import result_from_message
 
 from .graph import RECORDER, SUPERVISOR, GraphPlan, LaunchError
 from .options import LandingRun, LaunchOptions
+from .processes import ForeignCheck
 
 MODE = "one process"
 RECORDER_GRACE = 10.0     # s the recorder gets to receive the run's end once the result is in
 
 
-def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
-    """Construct every node of the plan in this process, spin them to the result, destroy them."""
+def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = False) -> LandingRun:
+    """Construct every node of the plan in this process, spin them to the result, destroy them (`lease`: the
+    domain's, held by the caller; a domain not `leased` free for the run is first watched for another graph)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -36,6 +37,12 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
     executor = None
     launched = time.perf_counter()
     try:
+        if not leased:
+            look = rclpy.create_node("launch_landing", context=context)
+            try:
+                ForeignCheck(look, options.domain_id).before_start()
+            finally:
+                look.destroy_node()
         for spec in plan.specs:
             params = plan.node_parameters(spec)
             if spec is RECORDER:
@@ -47,8 +54,8 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             executor.add_node(node)
         supervisor, recorder = nodes[SUPERVISOR.name], nodes.get(RECORDER.name)
         start = time.perf_counter()
-        # a SIGINT between callbacks (the recorder's file stays consistent), raised at the block's end
-        with signals.deferred(signal.SIGINT):
+        # a stop signal between callbacks (the recorder's file stays consistent), raised at the block's end
+        with signals.deferred():
             finished = spin_until(executor, supervisor.finished, options.timeout, context)
         if not finished:
             raise LaunchError(f"no result within {options.timeout:g} s")
@@ -62,11 +69,15 @@ def fly(plan: GraphPlan, options: LaunchOptions) -> LandingRun:
             # a wait-set executor takes what the recorder was sent before, signalled to the old one or not
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(recorder)
-            with signals.deferred(signal.SIGINT):
+            with signals.deferred():
                 spin_until(executor, recorder.completed, RECORDER_GRACE, context)
             recorder.finish()
+        foreign: dict[str, int] = {}
+        for node in [*nodes.values(), supervisor]:
+            for topic, n in node.__dict__.get("foreign", {}).items():
+                foreign[topic] = foreign.get(topic, 0) + n
         return LandingRun(plan.scenario, result_from_message(supervisor.result), plan.run_dir, plan.mcap, wall,
-                          MODE, startup_time=start - launched)
+                          MODE, startup_time=start - launched, foreign=foreign)
     finally:
         for node in nodes.values():
             node.destroy_node()

@@ -23,6 +23,7 @@ from acls_control.configuration import supervisor_config
 from acls_control.step_answers import Back, Decided, Ended, Lost, Rejected, StepAnswers, sender_of
 from acls_control.supervisor import RunSupervisor
 from acls_graph.causes import missing
+from acls_graph.node.domain import node_frame
 from acls_graph.node.parameters import (
     LIVELINESS_LEASE,
     LOCK_STEP,
@@ -161,7 +162,7 @@ class SupervisorNode(Node):
                                   reason=result.reason, transition_step=step, fallback_count=ended.fallback_count,
                                   active_controller="none", time_to_go=float("nan"))
         stamp = state_header.stamp if ended.touchdown_time is None else stamp_of_time(ended.touchdown_time)
-        self.result = result_msg(type(state_header)(stamp=stamp, frame_id="world"), result)
+        self.result = result_msg(type(state_header)(stamp=stamp, frame_id=node_frame(self)), result)
         self.status_pub.publish(status)
         self.result_pub.publish(self.result)
         self.finished.set_result(self.result)

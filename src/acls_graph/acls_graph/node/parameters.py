@@ -9,7 +9,10 @@ are published as YAML on /acls/parameters so that the recorder stores them in
 the run's file.
 
 `LOCK_STEP` and `LIVELINESS_LEASE` are the graph-wide settings that more than
-one node declares (the sim and the supervisor), declared here once.
+one node declares (the sim and the supervisor), declared here once. `RUN_ID`
+is declared by every node, as use_sim_time is: the launcher gives all the
+nodes of a run the same one, and a node with a run id takes only its own run's
+lock-step messages (`acls_graph.node.domain`).
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from std_msgs.msg import String
 from acls_graph.spec import REQUIRED, Setting, SpecError
 from acls_graph.topics import PARAMETERS, PUBLISHER_LEASE
 
+from .domain import run_frame
 from .qos import topic_qos
 
 
@@ -40,6 +44,12 @@ LIVELINESS_LEASE = Setting(
         f"{2 * PUBLISHER_LEASE / 3:.2g} s while it runs) before it is taken as lost: a pause or a slow step "
         f"shorter than that changes nothing; 0: unlimited, never lost (debugging); else at least "
         f"{PUBLISHER_LEASE:g} s, the publishers' own lease")
+
+
+RUN_ID = Setting("run_id", str, "",
+                 doc="the run this node belongs to: its lock-step messages' header.frame_id is 'world_<run_id>', "
+                     "and messages of another frame (another graph on the same DDS domain) are ignored and counted; "
+                     "empty: 'world', and every message is taken (a node started by hand)")
 
 
 def liveliness_lease(node: Node, value: float) -> float | None:
@@ -66,25 +76,15 @@ def _descriptor(setting: Setting) -> ParameterDescriptor:
 
 
 def declare_settings(node: Node, settings: Iterable[Setting]) -> dict[str, Any]:
-    """Declare, read and check the node's parameters; ParameterError names the bad one."""
-    values = {}
-    for setting in settings:
-        default = setting.default if setting.default is not REQUIRED else None
-        if setting.kind is int and default is not None:
-            default = int(default)
-        try:
-            param = node.declare_parameter(setting.name, default, _descriptor(setting))
-        except Exception as error:   # rclpy's range and type exceptions carry no common base
-            raise ParameterError(f"{node.get_name()}: parameter {setting.name}: {error}; "
-                                 f"allowed: {setting.allowed()}") from None
-        value = param.value
-        if setting.kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        try:
-            values[setting.name] = setting.check(value)
-        except SpecError as error:
-            raise ParameterError(f"{node.get_name()}: parameter {error}") from None
+    """Declare, read and check the node's parameters (and RUN_ID); ParameterError names the bad one."""
+    settings = tuple(settings)
+    values = {setting.name: declare_setting(node, setting) for setting in settings}
     names = {s.name for s in settings}
+    if RUN_ID.name not in names and not node.has_parameter(RUN_ID.name):
+        run_id = declare_setting(node, RUN_ID)
+        node.__dict__["run_id"] = run_id
+        node.__dict__["run_frame"] = run_frame(run_id) if run_id else None    # read by qos.subscription
+        names.add(RUN_ID.name)
     # rclpy ignores overrides nobody declares; a misspelt parameter in a params file would silently
     # leave the default in force, so it is an error here (rclpy keeps them in _parameter_overrides).
     standard = {"use_sim_time", "start_type_description_service"}
@@ -104,6 +104,25 @@ def declare_settings(node: Node, settings: Iterable[Setting]) -> dict[str, Any]:
 
     node.add_on_set_parameters_callback(refuse)
     return values
+
+
+def declare_setting(node: Node, setting: Setting) -> Any:
+    """Declare one parameter and return its checked value (ParameterError names it)."""
+    default = setting.default if setting.default is not REQUIRED else None
+    if setting.kind is int and default is not None:
+        default = int(default)
+    try:
+        param = node.declare_parameter(setting.name, default, _descriptor(setting))
+    except Exception as error:   # rclpy's range and type exceptions carry no common base
+        raise ParameterError(f"{node.get_name()}: parameter {setting.name}: {error}; "
+                             f"allowed: {setting.allowed()}") from None
+    value = param.value
+    if setting.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    try:
+        return setting.check(value)
+    except SpecError as error:
+        raise ParameterError(f"{node.get_name()}: parameter {error}") from None
 
 
 def announce_parameters(node: Node, values: dict[str, Any]):

@@ -24,7 +24,9 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from acls_graph.causes import LAPSED, LEFT
-from acls_graph.topics import Qos, Topic, liveliness_topic
+from acls_graph.topics import Qos, Role, Topic, liveliness_topic
+
+from .domain import own_run_only
 
 _RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}
 _DURABILITY = {"volatile": DurabilityPolicy.VOLATILE, "transient_local": DurabilityPolicy.TRANSIENT_LOCAL}
@@ -121,7 +123,11 @@ def publisher(node, topic: Topic):
 
 
 def subscription(node, topic: Topic, callback, raw: bool = False, liveliness: LivelinessWatch | None = None):
-    """A subscription with the table's QoS; with `liveliness`, its publishers judged on the companion topic."""
+    """A subscription with the table's QoS; with `liveliness`, its publishers judged on the companion topic. A
+    message with a header (lock-step, the result) reaches `callback` only from the node's own run
+    (`acls_graph.node.domain.own_run_only`)."""
+    if not raw and topic.stamped and topic.role is not Role.CLOCK:
+        callback = own_run_only(node, topic.name, callback)
     if liveliness is not None and liveliness.lease is not None:
         companion = liveliness_topic(topic)
         if companion is None:

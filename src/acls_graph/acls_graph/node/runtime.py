@@ -92,9 +92,10 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_until(executor, future, timeout_sec: float | None = None, context=None) -> bool:
-    """Spin until the future is done (None: until shutdown), the timeout, or a stop signal inside
-    `signals.deferred()`; True if it is done.
+def spin_until(executor, future, timeout_sec: float | None = None, context=None,
+               until: Callable[[], bool] | None = None) -> bool:
+    """Spin until the future is done (None: until shutdown), the timeout, a stop signal inside
+    `signals.deferred()`, or `until()` holds (asked between slices); True if it is done.
 
     Spins in slices: rclpy's EventsExecutor busy-waits in spin() and in an
     unbounded spin_until_future_complete and then misses SIGINT, while bounded
@@ -104,7 +105,8 @@ def spin_until(executor, future, timeout_sec: float | None = None, context=None)
 
     future = future if future is not None else Future()
     deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
-    while rclpy.ok(context=context) and not future.done() and not signals.noted():
+    while (rclpy.ok(context=context) and not future.done() and not signals.noted()
+           and not (until is not None and until())):
         remaining = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
         if remaining <= 0:
             break
@@ -130,8 +132,14 @@ def flush(node, timeout: float = FLUSH_TIMEOUT) -> list[str]:
     return pending
 
 
-def leave(node, timeout: float = FLUSH_TIMEOUT) -> None:
-    """Flush the node's publishers (saying what was not acknowledged), then destroy it."""
+def leave(node, timeout: float = FLUSH_TIMEOUT, flush_first: bool = True) -> None:
+    """Flush the node's publishers (saying what was not acknowledged), then destroy it; say how many messages of
+    another graph it ignored (the launcher adds them up from the logs)."""
+    for topic, count in sorted(node.__dict__.get("foreign", {}).items()):
+        node.get_logger().warning(f"ignored {count} message{'s' * (count != 1)} of another graph on {topic}")
+    if not flush_first:
+        node.destroy_node()
+        return
     try:
         pending = flush(node, timeout)
         if pending:
@@ -144,11 +152,14 @@ def leave(node, timeout: float = FLUSH_TIMEOUT) -> None:
 def run_node(node_class, args=None) -> int:
     """main() of a node process: init, construct (a bad parameter is an error naming it), spin, leave.
 
-    SIGINT and SIGTERM end the spin with the context still up, so that the node can flush its publishers
-    before it goes (rclpy's own handlers would shut the context down first), and never in the middle of a
-    callback (`signals.deferred`). The spin's bounded waits see the signal within half a second; a second
-    SIGINT cuts the flush short.
+    A stop signal (SIGINT, SIGTERM, SIGHUP) ends the spin with the context still up, so that the node can flush
+    its publishers before it goes (rclpy's own handlers would shut the context down first), and never in the
+    middle of a callback (`signals.deferred`). The spin's bounded waits see the signal within half a second; a
+    second SIGINT cuts the flush short. A node whose launcher is gone is killed by its parent-death signal
+    (`signals.die_with_launcher`); where there is none, it sees it between slices (`signals.orphaned`) and
+    leaves at once without the flush: its readers are going too.
     """
+    signals.die_with_launcher()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
@@ -157,7 +168,7 @@ def run_node(node_class, args=None) -> int:
         executor = make_executor()
         executor.add_node(node)
         with signals.deferred():
-            spin_until(executor, None)
+            spin_until(executor, None, until=signals.orphaned)
     except ParameterError as error:
         print(f"error: {error}", file=sys.stderr)
         code = 2
@@ -168,7 +179,11 @@ def run_node(node_class, args=None) -> int:
             raise
     finally:
         if node is not None:
-            if rclpy.ok() and code == 0:
+            if signals.orphaned():
+                node.get_logger().warning("the launcher that started this node is gone: leaving")
+                leave(node, flush_first=False)
+                signals.exit_if_orphaned()
+            elif rclpy.ok() and code == 0:
                 leave(node)
             else:
                 node.destroy_node()

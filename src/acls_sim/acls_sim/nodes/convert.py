@@ -13,6 +13,7 @@ from acls_msgs.msg import DeckState as DeckStateMsg
 from acls_msgs.msg import UavState as UavStateMsg
 from std_msgs.msg import Header, String
 
+from acls_graph.node.domain import WORLD
 from acls_graph.topics import SCENARIO
 from acls_sim.deck import Carrier, DeckState
 from acls_sim.outcome import OUTCOMES, RunResult
@@ -21,11 +22,12 @@ from acls_sim.sea_deck import DeckSample
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 
-def uav_state_msg(step: int, stamp, model: UavModel, uav: UavState, applied: np.ndarray) -> UavStateMsg:
+def uav_state_msg(step: int, stamp, model: UavModel, uav: UavState, applied: np.ndarray,
+                  frame: str = WORLD) -> UavStateMsg:
     p = uav.perturbation
     msg = UavStateMsg()
     msg.header.stamp = stamp
-    msg.header.frame_id = "world"
+    msg.header.frame_id = frame
     msg.step = step
     msg.delta_speed, msg.delta_alpha, msg.delta_theta, msg.pitch_rate = (float(v) for v in p)
     msg.speed = absolute_speed(model, p)
@@ -47,10 +49,10 @@ def applied_from_msg(msg: UavStateMsg) -> np.ndarray:
     return np.array([msg.throttle, msg.elevator])
 
 
-def deck_state_msg(step: int, stamp, carrier: Carrier, deck: DeckState) -> DeckStateMsg:
+def deck_state_msg(step: int, stamp, carrier: Carrier, deck: DeckState, frame: str = WORLD) -> DeckStateMsg:
     msg = DeckStateMsg()
     msg.header.stamp = stamp
-    msg.header.frame_id = "world"
+    msg.header.frame_id = frame
     msg.step = step
     msg.x = float(deck.x)
     msg.heave = float(deck.heave_state[0])
@@ -66,10 +68,11 @@ def deck_from_msg(msg: DeckStateMsg) -> DeckState:
     return DeckState(x=msg.x, heave_state=np.array([msg.heave, msg.heave_state_w]), pitch=msg.pitch)
 
 
-def deck_measurement_msg(step: int, stamp, deck: DeckState, ship_speed: float, samples) -> DeckMeasurement:
+def deck_measurement_msg(step: int, stamp, deck: DeckState, ship_speed: float, samples,
+                         frame: str = WORLD) -> DeckMeasurement:
     """The measured deck samples (acls_sim.sea_deck.DeckSample) that arrived during a step."""
     return DeckMeasurement(
-        header=Header(stamp=stamp, frame_id="world"), step=step, x=float(deck.x), ship_speed=float(ship_speed),
+        header=Header(stamp=stamp, frame_id=frame), step=step, x=float(deck.x), ship_speed=float(ship_speed),
         sample_time=[s.time for s in samples], height=[s.height for s in samples],
         vertical_rate=[s.rate for s in samples], pitch=[s.pitch for s in samples])
 

@@ -19,6 +19,7 @@ directory is a readable bag after either (`ros2 bag info DIR`).
 """
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from pathlib import Path
@@ -147,6 +148,8 @@ class RecorderNode(Node):
         if self.writer.finished:
             return
         run, keep = run_record(self.scenario_yaml, self.result)
+        # which graph this was: its DDS domain and run id (acls_graph.node.domain)
+        run.update(domain_id=str(self.context.get_domain_id()), run_id=self.__dict__.get("run_id", ""))
         self.writer.add_metadata("run", run)
         self.writer.finish(end_step_filter=keep)
         if not self.completed.done():
@@ -168,8 +171,10 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    # SIGINT and SIGTERM end the spin between callbacks (signals.deferred), never half way through adding a
-    # message to a chunk; the file is then finished with the context up. exit_when_complete's shutdown ends it too.
+    # A stop signal ends the spin between callbacks (signals.deferred), never half way through adding a
+    # message to a chunk; the file is then finished with the context up. exit_when_complete's shutdown ends it
+    # too, and so does the launcher's death (its parent-death signal, or seen between spins): the file is local.
+    signals.die_with_launcher(signal.SIGTERM)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
@@ -177,7 +182,7 @@ def main(args=None):
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         with signals.deferred():
-            spin_until(executor, None)
+            spin_until(executor, None, until=signals.orphaned)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as error:
@@ -191,6 +196,7 @@ def main(args=None):
     finally:
         if node is not None:
             node.destroy_node()
+        signals.exit_if_orphaned()      # the file is finished: nothing else is worth waiting for
         rclpy.try_shutdown()
     return 0
 

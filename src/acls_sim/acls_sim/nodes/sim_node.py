@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
 from acls_graph.causes import lost, missing
+from acls_graph.node.domain import node_frame
 from acls_graph.node.parameters import (
     LIVELINESS_LEASE,
     LOCK_STEP,
@@ -53,6 +54,11 @@ SETTINGS = (
     LIVELINESS_LEASE,
 )
 
+# s of wall time between two looks at the graph before the start: each look (three matched counts) costs about
+# 0.4 ms, so the 5 ms of before kept a sim waiting at its handshake at 7 % of a core; this is under 0.5 %, and
+# the start comes at most this much later after discovery (which takes far longer)
+START_POLL = 0.1
+
 
 class SimNode(Node):
     def __init__(self, **kwargs):
@@ -65,6 +71,7 @@ class SimNode(Node):
         except ScenarioError as error:
             raise ParameterError(f"{self.get_name()}: parameter scenario: {error}") from None
         self.scenario = scenario
+        self.frame = node_frame(self)      # the run's frame on every state (acls_graph.node.domain)
         self.lock_step = params["lock_step"]
         self.min_subscribers = params["min_subscribers"]
         self.plant = Plant(scenario)
@@ -93,7 +100,7 @@ class SimNode(Node):
         self._wall = wall
         # real time too starts once the graph is connected: else its first seconds pass unanswered
         self._period = scenario.simulation.time_step / params["real_time_factor"]
-        self._start_timer = self.create_timer(0.005, self._try_start, clock=wall)
+        self._start_timer = self.create_timer(START_POLL, self._try_start, clock=wall)
         self.get_logger().info(
             f"scenario {scenario.name!r}, controller {scenario.controller.kind}, "
             f"{'lock-step' if self.lock_step else 'real-time'}")
@@ -115,22 +122,24 @@ class SimNode(Node):
         reason = missing("supervisor", lost(self.plant.step, how))
         result = run_result("aborted", reason, self.scenario.controller.kind, None, None, self.plant.time_step,
                             max(self.plant.step - 1, 0))
-        header = Header(stamp=stamp(self.plant.step, self.step_ns), frame_id="world")
+        header = Header(stamp=stamp(self.plant.step, self.step_ns), frame_id=self.frame)
         self.result_pub.publish(result_msg(header, result))
         self.get_logger().error(reason)
 
     def _publish_state(self) -> None:
         t = stamp(self.plant.step, self.step_ns)
         self.clock_pub.publish(ClockMsg(clock=t))
-        self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied))
-        self.deck_pub.publish(deck_state_msg(self.plant.step, t, self.plant.carrier, self.plant.deck))
+        self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied,
+                                           self.frame))
+        self.deck_pub.publish(deck_state_msg(self.plant.step, t, self.plant.carrier, self.plant.deck, self.frame))
         if self.measurement_pub is not None:
             prior = self.scenario.deck_measurement.prior_history
             window = measurement_window(self.plant.step, self.plant.time_step, prior)
             self.measurement_pub.publish(deck_measurement_msg(self.plant.step, t, self.plant.deck,
                                                               self.plant.carrier.ship_speed,
                                                               faulted_samples(self.faults, self.plant.step,
-                                                                              self.measurement.arrivals(*window))))
+                                                                              self.measurement.arrivals(*window)),
+                                                              self.frame))
 
     def _on_command(self, msg: ControlCommand) -> None:
         command = np.array([msg.throttle, msg.elevator])

@@ -2,7 +2,8 @@
 
 The replay node's command line (the node: acls_sim.nodes.replay_node): republish a recorded run onto
 its topics. RUN is the run's directory or its .mcap file. Exit code 0 when everything was
-published, 2 for what is not one of our runs or a bad option, 130 when interrupted.
+published, 1 when it gave up waiting for --min-subscribers (after --wait-timeout s, default 30),
+2 for what is not one of our runs or a bad option, 130 when interrupted.
 
 `replay_settings` reads the options (ROS arguments removed) into the node's parameter values, ROS-free;
 only running the module starts ROS.
@@ -23,11 +24,14 @@ def replay_settings(argv: list[str]) -> dict[str, object]:
     parser.add_argument("--start", type=float, help="first sim time replayed, s")
     parser.add_argument("--end", type=float, help="last sim time replayed, s")
     parser.add_argument("--min-subscribers", type=int, help="wait for this many subscribers on every topic")
+    parser.add_argument("--wait-timeout", type=float, metavar="S",
+                        help="give up waiting for --min-subscribers after S seconds (default 30)")
     parser.add_argument("--no-clock", action="store_true", help="do not add /clock to --topics")
     parser.add_argument("--linger", type=float, help="s to keep publishing endpoints after the end (default 2)")
     args = parser.parse_args(argv)
     values = {"input": args.input, "rate": args.rate, "start_time": args.start, "end_time": args.end,
-              "min_subscribers": args.min_subscribers, "topics": args.topics, "linger": args.linger}
+              "min_subscribers": args.min_subscribers, "wait_timeout": args.wait_timeout, "topics": args.topics,
+              "linger": args.linger}
     if args.no_clock:
         values["clock"] = False
     return {name: value for name, value in values.items() if value is not None}

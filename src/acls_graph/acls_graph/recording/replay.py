@@ -39,8 +39,10 @@ publishing) and a steady wall clock. Pacing (`rate`):
   process must see the exact interleaving. An acknowledgement that takes longer than
   `ack_timeout` is given up with a warning.
 
-Before the start it waits (up to `wait_timeout` s, then starts with a warning) until every
-replayed topic has `min_subscribers`; the leading stampless messages go out as soon as their
+Before the start it waits until every replayed topic has `min_subscribers`, saying what it
+waits for and how many it has (at once, then every WAIT_REPORT s), and gives up after
+`wait_timeout` s (`gave_up` names the topics short of subscribers; nothing more is
+published); the leading stampless messages go out as soon as their
 own topics have them, because a node may choose its other subscriptions from the scenario
 (guidance and MPC subscribe the deck they are told to read). It is over once the last message
 was published and every topic's messages are acknowledged (or `ack_timeout` passed).
@@ -61,6 +63,7 @@ from .schema import is_stamped
 
 TICK_PERIOD = 0.002            # s, wall, the timer of rate > 0
 KEEP_ALL_WINDOW = 1000         # rate 0: unacknowledged messages allowed on a KEEP_ALL writer
+WAIT_REPORT = 5.0              # s, wall, between two reports of a wait for subscribers
 LAG_WARNING = 0.5              # s of sim time behind the pace before the one warning that the replay is late
 _NS = 1_000_000_000
 
@@ -162,6 +165,7 @@ class Endpoints:
     acked: Callable[[str, float], bool]         # every message on the topic acknowledged, waiting up to s for it
     publish: Callable[[RawMessage], None]
     warn: Callable[[str], None]
+    info: Callable[[str], None] = print         # what the replay is waiting for
 
 
 def ack_window(qos: Qos) -> int:
@@ -190,18 +194,20 @@ class ReplayPacer:
         self.started_at: float | None = None        # wall of the start
         self.duration: float | None = None          # s of wall time from the start to the end, once over
         self._wait_started = wall()
+        self._wait_reported: float | None = None    # wall of the last report of the wait for subscribers
+        self.gave_up: str | None = None             # why the replay gave up waiting for subscribers, if it did
         self._blocked_since: float | None = None
         self._draining_since: float | None = None
         self._warned_lag = False
 
     def tick(self) -> bool:
         """Publish what is due; True once the replay is over."""
-        if self.duration is not None:
+        if self.duration is not None or self.gave_up is not None:
             return True
         if self.started_at is None:
             self._publish_leading_stampless()
             if not self._subscribers_ready():
-                return False
+                return self.gave_up is not None
             self.started_at = self.wall()
         if self.index < self.total:
             if self.rate == 0:
@@ -216,13 +222,22 @@ class ReplayPacer:
         need = self.min_subscribers
         if need <= 0:
             return True
-        if all(self.out.subscribers(t) >= need for t in self.topics):
+        counts = {t: self.out.subscribers(t) for t in self.topics}
+        if all(n >= need for n in counts.values()):
+            if self._wait_reported is not None:
+                self.out.info(f"every replayed topic has {need} subscriber(s): starting")
             return True
-        if self.wall() - self._wait_started > self.wait_timeout:
-            short = sorted(t for t in self.topics if self.out.subscribers(t) < need)
-            self.out.warn(f"starting without {need} subscriber(s) on {', '.join(short)} after "
-                          f"{self.wait_timeout:g} s")
-            return True
+        short = ", ".join(f"{t} {counts[t]}" for t in sorted(counts) if counts[t] < need)
+        waited = self.wall() - self._wait_started
+        if waited > self.wait_timeout:
+            self.gave_up = (f"gave up after {self.wait_timeout:g} s waiting for {need} subscriber(s) on every "
+                            f"replayed topic; these have fewer: {short} (start the subscribers first, or ask for "
+                            f"fewer with --min-subscribers)")
+            return False
+        if self._wait_reported is None or self.wall() - self._wait_reported >= WAIT_REPORT:
+            self._wait_reported = self.wall()
+            self.out.info(f"waiting for {need} subscriber(s) on each of {len(counts)} replayed topics "
+                          f"({waited:.0f} s of at most {self.wait_timeout:g} s); short of them: {short}")
         return False
 
     def _publish_leading_stampless(self) -> None:

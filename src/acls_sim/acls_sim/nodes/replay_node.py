@@ -56,7 +56,7 @@ REPLAY_SETTINGS = (
     Setting("clock", bool, True, doc="republish the recorded /clock also when topics does not name it"),
     Setting("min_subscribers", int, 0, 0, 1000, doc="wait for this many subscribers on every replayed topic"),
     Setting("wait_timeout", float, 30.0, 0.0, 3600.0, unit="s",
-            doc="start anyway (with a warning) after waiting this long for subscribers"),
+            doc="give up (exit code 1, naming the topics short of subscribers) after waiting this long for them"),
     Setting("ack_timeout", float, 5.0, 0.0, 3600.0, unit="s",
             doc="rate 0 and at the end: longest wait for a topic's acknowledgements"),
     Setting("linger", float, 2.0, 0.0, 3600.0, unit="s",
@@ -127,7 +127,7 @@ class ReplayNode(Node):
             subscribers=lambda topic: publishers[topic].get_subscription_count(),
             acked=lambda topic, wait: publishers[topic].wait_for_all_acked(Duration(nanoseconds=round(wait * _NS))),
             publish=lambda message: publishers[message.topic].publish(message.data),
-            warn=self.get_logger().warning)
+            warn=self.get_logger().warning, info=self.get_logger().info)
         self.pacer = ReplayPacer(plan, self.rate, endpoints, time.monotonic, min_subscribers=s["min_subscribers"],
                                  wait_timeout=s["wait_timeout"], ack_timeout=s["ack_timeout"])
         self._timer = self.create_timer(self.pacer.period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -144,6 +144,10 @@ class ReplayNode(Node):
         if self.finished.done() or not self.pacer.tick():
             return
         self._timer.cancel()
+        if self.pacer.gave_up is not None:
+            self.get_logger().error(self.pacer.gave_up)
+            self.finished.set_result(None)
+            return
         note = "" if self.complete else " (INCOMPLETE recording: replayed what was readable)"
         published = self.pacer.published
         self.get_logger().info(f"replayed {published} messages in {self.pacer.duration:.2f} s wall{note}")
@@ -169,6 +173,8 @@ def main(args: list[str] | None = None) -> int:
         spin_until(executor, node.finished)
         if not node.finished.done():
             code = 130
+        elif node.finished.result() is None:     # gave up waiting for subscribers (logged)
+            code = 1
         elif node.settings["linger"] > 0:        # subscribers in other processes may still be taking samples
             spin_until(executor, Future(), node.settings["linger"])
     except (RunFileError, ParameterError) as error:

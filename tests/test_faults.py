@@ -51,6 +51,7 @@ from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
 from acls_graph import topics
 from acls_graph.node import signals
+from acls_graph.node.domain import run_frame
 from acls_graph.node.qos import message_class
 from acls_graph.node.runtime import make_executor, spin_until, stamp, step_duration_ns
 from acls_graph.recording import read_run, recover
@@ -776,12 +777,19 @@ def test_two_recorded_runs_record_the_same_messages(tmp_path, domain_id):
     """Two single-process recorded runs of the paper scenario record, topic by topic, the same list of
     (log_time, payload bytes), read raw with mcap's reader. The one legitimate difference: the wall-clock
     fields solve_time and step_time of /acls/mpc/diagnostics (how long OSQP and the step took on this machine);
-    those messages are decoded and compared in every other field (re-serialised with those two zeroed)."""
+    those messages are decoded and compared in every other field (re-serialised with those two zeroed). And each
+    run's own frame on its messages (header.frame_id 'world_<run id>', of equal length): the second run's is
+    read as the first's."""
     runs = [launcher.run_landing("paper", single_process=True, runs_dir=tmp_path / name, record=True,
                                  timeout=LAUNCH_TIMEOUT, domain_id=domain_id) for name in ("a", "b")]
     assert all(r.result["outcome"] == "touchdown" for r in runs)
     assert runs[0].result == runs[1].result
+    frames = [run_frame(r.run_id).encode() for r in runs]
+    assert frames[0] != frames[1] and len(frames[0]) == len(frames[1])
     first, second = (raw_messages(r.mcap) for r in runs)
+    second = {topic: [(t, data.replace(frames[1], frames[0])) for t, data in messages]
+              for topic, messages in second.items()}
+    assert any(frames[0] in data for _, data in first[topics.UAV_STATE.name])
     assert sorted(first) == sorted(second) == sorted(t.name for t in topics.RUN_TOPICS)
     for topic in sorted(first):
         a, b = first[topic], second[topic]

@@ -50,6 +50,8 @@ STOP_GRACE = 12.0         # s every node gets to stop on SIGINT (its flush inclu
 LOSS_GRACE = 2.0          # s beyond the liveliness lease the graph gets to go on after a node process exited
 # one publisher each in a graph: a node of another graph on one of them is seen
 GRAPH_TOPICS = (CLOCK, SCENARIO, UAV_STATE, DECK_STATE, GUIDANCE, LQTI_COMMAND, MPC_COMMAND, DECK_PREDICTION, COMMAND)
+NOTE_AFTER = 5.0          # s a wait of the launcher's lasts before it says so on the console (then every NOTE_EVERY)
+NOTE_EVERY = 10.0
 DISCOVERY_WAIT = 1.5      # s an explicit domain is watched for another graph before any node is started
 
 
@@ -66,7 +68,8 @@ def ros_args(spec: NodeSpec, params: dict, config_dir: Path | None = None) -> li
     """The node's --ros-args: its params file, sim time, and `params` on top."""
     args = ["--ros-args", "--params-file", str(config_path(spec, config_dir)), "-p", "use_sim_time:=true"]
     for key, value in params.items():
-        text = json.dumps(value) if isinstance(value, bool) else str(value)
+        # a string as a quoted YAML scalar: -p run_id:=90807506 would arrive as an integer
+        text = json.dumps(value) if isinstance(value, (bool, str)) else str(value)
         args += ["-p", f"{key}:={text}"]
     return args
 
@@ -87,10 +90,16 @@ def stop(processes: dict[str, subprocess.Popen], grace: float = STOP_GRACE) -> N
     deadline = time.monotonic() + grace
     for name in order:
         try:
-            processes[name].wait(timeout=max(0.1, deadline - time.monotonic()))
+            processes[name].wait(timeout=max(0.1, min(NOTE_AFTER, deadline - time.monotonic())))
         except subprocess.TimeoutExpired:
-            processes[name].kill()
-            processes[name].wait()
+            left = [n for n in order if processes[n].poll() is None]
+            print(f"waiting up to {max(0.0, deadline - time.monotonic()):.0f} s more for {', '.join(left)} to stop "
+                  "(each flushes what its readers have not acknowledged), then killing it", file=sys.stderr)
+            try:
+                processes[name].wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                processes[name].kill()
+                processes[name].wait()
 
 
 class _Watch:
@@ -141,6 +150,27 @@ def loss_grace(plan: GraphPlan) -> float:
     leases = [plan.node_parameters(spec).get(LIVELINESS_LEASE.name, LIVELINESS_LEASE.default)
               for spec in plan.specs if spec in (SIM, SUPERVISOR)]
     return max(leases, default=LIVELINESS_LEASE.default) + LOSS_GRACE
+
+
+class Waiting:
+    """Says on the console that a wait goes on: once it has lasted `after` s, then every NOTE_EVERY s."""
+
+    def __init__(self, after: float = NOTE_AFTER):
+        self.after = after
+        self.since: float | None = None
+        self.said = 0.0
+
+    def check(self, waiting: bool, say) -> None:
+        """`waiting`: the awaited thing has not come yet (False starts the count again); `say(s)` the note."""
+        now = time.perf_counter()
+        if not waiting:
+            self.since = None
+            return
+        if self.since is None:
+            self.since, self.said = now, now - NOTE_EVERY + self.after
+        if now - self.said >= NOTE_EVERY:
+            self.said = now
+            print(say(now - self.since), file=sys.stderr, flush=True)
 
 
 class ForeignCheck:
@@ -257,12 +287,19 @@ def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = Fals
                     pass_fds=() if lease is None else (lease.fileno(),))
         watch = _Watch(processes, logs, plan.mcap)
         grace = loss_grace(plan)
+        starting, stepping = Waiting(), Waiting(after=0.0)    # stepping: once no step came for NOTE_AFTER
         # A stop signal is taken between spins (never inside the monitor's callbacks) and raised as
         # signals.Stopped at the block's end: the finally below stops every node.
         with signals.deferred():
             while not result.done() and not signals.noted():
                 spin_until(executor, result, 0.2, context)
                 if not result.done():
+                    starting.check(not first_step, lambda s: (
+                        f"waiting for the graph's first step: {s:.0f} s since the nodes were started (their logs: "
+                        f"{log_dir}; the launch gives up after --timeout {options.timeout:g} s)"))
+                    stepping.check(bool(first_step) and time.perf_counter() - clock["tick"] >= NOTE_AFTER, lambda s: (
+                        f"the graph has been at step {clock['step']} for {s + NOTE_AFTER:.0f} s: lock-step waits for "
+                        "live nodes (a node is lost only when its liveliness lapses)"))
                     check.during(under_way=bool(first_step))
                     watch.check(under_way=bool(first_step), step=clock["step"])
                     reason = watch.stalled(clock["tick"], grace)
@@ -284,9 +321,14 @@ def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = Fals
         stop({name: process for name, process in processes.items() if name != RECORDER.name})
         if RECORDER.name in processes and RECORDER.name not in watch.lost:
             try:
-                processes[RECORDER.name].wait(timeout=RECORDER_GRACE)
+                processes[RECORDER.name].wait(timeout=NOTE_AFTER)
             except subprocess.TimeoutExpired:
-                pass          # stopped with SIGINT below; it finishes its file on the way out
+                print(f"waiting up to {RECORDER_GRACE - NOTE_AFTER:g} s more for the recorder to receive the run's "
+                      "end and finish its file", file=sys.stderr, flush=True)
+                try:
+                    processes[RECORDER.name].wait(timeout=RECORDER_GRACE - NOTE_AFTER)
+                except subprocess.TimeoutExpired:
+                    pass          # stopped with SIGINT below; it finishes its file on the way out
         return LandingRun(plan.scenario, result_from_message(result.result()), plan.run_dir, plan.mcap,
                           end - flight_start, MODE, logs, startup_time=flight_start - start,
                           foreign=foreign_counts(monitor, logs))

@@ -13,6 +13,7 @@ step 0, and a message of another graph never taken as an answer.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -119,7 +120,9 @@ def test_a_second_graph_on_a_chosen_domain_is_refused_before_step_0_and_the_firs
             second.kill()
         assert code == 1, second.report()
         assert f"another graph is on DDS domain {first.domain_id}" in second.stderr, second.report()
-        assert "/sim_node publishing /clock" in second.stderr and "refused before step 0" in second.stderr
+        # what it saw: the first graph's publishers (named once discovery has their nodes' names too)
+        assert re.search(r"(/sim_node|/supervisor_node|a node \(name not known yet\)) publishing /", second.stderr)
+        assert "refused before step 0" in second.stderr
         assert "Traceback" not in second.stderr and "{" not in second.stdout
         wait_until(lambda: first.proc.poll() is not None, 120.0, "the first run's end")
         assert first.communicate() == 0, first.report()

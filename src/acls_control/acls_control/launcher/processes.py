@@ -189,7 +189,8 @@ class ForeignCheck:
         while time.monotonic() < deadline:
             seen = foreign_publishers(self.monitor, GRAPH_TOPICS)
             if seen:
-                self.refuse(seen)
+                time.sleep(0.5)      # the rest of that graph's endpoints and its nodes' names, for the error
+                self.refuse(foreign_publishers(self.monitor, GRAPH_TOPICS) or seen)
             time.sleep(0.05)
 
     def during(self, under_way: bool) -> None:

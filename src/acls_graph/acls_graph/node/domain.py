@@ -141,6 +141,8 @@ def foreign_publishers(node, topics) -> list[str]:
     for topic in topics:
         for info in node.get_publishers_info_by_topic(topic.name):
             name = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            if "_UNKNOWN_" in name:     # its endpoint discovered before its node's name
+                name = "a node (name not known yet)"
             if name != own:
                 seen.append(f"{name} publishing {topic.name}")
     return sorted(set(seen))

@@ -88,11 +88,12 @@ def deferred(*signums: int):
         raise Stopped(came[0])
 
 
-def die_with_launcher(signum: int = signal.SIGKILL) -> None:
-    """In a node process started by the launcher: `signum` when the launcher dies (Linux; elsewhere `orphaned()`
+def die_with_launcher(finish_first: bool = False) -> None:
+    """In a node process started by the launcher: a signal when the launcher dies (Linux; elsewhere `orphaned()`
     is checked between spins), and exit at once if it already has. SIGKILL for a node with nothing to keep (its
-    graph is going): gone at once whatever it is doing, on any load; SIGTERM for one that must finish something
-    first (the recorder its file)."""
+    graph is going): gone at once whatever it is doing, on any load; SIGTERM for one that must `finish_first`
+    (the recorder its file)."""
+    signum = signal.SIGTERM if finish_first else signal.SIGKILL
     if os.environ.get(LAUNCHER_PID) is None:
         return
     libc_name = ctypes.util.find_library("c")

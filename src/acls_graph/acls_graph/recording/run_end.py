@@ -89,9 +89,12 @@ def end_filter(end_step: int, scenario_yaml: str | None) -> Callable[[str, int],
     return end_of_run_filter(end_step, scenario_time_step(scenario_yaml), CONTROLLER_TOPICS)
 
 
-def run_record(scenario_yaml: str | None, result) -> tuple[dict[str, str], Callable[[str, int], bool] | None]:
-    """The file's `run` metadata record and, once the result (a TouchdownResult) is in, the end filter."""
+def run_record(scenario_yaml: str | None, result, domain_id: int | None = None,
+               run_id: str = "") -> tuple[dict[str, str], Callable[[str, int], bool] | None]:
+    """The file's `run` metadata record and, once the result (a TouchdownResult) is in, the end filter; the
+    record names the graph recorded (its DDS domain and run id: acls_graph.node.domain)."""
     run = {"recorder": "acls", "profile": "ros2", "format": "1",
+           **({} if domain_id is None else {"domain_id": str(domain_id)}), "run_id": run_id,
            "topics": ",".join(sorted(t.name for t in graph.RUN_TOPICS)),
            "time_step": repr(scenario_time_step(scenario_yaml)),
            "scenario_received": str(scenario_yaml is not None).lower(),

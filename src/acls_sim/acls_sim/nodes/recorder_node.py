@@ -13,13 +13,11 @@ The run counts as completely recorded (`completed`) by `recording.run_end`'s rul
 does not wait for the recorder: one stopped for a while (a debugger, a swap storm) gets what it
 missed as the writers' reliable re-sends, and waits for them while the writer is there.
 
-The file is finished (summary, footer) and rosbag2's metadata.yaml written beside
-it on `destroy_node()`, and by `main` on Ctrl-C (SIGINT) and SIGTERM, so the
-directory is a readable bag after either (`ros2 bag info DIR`).
+The file is finished (summary, footer) and rosbag2's metadata.yaml written beside it on `destroy_node()`, and
+by `main` on a stop signal or the launcher's death: a readable bag after any of them (`ros2 bag info DIR`).
 """
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from pathlib import Path
@@ -147,9 +145,7 @@ class RecorderNode(Node):
         """Write the rest, the metadata and the summary; close the file; write metadata.yaml. Idempotent."""
         if self.writer.finished:
             return
-        run, keep = run_record(self.scenario_yaml, self.result)
-        # which graph this was: its DDS domain and run id (acls_graph.node.domain)
-        run.update(domain_id=str(self.context.get_domain_id()), run_id=self.__dict__.get("run_id", ""))
+        run, keep = run_record(self.scenario_yaml, self.result, self.context.get_domain_id(), self.run_id)
         self.writer.add_metadata("run", run)
         self.writer.finish(end_step_filter=keep)
         if not self.completed.done():
@@ -171,10 +167,9 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    # A stop signal ends the spin between callbacks (signals.deferred), never half way through adding a
-    # message to a chunk; the file is then finished with the context up. exit_when_complete's shutdown ends it
-    # too, and so does the launcher's death (its parent-death signal, or seen between spins): the file is local.
-    signals.die_with_launcher(signal.SIGTERM)
+    # A stop signal (also the launcher's death: SIGTERM) ends the spin between callbacks (signals.deferred), never
+    # half way through adding a message to a chunk; the file is then finished. exit_when_complete ends it too.
+    signals.die_with_launcher(finish_first=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:

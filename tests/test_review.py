@@ -188,7 +188,9 @@ def test_replay_recorded_again_gives_the_same_run(runs, mpc_run, tmp_path):
         assert a.channels[topic] == b.channels[topic], topic           # type and offered QoS
         assert [t for t, _ in a.messages[topic]] == [t for t, _ in b.messages[topic]], topic   # log times
         assert decoded(a, topic) == decoded(b, topic), topic           # payloads, stamps included
-    assert a.metadata == b.metadata                                     # scenario, parameters:*, run
+    # scenario, parameters:*, run; but for the graph each was recorded in (the replay's own domain, no run id)
+    assert without_graph(a.metadata) == without_graph(b.metadata)
+    assert b.metadata["run"]["run_id"] == "" and a.metadata["run"]["run_id"] == runs["lqti+mpc"].run_id
     assert raw(source) == raw(target)                                   # the very CDR bytes, in file order
     for run_dir in (source, target.parent):
         check_bag(run_dir)
@@ -196,6 +198,12 @@ def test_replay_recorded_again_gives_the_same_run(runs, mpc_run, tmp_path):
     result = a.messages[topics.TOUCHDOWN.name][0][1]
     for topic in CONTROLLER_TOPICS:
         assert all(m.step <= result.step for _, m in b.messages[topic])
+
+
+def without_graph(metadata: dict) -> dict:
+    """A recording's metadata without what names the graph that recorded it (its DDS domain and run id)."""
+    return {name: {k: v for k, v in record.items() if name != "run" or k not in ("domain_id", "run_id")}
+            for name, record in metadata.items()}
 
 
 def fly_mpc_on_replay(source: Path, run, weights: dict) -> list[ControlCommand]:

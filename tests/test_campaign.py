@@ -9,7 +9,7 @@ import pytest
 from scipy.stats import binom, truncnorm
 
 from acls_control.campaign.sampling import case_parameters, case_scenario, draw, field_generator
-from acls_control.campaign.scoring import DeckGeometry, score_flight
+from acls_control.campaign.scoring import DeckGeometry, replay, score_flight
 from acls_control.campaign.spec import CampaignError, load_spec, spec_from_dict
 from acls_control.campaign.statistics import percentiles, probability_above, probability_below, wilson
 
@@ -209,11 +209,13 @@ def test_a_pitching_ship_moves_the_ramp_and_the_hook_to_ramp_clearance(paper):
 
     from acls_control.runner import fly
     flight = fly(paper.with_controller("lqti+mpc"))
-    level = score_flight(flight)
+    level = replay(flight, DeckGeometry())
+    # the replay of the series gives what the run itself found
+    assert (level.ramp_clearance, level.x_on_deck) == pytest.approx(
+        (flight.result.ramp_clearance, flight.result.x_on_deck), abs=1e-9)
     for pitch_deg in (-1.0, 1.0):
         series = {**flight.series, "deck_pitch": np.full_like(flight.series["deck_pitch"], math.radians(pitch_deg))}
-        pitched = score_flight(dataclasses.replace(flight, series=series))
-        assert (pitched["hook_to_ramp"] < level["hook_to_ramp"]) == (pitch_deg < 0.0), pitch_deg
-        assert abs(abs(pitched["hook_to_ramp"] - level["hook_to_ramp"]) - 1.2) < 0.05      # 70 m x 1 deg
-        assert pitched["vertical_error"] == level["vertical_error"]
-        assert pitched["touchdown_x_on_deck"] == level["touchdown_x_on_deck"]
+        pitched = replay(dataclasses.replace(flight, series=series), DeckGeometry())
+        assert (pitched.ramp_clearance < level.ramp_clearance) == (pitch_deg < 0.0), pitch_deg
+        assert abs(abs(pitched.ramp_clearance - level.ramp_clearance) - 1.2) < 0.05      # 70 m x 1 deg
+        assert pitched.x_on_deck == pytest.approx(level.x_on_deck, abs=1e-9)

@@ -26,7 +26,7 @@ def supervisor_config(scenario: Scenario) -> SupervisorConfig:
         window_start_time_to_go=w.window_start_time_to_go, window_end_time_to_go=w.window_end_time_to_go,
         vertical_window=w.vertical_window, stale_wave_off_time=w.stale_wave_off_time,
         max_mpc_failures=w.max_mpc_failures, wave_off_duration=w.wave_off_duration,
-        wave_off_pitch=math.radians(w.wave_off_pitch_deg),
+        wave_off_pitch=math.radians(w.wave_off_pitch_deg), deck=scenario.deck_geometry(),
     )
 
 

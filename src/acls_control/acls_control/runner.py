@@ -103,7 +103,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
     results: list[MpcResult] = []
     for k in itertools.count():
         uav, deck = plant.uav, plant.deck
-        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
+        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave, deck.pitch)) is not None:
             break
         speed = absolute_speed(model, uav.perturbation)
         observer.observe(k)

@@ -20,7 +20,9 @@ shared by the ROS-free runner and the supervisor node so that both end a run
 the same way: for step k it tells whether the run ended between k-1 and k
 (touchdown, the pass over the deck while waving off, the time limit), which
 answers step k needs (the MPC's only in the final phase of an lqti+mpc run,
-not while waving off), the decision, and the run's result.
+not while waving off), the decision, and the run's result with the field's
+verdict on it (`acls_sim.verdict`, from the hook's pass over the ship's deck,
+`acls_sim.deck_geometry.RampWatch`, fed the same states).
 """
 from __future__ import annotations
 
@@ -32,7 +34,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acls_graph.causes import missing
+from acls_sim.deck_geometry import DeckGeometry, RampWatch
 from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, run_result
+from acls_sim.verdict import judge
 
 
 class Mode(enum.IntEnum):
@@ -58,6 +62,7 @@ class SupervisorConfig:
     max_mpc_failures: int = 10             # consecutive unsolved MPC steps before waving off
     wave_off_duration: float = 5.0         # s flown after the wave-off before the run ends
     wave_off_pitch: float = math.radians(10.0)   # rad, pitch attitude held in the climb-out
+    deck: DeckGeometry = DeckGeometry()    # the ship's deck the landing is judged on (Scenario.deck_geometry)
 
     @property
     def uses_mpc(self) -> bool:
@@ -185,7 +190,7 @@ class Supervisor:
         self.mode, self.reason, self.transition_step = mode, reason, step
 
 
-Point = tuple[float, float]     # (x, height): the UAV's altitude or the deck's touchdown-point height
+Point = tuple[float, ...]     # UAV (x, altitude); deck (x, touchdown-point height, pitch rad)
 
 
 class RunSupervisor:
@@ -201,6 +206,7 @@ class RunSupervisor:
         self.switch_step: int | None = None
         self.touchdown: Touchdown | None = None     # also the pass over the deck of a wave-off
         self.result: RunResult | None = None
+        self.ramp = RampWatch(config.deck)
 
     @property
     def mode(self) -> Mode:
@@ -212,6 +218,9 @@ class RunSupervisor:
             touchdown = detect_touchdown(step - 1, self.time_step, *self.previous, uav, deck)
             if touchdown is not None:
                 self.touchdown = touchdown
+                (uav0, deck0), dt = self.previous, self.time_step
+                closing = ((uav0[0] - deck0[0]) - (uav[0] - deck[0])) / dt
+                self.ramp.close(touchdown.vertical_error, touchdown.sink_rate_relative, closing)
                 if self.mode is Mode.WAVE_OFF:
                     return self._end("wave_off", self.supervisor.reason + "; passed over the deck", step)
                 self.supervisor.touchdown(step)
@@ -219,6 +228,7 @@ class RunSupervisor:
         if step >= self.max_steps:
             return self._end("aborted", f"no touchdown within max_time {self.max_time:g} s", step)
         self.previous = (uav, deck)
+        self.ramp.observe(uav[0], uav[1], deck[0], deck[1], deck[2] if len(deck) > 2 else 0.0)
         return None
 
     def expects_mpc(self, time_to_go: float) -> bool:
@@ -238,6 +248,9 @@ class RunSupervisor:
     def _end(self, outcome: str, reason: str, step: int) -> RunResult:
         """The result, declared at the states of `step`: the last step given a command is step - 1."""
         touchdown = self.touchdown if outcome != "aborted" else None
+        ramp = self.ramp.result
+        verdict = judge(outcome, ramp, None if touchdown is None else touchdown.sink_rate_relative, self.config.deck)
         self.result = run_result(outcome, reason, self.config.controller, touchdown, self.switch_step,
-                                 self.time_step, step - 1)
+                                 self.time_step, step - 1, verdict.name, verdict.wire, ramp.ramp_clearance,
+                                 ramp.x_on_deck)
         return self.result

@@ -18,3 +18,8 @@ float64 horizontal_error               # m, UAV x minus touchdown point x at tou
 float64 sink_rate_relative             # m/s, descent rate relative to the deck at touchdown (positive down)
 float64 mode_switch_time               # s, time of the switch to the final phase (NaN if none)
 uint64 mode_switch_step                # step of that switch (0 if none)
+
+string verdict                         # the field's verdict (acls_sim.verdict): trap, landed, bolter, ramp_strike, ...
+uint8 wire                             # the wire caught (trap), else 0
+float64 ramp_clearance                 # m, hook above the ramp as the UAV passed it (NaN if it never did)
+float64 x_on_deck                      # m forward of the aim point where the hook met the deck (NaN if never)

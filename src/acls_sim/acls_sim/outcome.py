@@ -4,7 +4,9 @@
 runner, the supervisor node, the sim (an aborted run) and read back from the
 TouchdownResult message by the launcher and the report. `to_dict` is its
 machine-readable form: a value that does not exist (the errors of a run that
-never touched down) is None, which JSON writes as null, never NaN.
+never touched down) is None, which JSON writes as null, never NaN. Beside the
+outcome (what the flight did) it carries the field's verdict on the landing
+(`acls_sim.verdict`), the wire caught and the hook's clearance over the ramp.
 """
 from __future__ import annotations
 
@@ -67,6 +69,10 @@ class RunResult:
     sink_rate_relative: float | None    # m/s
     mode_switch_time: float | None      # s; None if the final phase never started
     mode_switch_step: int | None
+    verdict: str = "no_landing"         # acls_sim.verdict.VERDICTS
+    wire: int = 0                       # the wire caught (a trap), else 0
+    ramp_clearance: float | None = None     # m, hook above the ramp as the UAV passed it; None: never passed
+    x_on_deck: float | None = None      # m forward of the aim point where the hook met the deck; None: never
 
     @property
     def landed(self) -> bool:
@@ -77,7 +83,8 @@ class RunResult:
 
 
 def run_result(outcome: str, reason: str, controller: str, touchdown: Touchdown | None, switch_step: int | None,
-               time_step: float, step: int) -> RunResult:
+               time_step: float, step: int, verdict: str = "no_landing", wire: int = 0,
+               ramp_clearance: float | None = None, x_on_deck: float | None = None) -> RunResult:
     """The run's result; `step` is the last step given a command (used when there is no touchdown)."""
     if outcome not in OUTCOMES:
         raise ValueError(f"outcome {outcome!r}: one of {', '.join(OUTCOMES)}")
@@ -87,7 +94,8 @@ def run_result(outcome: str, reason: str, controller: str, touchdown: Touchdown 
         time=t.time if t else step * time_step, step=t.step if t else step,
         x=t.x if t else None, vertical_error=t.vertical_error if t else None,
         horizontal_error=t.horizontal_error if t else None, sink_rate_relative=t.sink_rate_relative if t else None,
-        mode_switch_time=None if switch_step is None else switch_step * time_step, mode_switch_step=switch_step)
+        mode_switch_time=None if switch_step is None else switch_step * time_step, mode_switch_step=switch_step,
+        verdict=verdict, wire=wire, ramp_clearance=_present(ramp_clearance), x_on_deck=_present(x_on_deck))
 
 
 def _present(value: float) -> float | None:
@@ -102,4 +110,8 @@ def result_from_message(msg) -> RunResult:
         step=int(msg.step), x=_present(msg.x), vertical_error=_present(msg.vertical_error),
         horizontal_error=_present(msg.horizontal_error), sink_rate_relative=_present(msg.sink_rate_relative),
         mode_switch_time=_present(msg.mode_switch_time),
-        mode_switch_step=int(msg.mode_switch_step) if has_switch else None)
+        mode_switch_step=int(msg.mode_switch_step) if has_switch else None,
+        # a recording made before the verdict was sent has none of its fields
+        verdict=getattr(msg, "verdict", "") or "no_landing", wire=int(getattr(msg, "wire", 0)),
+        ramp_clearance=_present(getattr(msg, "ramp_clearance", None)),
+        x_on_deck=_present(getattr(msg, "x_on_deck", None)))

@@ -18,6 +18,7 @@ import numpy as np
 from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
 
 from .deck import Carrier, DeckState, HeaveModel
+from .deck_geometry import DECK_SETTINGS, HOOK_OFFSET, PAPER_DECK, SPOT_DECK, DeckGeometry, deck_geometry
 from .faults import FaultSpec, check_faults, faults_to_dict
 from .sea_deck import DeckMeasurement, SeaDeck
 from .sea_spec import (
@@ -28,6 +29,7 @@ from .sea_spec import (
     check_deck_measurement,
     check_sea,
 )
+from .ship import SHIPS
 from .uav import UavState
 
 CONTROLLERS = ("lqti", "lqti+mpc")
@@ -41,6 +43,7 @@ UAV_SETTINGS = (
     Setting("delta_alpha_deg", float, 0.0, -10.0, 10.0, unit="deg"),
     Setting("delta_theta_deg", float, 0.0, -20.0, 20.0, unit="deg"),
     Setting("pitch_rate_deg_s", float, 0.0, -20.0, 20.0, unit="deg/s"),
+    HOOK_OFFSET,            # the aircraft's, not the ship's: the deck judges where the hook goes
 )
 CARRIER_SETTINGS = (
     Setting("x", float, 0.0, -10000.0, 10000.0, unit="m", doc="initial touchdown point position"),
@@ -92,6 +95,7 @@ SECTIONS = {
     "wave_off": WAVE_OFF_SETTINGS,
     "sea": SEA_SETTINGS,
     "deck_measurement": DECK_MEASUREMENT_SETTINGS,
+    "deck": DECK_SETTINGS,
 }
 # On a sea the deck's motion comes from the sea, so the paper heave's initial state and input must stay 0.
 SEA_MOVES_THE_DECK = ("heave", "heave_rate", "heave_input")
@@ -122,6 +126,9 @@ ControllerOptions = settings_dataclass("ControllerOptions", CONTROLLER_SETTINGS,
                                        "Controller options of the scenario.", {"glide_slope": property(_glide_slope)})
 WaveOffOptions = settings_dataclass("WaveOffOptions", WAVE_OFF_SETTINGS,
                                     "When the supervisor abandons the approach (field practice).")
+DeckSpec = settings_dataclass("DeckSpec", DECK_SETTINGS,
+                              "The landing deck's fields the scenario states (None: the ship's, "
+                              "acls_sim.deck_geometry).")
 
 
 @dataclass(frozen=True)
@@ -135,6 +142,7 @@ class Scenario:
     sea: SeaSpec = SeaSpec()
     deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
     faults: tuple[FaultSpec, ...] = ()      # injected at exact sim times (acls_sim.faults)
+    deck: DeckSpec = field(default_factory=DeckSpec)
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -163,6 +171,10 @@ class Scenario:
         return DeckState(x=self.carrier.x, heave_state=self.carrier_model().initial_heave_state(
             self.carrier.heave, self.carrier.heave_rate))
 
+    def deck_geometry(self) -> DeckGeometry:
+        """The deck the landing is judged on: the ship's (the paper deck's without a sea), as `deck:` amends it."""
+        return _deck_geometry(self.sea, self.deck, self.uav.hook_offset)
+
     def with_controller(self, kind: str) -> Scenario:
         if kind not in CONTROLLERS:
             raise ScenarioError(f"controller.kind: got {kind!r}; allowed: one of {', '.join(CONTROLLERS)}")
@@ -176,7 +188,17 @@ class Scenario:
                 "deck_measurement": asdict(self.deck_measurement)}
         if self.faults:         # only when there are any: a scenario without faults keeps its file form
             data["faults"] = faults_to_dict(self.faults)
+        deck = {k: v for k, v in asdict(self.deck).items() if v is not None}
+        if deck:                # likewise: a scenario on its ship's own deck keeps its file form
+            data["deck"] = deck
         return data
+
+
+def _deck_geometry(sea: SeaSpec, deck: DeckSpec, hook_offset: float) -> DeckGeometry:
+    if not sea.is_spectrum:
+        return deck_geometry(PAPER_DECK, None, None, asdict(deck), hook_offset)
+    layout = SHIPS[sea.ship].deck if sea.ship in SHIPS else SPOT_DECK      # a custom ship: a spot unless stated
+    return deck_geometry(layout, sea.ship_length, sea.lever_arm, asdict(deck), hook_offset)
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
@@ -199,6 +221,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         sections = {key: check_section(carrier_settings if key == "carrier" else settings, data.get(key),
                                        prefix=f"{key}.")
                     for key, settings in SECTIONS.items() if key not in ("sea", "deck_measurement")}
+        _deck_geometry(sea, DeckSpec(**sections["deck"]), sections["uav"]["hook_offset"])     # what it implies
         for field_name in SEA_MOVES_THE_DECK if sea.is_spectrum else ():
             if sections["carrier"][field_name] != 0.0:
                 value = sections["carrier"][field_name]
@@ -225,6 +248,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         sea=sea,
         deck_measurement=measurement,
         faults=faults,
+        deck=DeckSpec(**sections["deck"]),
     )
 
 

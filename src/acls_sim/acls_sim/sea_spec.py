@@ -98,7 +98,12 @@ class SeaSpec:
         if not self.is_spectrum:
             return {"kind": self.kind}
         full = asdict(self)
-        given = {k: full[k] for k in ("kind", "spectrum", "sea_state", "heading_deg", "ship", "seed", "components")}
+        keys = ["kind", "spectrum", "sea_state", "heading_deg", "ship", "seed", "components"]
+        if self.sea_state == CUSTOM:        # no preset to give them back
+            keys += ["significant_height", "peak_period"]
+        if self.ship == CUSTOM:
+            keys += ["ship_length", "lever_arm"]
+        given = {k: full[k] for k in keys}
         derived = asdict(check_sea(given))
         return {k: v for k, v in full.items() if k in given or v != derived[k]}
 

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .deck_geometry import CARRIER_DECK, SPOT_DECK, DeckLayout
 from .sea import GRAVITY, encounter_frequency
 
 
@@ -100,10 +101,11 @@ REFERENCE_HULL = Ship(length=175.0, heave_period=8.06, heave_damping=0.080, pitc
 class ShipPreset:
     ship: Ship
     lever_arm: float         # m, touchdown point forward of the centre of gravity (negative aft)
+    deck: DeckLayout         # its wires (if any) and landing limits; the ramp is its stern (acls_sim.deck_geometry)
 
 
 # Lever arms: the notes' 70 m aft for the 175 m hull, a large carrier's touchdown area about 100 m aft.
 SHIPS = {
-    "frigate": ShipPreset(REFERENCE_HULL, -70.0),
-    "carrier": ShipPreset(REFERENCE_HULL.scaled(330.0), -100.0),
+    "frigate": ShipPreset(REFERENCE_HULL, -70.0, SPOT_DECK),
+    "carrier": ShipPreset(REFERENCE_HULL.scaled(330.0), -100.0, CARRIER_DECK),
 }

@@ -104,7 +104,7 @@ def fly_case(spec: CampaignSpec, case_id: int) -> list[dict[str, Any]]:
         row = _identity(spec, case_id, index, params)
         try:
             flight = fly(case_scenario(spec, case_id, controller, params))
-            row.update(score_flight(flight, spec.scoring), outcome=flight.outcome, reason=flight.reason,
+            row.update(score_flight(flight), outcome=flight.outcome, reason=flight.reason,
                        reason_kind=reason_kind(flight.reason))
         except Exception as error:          # any failure of one case is that case's result
             row.update(missing_metrics(), outcome="error", reason=f"{type(error).__name__}: {error}",

@@ -15,8 +15,7 @@ matplotlib.use("Agg")          # no display, set before anything draws
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .scoring import DeckGeometry  # noqa: E402
-from .statistics import RATES, Group  # noqa: E402
+from .statistics import RATES, Group, geometry_of  # noqa: E402
 
 DPI = 90
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
@@ -49,11 +48,11 @@ def _ecdf(ax, values: np.ndarray, color: str, label: str) -> None:
         ax.step(values, np.arange(1, values.size + 1) / values.size, where="post", color=color, label=label)
 
 
-def fig_cdfs(columns, cells: list[tuple[int, str]], controllers: list[tuple[int, str]], geometry: DeckGeometry,
-             out: Path) -> str:
+def fig_cdfs(columns, cells: list[tuple[int, str]], controllers: list[tuple[int, str]], out: Path) -> str:
     fig, axes = _panels(len(cells), 2)
     for row, (cell, label) in enumerate(cells):
         ax_v, ax_s = axes[row]
+        geometry = geometry_of(columns, columns["cell_index"] == cell)
         for k, name in controllers:
             mask = _touchdowns(columns, cell, k)
             color = COLORS[k % len(COLORS)]
@@ -72,15 +71,15 @@ def fig_cdfs(columns, cells: list[tuple[int, str]], controllers: list[tuple[int,
     return _save(fig, out, "cdf.png")
 
 
-def fig_deck(columns, cells: list[tuple[int, str]], controllers: list[tuple[int, str]], geometry: DeckGeometry,
-             out: Path) -> str:
-    """Touchdown point along the deck against sink rate, with the ramp, the wires and the limits drawn."""
+def fig_deck(columns, cells: list[tuple[int, str]], controllers: list[tuple[int, str]], out: Path) -> str:
+    """Touchdown point along the deck against sink rate, with the cell's ramp, wires and limits drawn."""
     fig, axes = _panels(len(cells), 1, height=2.8)
-    wires = geometry.wires
-    left = -geometry.ramp_distance - 10.0
-    right = wires[-1] + 2.0 * geometry.wire_spacing
     for row, (cell, label) in enumerate(cells):
         ax = axes[row, 0]
+        geometry = geometry_of(columns, columns["cell_index"] == cell)
+        wires = geometry.wires
+        left = -geometry.ramp_distance - 10.0
+        right = (wires[-1] if wires.size else 0.0) + 2.0 * geometry.wire_spacing
         ax.axvspan(left, -geometry.ramp_distance, color="#bbbbbb", alpha=0.5, label="aft of the ramp")
         ax.axvline(-geometry.ramp_distance, color="k", lw=1.5)
         ax.text(-geometry.ramp_distance, 0.03, " ramp", transform=ax.get_xaxis_transform(), fontsize=7)

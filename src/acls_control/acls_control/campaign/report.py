@@ -3,9 +3,11 @@
     python -m acls_control.campaign report DIR [--out DIR/report]
 
 Writes `index.html` (inline CSS and script only, no network: it reads offline), the PNGs
-of `figures`, and `summary.json` with every number of the tables. The failure list (every
-landing that is not a clean trap) is sortable by any column, filterable by text and
-outcome, and each row carries its rerun command with a copy button.
+of `figures`, and `summary.json` with every number of the tables. The field's verdicts
+(acls_sim.verdict) are counted per cell and controller with their Wilson intervals; the
+failure list (every landing whose verdict is not a trap or a clean landing on a spot) is
+sortable by any column, filterable by text and verdict, and each row carries its rerun
+command with a copy button. Each cell's deck is the one its rows were scored on.
 """
 from __future__ import annotations
 
@@ -18,14 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
+from acls_sim.verdict import VERDICTS
+
 from . import figures
-from .statistics import PERCENTILE_METRICS, RATES, Group, failure_mask, summarise
+from .statistics import PERCENTILE_METRICS, RATES, Group, failure_mask, geometry_of, summarise
 from .store import ResultStore
 
 FAILURE_COLUMNS = (("case_id", "case", "{:d}"), ("cell", "cell", "{}"), ("controller", "controller", "{}"),
                    ("failure", "failure", "{}"), ("outcome", "outcome", "{}"), ("reason", "reason", "{}"),
                    ("vertical_error", "vertical error m", "{:+.3f}"), ("sink_rate_relative", "sink rate m/s", "{:.2f}"),
-                   ("touchdown_x_on_deck", "x on deck m", "{:+.1f}"), ("hook_to_ramp", "hook to ramp m", "{:.2f}"))
+                   ("touchdown_x_on_deck", "x on deck m", "{:+.1f}"), ("hook_to_ramp", "hook to ramp m", "{:.2f}"),
+                   ("ramp_clearance_min", "minimum m", "{:.2f}"), ("ramp_distance", "ramp aft m", "{:.1f}"))
 MAX_HTML_FAILURES = 5000
 DISPLAY = {"max_abs_elevator": ("deg", math.degrees(1.0)), "mpc_step_time_p99": ("ms", 1e3)}   # SI -> the edge
 
@@ -75,6 +80,11 @@ def text_tables(groups: list[Group], failures: list[dict], directory: Path, show
         lines.append("    " + "   ".join(f"{r.replace('_', ' ')} {_rate_text(g.rates[r])}" for r in RATES[4:]))
         for kind, rate in g.wave_off_reasons.items():
             lines.append(f"    wave-off: {kind}: {_rate_text(rate)}")
+    lines.append("verdicts per cell / controller: count/N rate [95 % Wilson interval]")
+    for g in groups:
+        lines.append(f"  {g.cell + ' / ' + g.controller:<{width}}  "
+                     + "   ".join(f"{v.replace('_', ' ')} {_rate_text(g.verdicts[v])}" for v in VERDICTS
+                                  if g.verdicts[v].count))
     lines.append("Durand-Teper probabilities from fitted Gaussians (touchdowns):")
     lines.append(f"  {'':<{width}}  {'ramp strike':>11} {'h < h_min':>10} {'hard':>10} {'bolter':>10}   n")
     for g in groups:
@@ -89,7 +99,7 @@ def text_tables(groups: list[Group], failures: list[dict], directory: Path, show
         for g in groups:
             lines.append(f"  {g.cell + ' / ' + g.controller:<{width}}  "
                          + " ".join(f"{_fmt(v, '{:9.4g}'):>9}" for v in _shown(name, unit, g.percentiles[name])[1]))
-    lines.append(f"failures (not a clean trap): {len(failures)}")
+    lines.append(f"failures (verdict not a trap or a clean spot landing): {len(failures)}")
     for row in failures[:shown]:
         lines.append(f"  case {row['case_id']} {row['controller']} [{row['cell']}] {row['failure']}: "
                      f"{row['reason']}\n    {rerun_command(directory, row['case_id'], row['controller'])}")
@@ -170,6 +180,34 @@ def _html_rates(groups: list[Group]) -> str:
     return out
 
 
+def _html_verdicts(groups: list[Group]) -> str:
+    e = html.escape
+    head = "".join(f"<th>{e(v.replace('_', ' '))}</th>" for v in VERDICTS)
+    body = "".join(f"<tr><td class=text>{e(g.cell)}</td><td class=text>{e(g.controller)}</td><td>{g.landings}</td>"
+                   + "".join(f"<td>{e(_rate_text(g.verdicts[v]))}</td>" for v in VERDICTS) + "</tr>" for g in groups)
+    return (f'<table id="verdicts"><thead><tr><th>cell</th><th>controller</th><th>N</th>{head}</tr></thead>'
+            f"<tbody>{body}</tbody></table>")
+
+
+def _html_decks(columns, cells: list[tuple[int, str]]) -> str:
+    e = html.escape
+    rows = []
+    for cell, label in cells:
+        mask = columns["cell_index"] == cell
+        g = geometry_of(columns, mask)
+        ramps = np.asarray(columns["ramp_distance"][mask], float) if "ramp_distance" in columns else np.array([])
+        ramps = ramps[np.isfinite(ramps)]
+        ramp = (f"{ramps.min():.1f}-{ramps.max():.1f}" if ramps.size and ramps.max() > ramps.min()
+                else f"{g.ramp_distance:.1f}")
+        wires = (f"{g.wire_count} wires {g.wire_spacing:g} m apart, target wire {g.target_wire} at "
+                 f"{g.target_wire_distance:+g} m" if g.has_wires else "a landing spot, no wires")
+        rows.append(f"<tr><td class=text>{e(label)}</td><td>{e(ramp)}</td><td class=text>{e(wires)}</td>"
+                    f"<td>{g.ramp_clearance_min:g}</td><td>{g.sink_rate_limit:g}</td><td>{g.hook_offset:g}</td></tr>")
+    return ('<table id="decks"><thead><tr><th>cell</th><th>ramp aft of the aim point m</th><th>wires</th>'
+            "<th>minimum ramp clearance m</th><th>hard landing above m/s</th><th>hook below reference m</th>"
+            "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>")
+
+
 def _html_fitted(groups: list[Group]) -> str:
     e = html.escape
     names = (("ramp_strike", "ramp strike"), ("ramp_clearance_below_min", "clearance below minimum"),
@@ -240,26 +278,25 @@ def build_report(directory: str | Path, out: str | Path | None = None) -> Campai
     columns = columns_of(store.read())
     out = Path(out) if out is not None else directory / "report"
     out.mkdir(parents=True, exist_ok=True)
-    groups = summarise(columns, spec.scoring)
+    groups = summarise(columns)
     bad = np.flatnonzero(failure_mask(columns))
     failures = [{key: _plain(columns[key][i]) for key, _, _ in FAILURE_COLUMNS if key != "failure"} for i in bad]
     for i, row in zip(bad, failures, strict=True):
-        flags = [name for name in ("bolter", "ramp_strike", "hard_landing") if columns[name][i]]
-        row["failure"] = "+".join(flags) if row["outcome"] == "touchdown" else row["outcome"]
+        verdict = columns["verdict"][i] if "verdict" in columns else None
+        row["failure"] = verdict if verdict is not None else row["outcome"]      # error, crashed: no verdict
     cells = sorted({(int(c), str(n)) for c, n in zip(columns["cell_index"], columns["cell"], strict=True)})
     controllers = sorted({(int(k), str(n))
                           for k, n in zip(columns["controller_index"], columns["controller"], strict=True)})
     pictures = [
-        (figures.fig_cdfs(columns, cells, controllers, spec.scoring, out),
+        (figures.fig_cdfs(columns, cells, controllers, out),
          "Empirical CDFs of |vertical error| and of the sink rate relative to the deck, per cell and controller."),
-        (figures.fig_deck(columns, cells, controllers, spec.scoring, out),
+        (figures.fig_deck(columns, cells, controllers, out),
          "Touchdown dispersion on the deck: where the hook meets the deck against the sink rate; the ramp, "
          "the wires (target in bold) and the hard-landing limit drawn."),
         (figures.fig_rates(groups, controllers, out), "Outcome rates with their 95 % Wilson intervals."),
     ]
     text = text_tables(groups, failures, directory)
     e = html.escape
-    g = spec.scoring
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>acls campaign {e(spec.name)}</title>", f"<style>{_CSS}</style></head><body>",
              f"<h1>Campaign {e(spec.name)}</h1>",
@@ -267,10 +304,8 @@ def build_report(directory: str | Path, out: str | Path | None = None) -> Campai
              f"<p>{len(columns['case_id'])} landings: {len(cells)} cell(s) x {len(controllers)} controller(s); "
              f"root seed {spec.seed}; base scenario <code>{e(spec.base_ref)}</code>; commit "
              f"<code>{e(str(meta.get('commit')))}</code>{' (dirty)' if meta.get('commit_dirty') else ''}.</p>",
-             f'<p class="note">Deck geometry: ramp {g.ramp_distance:g} m aft of the aim point, {g.wire_count} wires '
-             f"{g.wire_spacing:g} m apart, target wire {g.target_wire} at {g.target_wire_distance:+g} m; hook "
-             f"{g.hook_offset:g} m below the reference point; field minimum ramp clearance "
-             f"{g.ramp_clearance_min:g} m; hard landing above {g.sink_rate_limit:g} m/s.</p>",
+             "<h2>Deck per cell (as scored: each ship's own)</h2>", _html_decks(columns, cells),
+             "<h2>Verdicts</h2>", _html_verdicts(groups),
              "<h2>Outcome rates</h2>", _html_rates(groups),
              "<h2>Durand-Teper probabilities (fitted Gaussians, touchdowns)</h2>", _html_fitted(groups),
              '<p class="note">A Gaussian fitted to the touchdowns turned into the probability of the event; it '
@@ -278,8 +313,9 @@ def build_report(directory: str | Path, out: str | Path | None = None) -> Campai
              "sigma fitted to N points is about 1/sqrt(2N)).</p>",
              "<h2>Percentiles over the touchdowns</h2>", _html_percentiles(groups),
              f"<h2>Failure list ({len(failures)})</h2>",
-             '<p class="note">Every landing that is not a clean trap (wave-off, aborted, error, crashed, bolter, ramp '
-             "strike, hard landing). Click a heading to sort; the command reruns the case alone.</p>",
+             '<p class="note">Every landing whose verdict is not a trap (or a clean landing on a spot): bolter, ramp '
+             "strike, hard landing, clearance below the minimum, wave-off, no landing; and every error or crash. "
+             "Click a heading to sort; the command reruns the case alone.</p>",
              _html_failures(failures, directory), "<h2>Figures</h2>"]
     for name, caption in pictures:
         parts.append(f'<figure><img src="{e(name)}" alt="{e(caption)}"><figcaption>{e(caption)}</figcaption></figure>')
@@ -288,8 +324,10 @@ def build_report(directory: str | Path, out: str | Path | None = None) -> Campai
     parts.append(f"<script>{_SCRIPT}</script></body></html>")
     index = out / "index.html"
     index.write_text("\n".join(parts))
-    summary = [{**{k: v for k, v in asdict(grp).items() if k not in ("rates", "wave_off_reasons", "fitted")},
+    summary = [{**{k: v for k, v in asdict(grp).items()
+                   if k not in ("rates", "wave_off_reasons", "fitted", "verdicts")},
                 "rates": {k: asdict(r) for k, r in grp.rates.items()},
+                "verdicts": {k: asdict(r) for k, r in grp.verdicts.items()},
                 "wave_off_reasons": {k: asdict(r) for k, r in grp.wave_off_reasons.items()},
                 "fitted": {k: asdict(f) for k, f in grp.fitted.items()}} for grp in groups]
     (out / "summary.json").write_text(json.dumps(_clean({"groups": summary, "failures": failures}), indent=2,

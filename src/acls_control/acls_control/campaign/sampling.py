@@ -25,6 +25,7 @@ from scipy.stats import truncnorm
 
 from acls_sim.scenario import Scenario, scenario_from_dict
 
+from .scoring import scoring_path
 from .spec import SEED_MAX, CampaignSpec, Dispersion, set_path
 
 
@@ -72,7 +73,8 @@ def case_dict(spec: CampaignSpec, case_id: int, controller: str, params: dict[st
     overrides = dict(spec.controllers)[controller]
     params = case_parameters(spec, case_id) if params is None else params
     data = copy.deepcopy(dict(spec.base))
-    for values in (spec.fixed, params.items(), overrides):
+    scoring = tuple((scoring_path(name), value) for name, value in spec.scoring)
+    for values in (spec.fixed, params.items(), overrides, scoring):
         for path, value in values:
             set_path(data, path, value)
     data["name"] = re.sub(r"[^A-Za-z0-9_.+-]", "-", f"{spec.name}-case{case_id}-{controller}")

@@ -14,7 +14,7 @@
     controllers:                 # each flies every case: the comparison is paired
       lqti: {controller.kind: lqti}
       lqti+mpc: {controller.kind: lqti+mpc}
-    scoring: {ramp_distance: 70.0}   # deck geometry and limits (scoring.SCORING_SETTINGS)
+    scoring: {ramp_clearance_min: 3.05}   # the deck's fields this campaign replaces (scoring.SCORING_SETTINGS)
 
 Every field is addressed by its dotted path in the scenario's dict form (`Scenario.to_dict`)
 and every case's scenario is validated by `scenario_from_dict`, so any field the scenario
@@ -23,7 +23,9 @@ cell or dispersed without a change here. Before anything runs, each value a case
 at the edges (a cell's values, a dispersion's mean, bounds or choices, a controller's
 overrides) is put through the scenario's validation, so a bad spec is refused with the
 campaign field and the scenario's own message. A path may appear in only one of set, cells,
-dispersions and controllers.
+dispersions, controllers and scoring. `scoring:` names deck fields (and the hook offset) that
+replace the case scenario's own, its ship's by default: each is written into the case's
+`deck:` section (`uav.hook_offset`), so the flight is judged on the deck it is scored on.
 
 Cases are numbered so that case k is draw k // n_cells of cell k % n_cells: a case keeps its
 number, and its draws, whatever the number of cases per cell.
@@ -34,14 +36,14 @@ import copy
 import itertools
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from acls_graph.spec import Setting, SpecError, check_section, load_yaml
 from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, shipped_scenario
 
-from .scoring import SCORING_SETTINGS, DeckGeometry
+from .scoring import SCORING_SETTINGS, scoring_path
 
 DISTRIBUTIONS = ("normal", "uniform", "choice", "seed")
 SEED_MAX = 2**31 - 1            # the scenario's seeds are int32
@@ -119,7 +121,7 @@ class CampaignSpec:
     grid: tuple[tuple[str, tuple], ...]      # `cells`: (path, values)
     dispersions: tuple[Dispersion, ...]
     controllers: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]
-    scoring: DeckGeometry
+    scoring: tuple[tuple[str, Any], ...]     # the deck fields named in `scoring:`, (name, value)
 
     @property
     def cells(self) -> list[Cell]:
@@ -162,7 +164,7 @@ class CampaignSpec:
                 "cells": {path: list(values) for path, values in self.grid},
                 "dispersions": {d.path: d.to_dict() for d in self.dispersions},
                 "controllers": {name: dict(overrides) for name, overrides in self.controllers},
-                "scoring": asdict(self.scoring), "base_scenario": copy.deepcopy(dict(self.base))}
+                "scoring": dict(self.scoring), "base_scenario": copy.deepcopy(dict(self.base))}
 
 
 def set_path(data: dict, path: str, value: Any) -> None:
@@ -243,16 +245,26 @@ def _base_scenario(ref: str, base_dir: Path) -> dict:
 def _check_scenarios(spec: CampaignSpec) -> None:
     """Every edge value through the scenario's validation: each alone on base + set (so that the field to blame
     is the one named), then a typical case of every cell with every controller (for what only fails together)."""
-    def probe(what: str, values: Mapping[str, Any]) -> None:
+    scoring = {scoring_path(name): value for name, value in spec.scoring}
+
+    def probe(what: str, values: Mapping[str, Any], scored: bool = True) -> None:
         data = copy.deepcopy(dict(spec.base))
         try:
-            for path, value in {**dict(spec.fixed), **values}.items():
+            for path, value in {**dict(spec.fixed), **values, **(scoring if scored else {})}.items():
                 set_path(data, path, value)
             scenario_from_dict(data, source="scenario")
         except (ScenarioError, SpecError) as error:
             raise SpecError(what, f"the scenario refuses it: {str(error).removeprefix('scenario: ')}") from None
 
-    probe("set", {})
+    probe("set", {}, scored=False)
+    try:
+        probe("scoring", {})
+    except SpecError as error:          # name the scoring key whose scenario field was refused
+        field = str(error).split("the scenario refuses it: ", 1)[1].split(":", 1)[0]
+        name = field.rsplit(".", 1)[-1]
+        if name in dict(spec.scoring):
+            raise SpecError(f"scoring.{name}", str(error).removeprefix("scoring: ")) from None
+        raise
     for path, values in spec.grid:
         for value in values:
             probe(f"cells.{path} = {value!r}", {path: value})
@@ -295,11 +307,9 @@ def spec_from_dict(data: Any, source: str = "campaign", base_dir: Path = Path(".
                 raise SpecError(f"controllers.{name}", "allowed: a non-empty name")
             field = f"controllers.{name}"
             controllers.append((name, tuple((_path(k, field), v) for k, v in _mapping(overrides, field).items())))
-        scoring = DeckGeometry(**check_section(SCORING_SETTINGS, _mapping(data.get("scoring"), "scoring"),
-                                               prefix="scoring."))
-        if scoring.target_wire > scoring.wire_count:
-            raise SpecError("scoring.target_wire", f"got {scoring.target_wire}; allowed: at most wire_count "
-                                                   f"({scoring.wire_count})")
+        given = _mapping(data.get("scoring"), "scoring")
+        scoring = tuple((k, v) for k, v in check_section(SCORING_SETTINGS, given, prefix="scoring.").items()
+                        if k in given)
         seen: dict[str, str] = {}
         groups = [("set", [p for p, _ in fixed]), ("cells", [p for p, _ in grid]),
                   ("dispersions", [d.path for d in dispersions])]
@@ -308,6 +318,10 @@ def spec_from_dict(data: Any, source: str = "campaign", base_dir: Path = Path(".
                 if path in seen:
                     raise SpecError(f"{group}.{path}", f"already given in {seen[path]}; a field has one source")
                 seen[path] = group
+        for name, _ in scoring:
+            if scoring_path(name) in seen:
+                raise SpecError(f"scoring.{name}", f"{scoring_path(name)} already given in "
+                                                   f"{seen[scoring_path(name)]}; a field has one source")
         for name, overrides in controllers:
             for path, _ in overrides:
                 if path in seen:

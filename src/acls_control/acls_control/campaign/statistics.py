@@ -1,7 +1,9 @@
 """A campaign's statistics per cell and controller: counted rates, Durand-Teper probabilities, percentiles.
 
 - Counted rates (touchdown, wave-off by reason, bolter, ramp strike, hard landing, aborted,
-  error, crashed) over every landing of the group, each with its Wilson score interval
+  error, crashed) and the field's verdicts (acls_sim.verdict: trap, landed, bolter, ramp
+  strike, hard landing, clearance below the minimum, wave-off, no landing) over every landing
+  of the group, each with its Wilson score interval
   (scipy's binomtest): with no event in N landings the 95 % upper bound is about 3.8/N.
 - Durand and Teper (STI TR-137-1, 1964): Gaussians fitted to the touchdowns' dispersions,
   turned into probabilities: ramp strike Phi(-mu_h / sigma_h) on the hook-to-ramp
@@ -9,7 +11,9 @@
   landing 1 - Phi((v_lim - mu_v) / sigma_v) on the sink rate relative to the deck, bolter
   1 - Phi((x_last - mu_x) / sigma_x) on the touchdown point along the deck. They reach
   below what the counts can show, as far as the Gaussian holds (the spread of a sigma
-  estimated from N points is about 1 / sqrt(2N)).
+  estimated from N points is about 1 / sqrt(2N)). Each row brings the limits it was scored
+  with (the ship's deck: a dispersed lever arm moves the ramp row by row), so the fit is of
+  each landing's margin to its own limit; a ship without wires has no bolters (probability 0).
 - Percentiles p50/p95/p99/max of the touchdowns' metrics (min and low percentiles for
   the ramp clearance, where the low tail is the danger).
 
@@ -19,12 +23,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.stats import binomtest, norm
 
-from .scoring import DeckGeometry
+from acls_sim.deck_geometry import DeckGeometry
+from acls_sim.verdict import SUCCESSES, VERDICTS
+
+# the limits of rows stored before each row recorded its deck (the one layout every ship was scored on)
+_OLD_LIMITS = DeckGeometry()
 
 CONFIDENCE = 0.95
 RATES = ("touchdown", "wave_off", "bolter", "ramp_strike", "hard_landing", "aborted", "error", "crashed")
@@ -93,12 +101,29 @@ def probability_above(values: np.ndarray, level: float) -> Fitted:
     return Fitted(float(norm.sf((level - mean) / sigma)), mean, sigma, n)
 
 
-def durand_teper(clearance: np.ndarray, sink_rate: np.ndarray, x_on_deck: np.ndarray,
-                 geometry: DeckGeometry) -> dict[str, Fitted]:
+def _column(columns: Mapping[str, np.ndarray], name: str, mask: np.ndarray, old: float) -> np.ndarray:
+    if name not in columns:
+        return np.full(int(np.count_nonzero(mask)), old)
+    return np.asarray(columns[name][mask], dtype=float)
+
+
+def durand_teper(columns: Mapping[str, np.ndarray], touchdown: np.ndarray) -> dict[str, Fitted]:
+    """The probabilities fitted to the touchdowns' margins, each to its row's own limit."""
+    def values(name: str) -> np.ndarray:
+        return np.asarray(columns[name][touchdown], dtype=float)
+
+    clearance = values("hook_to_ramp")
+    minimum = _column(columns, "ramp_clearance_min", touchdown, _OLD_LIMITS.ramp_clearance_min)
+    limit = _column(columns, "sink_rate_limit", touchdown, _OLD_LIMITS.sink_rate_limit)
+    last_wire = _column(columns, "last_wire", touchdown, _OLD_LIMITS.last_wire)
+    wired = np.isfinite(last_wire)
+    bolter = probability_above(values("touchdown_x_on_deck")[wired] - last_wire[wired], 0.0)
+    if clearance.size and not wired.any():
+        bolter = Fitted(0.0, math.nan, math.nan, 0)          # no wires, no bolters
     return {"ramp_strike": probability_below(clearance, 0.0),
-            "ramp_clearance_below_min": probability_below(clearance, geometry.ramp_clearance_min),
-            "hard_landing": probability_above(sink_rate, geometry.sink_rate_limit),
-            "bolter": probability_above(x_on_deck, geometry.last_wire)}
+            "ramp_clearance_below_min": probability_below(clearance - minimum, 0.0),
+            "hard_landing": probability_above(values("sink_rate_relative") - limit, 0.0),
+            "bolter": bolter}
 
 
 def percentiles(values: np.ndarray, tail: str) -> dict[str, float]:
@@ -119,6 +144,7 @@ class Group:
     rates: dict[str, Rate]
     wave_off_reasons: dict[str, Rate]
     fitted: dict[str, Fitted]
+    verdicts: dict[str, Rate]
     percentiles: dict[str, dict[str, float]]
     wires: dict[int, int] = field(default_factory=dict)
 
@@ -128,8 +154,7 @@ def _flag(columns: Mapping[str, np.ndarray], name: str, mask: np.ndarray) -> np.
     return np.array([bool(v) for v in values if v is not None], dtype=bool)
 
 
-def group(columns: Mapping[str, np.ndarray], mask: np.ndarray, cell: str, controller: str,
-          geometry: DeckGeometry) -> Group:
+def group(columns: Mapping[str, np.ndarray], mask: np.ndarray, cell: str, controller: str) -> Group:
     n = int(np.count_nonzero(mask))
     outcome = columns["outcome"][mask]
     touchdown = mask & (columns["outcome"] == "touchdown")
@@ -140,9 +165,9 @@ def group(columns: Mapping[str, np.ndarray], mask: np.ndarray, cell: str, contro
     rates = {name: rates[name] for name in RATES}
     kinds = columns["reason_kind"][mask & (columns["outcome"] == "wave_off")]
     reasons = {kind: wilson(int(np.count_nonzero(kinds == kind)), n) for kind in sorted(set(kinds))}
-    td = {name: np.asarray(columns[name][touchdown], dtype=float)
-          for name in ("hook_to_ramp", "sink_rate_relative", "touchdown_x_on_deck")}
-    fitted = durand_teper(td["hook_to_ramp"], td["sink_rate_relative"], td["touchdown_x_on_deck"], geometry)
+    fitted = durand_teper(columns, touchdown)
+    verdict = columns["verdict"][mask] if "verdict" in columns else np.array([None] * n)
+    verdicts = {name: wilson(int(np.count_nonzero(verdict == name)), n) for name in VERDICTS}
     table = {}
     for name, _, _, tail, absolute in PERCENTILE_METRICS:
         values = np.asarray(columns[name][touchdown], dtype=float)
@@ -150,22 +175,37 @@ def group(columns: Mapping[str, np.ndarray], mask: np.ndarray, cell: str, contro
     wires = {}
     for wire in columns["wire"][touchdown]:
         wires[int(wire)] = wires.get(int(wire), 0) + 1
-    return Group(cell, controller, n, rates, reasons, fitted, table, dict(sorted(wires.items())))
+    return Group(cell, controller, n, rates, reasons, fitted, verdicts, table, dict(sorted(wires.items())))
 
 
-def summarise(columns: Mapping[str, np.ndarray], geometry: DeckGeometry) -> list[Group]:
+def summarise(columns: Mapping[str, np.ndarray]) -> list[Group]:
     """One Group per (cell, controller) present, in cell order then controller order."""
     keys = sorted({(int(c), str(cl), int(k), str(ctl)) for c, cl, k, ctl in zip(
         columns["cell_index"], columns["cell"], columns["controller_index"], columns["controller"], strict=True)})
-    return [group(columns, (columns["cell_index"] == c) & (columns["controller_index"] == k), label, name, geometry)
+    return [group(columns, (columns["cell_index"] == c) & (columns["controller_index"] == k), label, name)
             for c, label, k, name in keys]
+
+
+def geometry_of(columns: Mapping[str, np.ndarray], mask: np.ndarray) -> DeckGeometry:
+    """The deck the first scored row of `mask` was judged on (a cell's ship; its ramp may vary row by row)."""
+    rows = np.flatnonzero(mask & np.isfinite(np.asarray(columns.get("ramp_distance", np.full(mask.size, np.nan)),
+                                                       dtype=float)))
+    if rows.size == 0:
+        return _OLD_LIMITS
+    i = int(rows[0])
+    # field types are strings here (postponed annotations): "int" or "float"
+    return DeckGeometry(**{f.name: (int if f.type == "int" else float)(columns[f.name][i])
+                           for f in fields(DeckGeometry)})
 
 
 FAILURE_OUTCOMES = ("wave_off", "aborted", "error", "crashed")
 
 
 def failure_mask(columns: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Landings that did not end in a clean trap: not a touchdown, or a bolter, ramp strike or hard landing."""
+    """Landings that did not end in a clean trap (or a clean landing on a spot): every other verdict, and every
+    row without one (an error, a crash)."""
+    if "verdict" in columns:
+        return ~np.isin(columns["verdict"], SUCCESSES)
     bad = np.isin(columns["outcome"], FAILURE_OUTCOMES)
     for name in ("bolter", "ramp_strike", "hard_landing"):
         bad |= np.array([bool(v) for v in columns[name]], dtype=bool)

@@ -24,7 +24,9 @@ from pathlib import Path
 
 from acls_graph.live import DEFAULT_PORT as LIVE_PORT
 from acls_graph.spec import SpecError
+from acls_sim.outcome import RunResult
 from acls_sim.scenario import ScenarioError
+from acls_sim.verdict import Verdict
 
 from .graph import LaunchError
 from .options import BY_NAME, LandingRun, LaunchOptions
@@ -91,7 +93,15 @@ def summary(run: LandingRun) -> str:
         lines.append(f"recording: {run.mcap}")
     if run.report is not None:
         lines.append(f"report: {run.report}")
+    lines.append(verdict_line(r, run.scenario.deck_geometry()))
     return "\n".join(lines)
+
+
+def verdict_line(r: RunResult, geometry) -> str:
+    """The field's verdict with the ramp clearance beside the vertical error (the summary's last line)."""
+    error = "-" if r.vertical_error is None else f"{r.vertical_error:+.4f} m"
+    return (f"verdict: {Verdict(r.verdict, r.wire).describe(r.ramp_clearance, geometry, r.reason)}; "
+            f"vertical error {error}")
 
 
 def json_line(run: LandingRun) -> str:

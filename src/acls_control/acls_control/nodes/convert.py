@@ -58,8 +58,8 @@ def uav_answer(msg) -> UavAnswer:
     return UavAnswer(uav_from_msg(msg), msg.header)
 
 
-def deck_answer(msg) -> tuple[float, float]:
-    return msg.x, msg.heave
+def deck_answer(msg) -> tuple[float, float, float]:
+    return msg.x, msg.heave, msg.pitch
 
 
 def diagnostics_answer(msg: MpcDiagnostics) -> DiagnosticsAnswer:

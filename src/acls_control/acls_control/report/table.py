@@ -26,6 +26,9 @@ TABLE_ROWS = (
     # key, heading, format
     ("controller", "controller", "{}"),
     ("outcome", "outcome", "{}"),
+    ("verdict", "verdict (the field's)", "{}"),
+    ("wire", "wire caught (0: none)", "{}"),
+    ("ramp_clearance", "hook-to-ramp clearance (m)", "{:.3f}"),
     ("vertical_error", "vertical error (m, UAV above deck +)", "{:+.4f}"),
     ("horizontal_error", "horizontal error (m)", "{:.4f}"),
     ("sink_rate_relative", "sink rate relative to the deck (m/s)", "{:.3f}"),

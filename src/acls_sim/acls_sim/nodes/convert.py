@@ -98,4 +98,5 @@ def result_msg(header, result: RunResult) -> TouchdownResult:
         controller=result.controller, time=float(result.time), step=int(result.step), x=value(result.x),
         vertical_error=value(result.vertical_error), horizontal_error=value(result.horizontal_error),
         sink_rate_relative=value(result.sink_rate_relative), mode_switch_time=value(result.mode_switch_time),
-        mode_switch_step=result.mode_switch_step or 0)
+        mode_switch_step=result.mode_switch_step or 0, verdict=result.verdict, wire=result.wire,
+        ramp_clearance=value(result.ramp_clearance), x_on_deck=value(result.x_on_deck))

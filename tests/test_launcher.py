@@ -61,7 +61,7 @@ def test_summary_of_a_touchdown_keeps_the_printed_format(paper, tmp_path):
     touchdown = Touchdown(time=27.5331, step=1376, x=-424.8358, vertical_error=0.000953, horizontal_error=0.0,
                           sink_rate_relative=2.01198)
     result = as_received(run_result("touchdown", "UAV reached the touchdown point", "lqti+mpc", touchdown, 1087,
-                                    paper.simulation.time_step, 1376))
+                                    paper.simulation.time_step, 1376, "trap", 3, 3.7719, 0.0185))
     run = LandingRun(paper, result, tmp_path / "run", Path("runs/x/run.mcap"), wall_time=3.35, startup_time=4.5,
                      mode="one process per node", report=Path("runs/x/report/index.html"))
     assert summary(run).splitlines() == [
@@ -69,8 +69,11 @@ def test_summary_of_a_touchdown_keeps_the_printed_format(paper, tmp_path):
         "the deck, t 27.533 s, x -424.84 m, final phase from t 21.74 s",
         "graph: one process per node, flight 3.35 s wall, real-time factor 8.2x (start-up 4.5 s)",
         "recording: runs/x/run.mcap",
-        "report: runs/x/report/index.html"]
-    assert strict_json(json_line(run))["result"]["vertical_error"] == 0.000953
+        "report: runs/x/report/index.html",
+        "verdict: trap, wire 3; ramp clearance 3.77 m (minimum 3.05 m); vertical error +0.0010 m"]
+    printed = strict_json(json_line(run))["result"]
+    assert printed["vertical_error"] == 0.000953 and (printed["verdict"], printed["wire"]) == ("trap", 3)
+    assert printed["ramp_clearance"] == 3.7719
 
 
 @pytest.mark.parametrize("field, value, allowed", [

@@ -1,0 +1,149 @@
+"""The ramp in the landing MPC: the hook kept above the ramp at the predicted crossing, as a soft constraint.
+
+When the UAV's predicted range passes the ramp's distance d inside the horizon (between
+nodes j and j+1, at fraction f, found on the plan that holds the last command: over 2 s the
+range hardly depends on the inputs), the hook's height there is linear in the inputs U:
+
+    h_hook(t_c) = (1 - f) h_j(U) + f h_{j+1}(U) - hook_offset.
+
+The constraint asks h_hook(t_c) - z_ramp(t_c) >= c_min + k sigma_ramp(t_c), with z_ramp and
+sigma_ramp read from the ramp's forecast (acls_control.ramp_knowledge) at the crossing instant.
+It is soft with an exact (L1) penalty: a slack s >= 0 is added to its left side and rho s to
+the cost. For rho above the constraint's multiplier the optimum is the hard constraint's
+whenever that is feasible (s = 0), and otherwise the QP still solves with the least
+violation the inputs' limits allow, so a demand beyond reach never leaves the step
+unsolved; the step says so (`RampPlan.slack`). A quadratic weight on s (1 m^-2) beside the
+linear one keeps OSQP's ADMM converging: with 1e-6 it stopped at 4000 iterations on the
+QP test's step, with 1 it takes 200-300; the penalty stays exact while rho exceeds the
+multiplier. The guarded problem is set up once (its sparsity fixed) and updated each step
+the crossing lies inside the horizon; on any other step the plain MPC's own QP is solved.
+
+`RampGuardedMpc` is the landing MPC with the constraint (`MpcController` builds the QP the
+same way; only the solve differs); its `RampPlan` is the diagnostics' predicted clearance
+and slack.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+from scipy import sparse
+
+from .deck_forecast import DeckForecast
+from .mpc import OSQP_SOLVED, LandingQp, MpcConfig, MpcController, MpcInput, MpcResult
+
+
+@dataclass(frozen=True)
+class RampConstraintConfig:
+    ramp_distance: float                 # m, ramp aft of the touchdown point (the ship's deck)
+    clearance_min: float = 3.05          # m, the ship's minimum hook-to-ramp clearance
+    k_sigma: float = 2.0                 # margin in standard deviations of the ramp's forecast height
+    hook_offset: float = 0.0             # m, hook below the UAV's reference point
+    penalty: float = 1e3                 # rho, cost per m of slack (above any multiplier the cost gives)
+    slack_weight: float = 1.0            # m^-2, the slack's quadratic weight (ADMM's convergence)
+
+
+@dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
+class RampPlan:
+    """The constraint at one step: NaN fields when the crossing is not inside the horizon."""
+
+    active: bool                 # the crossing is inside the horizon and the constraint was posed
+    crossing_time: float         # s from this step
+    demanded: float              # m, clearance asked: c_min + k sigma
+    predicted_clearance: float   # m, hook above the forecast ramp at the crossing, in the plan flown
+    slack: float                 # m, how far the plan falls short of the demand (0: met)
+
+
+@dataclass(slots=True)
+class RampRow:
+    """The constraint's row a U + s >= lower, and what it was made from."""
+
+    row: np.ndarray
+    lower: float
+    offset: float                # hook above the ramp = row @ U + offset
+    crossing_time: float
+    demanded: float
+
+
+def ramp_row(qp: LandingQp, x: MpcInput, ramp: DeckForecast, config: RampConstraintConfig) -> RampRow | None:
+    """The constraint's row for this step's QP, or None when the ramp crossing is not inside the horizon."""
+    hold = np.tile(x.last_command, len(qp.lower) // 2)
+    integral = qp.forced_integral @ hold                     # (M+1, 4)
+    r = qp.range_altitude[:, 0] + integral @ qp.kinematics[0]
+    d = config.ramp_distance
+    beyond = np.flatnonzero((r[:-1] > d) & (r[1:] <= d))
+    if beyond.size == 0:
+        return None
+    j = int(beyond[0])
+    f = (r[j] - d) / (r[j] - r[j + 1])
+    t_c = float(qp.node_times[j] + f * (qp.node_times[j + 1] - qp.node_times[j]))
+    # altitude at node i = range_altitude[i, 1] + K[1] @ forced_integral[i] @ U
+    row = ((1.0 - f) * qp.kinematics[1] @ qp.forced_integral[j] + f * qp.kinematics[1] @ qp.forced_integral[j + 1])
+    z_ramp = float(ramp.height_at(x.time + t_c))
+    demanded = config.clearance_min + config.k_sigma * float(ramp.std_at(x.time + t_c))
+    offset = float((1.0 - f) * qp.range_altitude[j, 1] + f * qp.range_altitude[j + 1, 1]) - config.hook_offset - z_ramp
+    return RampRow(row, demanded - offset, offset, t_c, demanded)
+
+
+class RampGuardedMpc(MpcController):
+    """The landing MPC with the ramp constraint; `solve` takes the ramp's forecast beside the input."""
+
+    def __init__(self, model, heave, config: MpcConfig, ramp: RampConstraintConfig):
+        super().__init__(model, heave, config)
+        self.ramp = ramp
+        nu = 2 * self.predictor.M
+        self._nu = nu
+        upper = sparse.triu(np.ones((nu, nu)), format="csc")
+        P0 = sparse.block_diag([upper, sparse.csc_matrix([[1.0]])], format="csc")
+        # rows: the input box, the slack's sign, the ramp (dense over U, then the slack)
+        A0 = sparse.vstack([sparse.hstack([sparse.identity(nu), sparse.csc_matrix((nu, 1))]),
+                            sparse.csc_matrix(([1.0], ([0], [nu])), shape=(1, nu + 1)),
+                            sparse.csc_matrix(np.ones((1, nu + 1)))], format="csc")
+        self._A_pattern = A0
+        self._lower = np.concatenate([self.predictor.lower, [0.0, -np.inf]])
+        self._upper = np.concatenate([self.predictor.upper, [np.inf, np.inf]])
+        self._guarded = osqp.OSQP()
+        self._guarded.setup(P0, np.zeros(nu + 1), A0, self._lower, self._upper, eps_abs=config.eps_abs,
+                            eps_rel=config.eps_rel, max_iter=config.max_iter, polishing=config.polishing,
+                            scaling=config.scaling_iterations, warm_starting=True, verbose=False)
+        self._guarded_native = self._guarded._solver
+        # CSC values of A: per column the box (1), then the slack sign row for the last column, then the ramp row
+        self._A_values = A0.data.copy()
+        self._ramp_entries = np.array([A0.indptr[col + 1] - 1 for col in range(nu + 1)])
+
+    def solve_with_ramp(self, x: MpcInput, ramp: DeckForecast | None) -> tuple[MpcResult, RampPlan]:
+        """One step's plan with the ramp kept below the hook; without a forecast, the plain MPC's."""
+        start = time.perf_counter()
+        qp = self.predictor.build(x)
+        constraint = None if ramp is None else ramp_row(qp, x, ramp, self.ramp)
+        if constraint is None:
+            return self.solve(x), RampPlan(False, math.nan, math.nan, math.nan, math.nan)
+        built = time.perf_counter()
+        nu = self._nu
+        values = self._A_values
+        values[self._ramp_entries[:nu]] = constraint.row
+        lower = self._lower.copy()
+        lower[-1] = constraint.lower
+        # P's CSC values: the inputs' upper triangle column by column (as the plain MPC's), then the slack's
+        P_x = np.append(qp.P.take(self._upper_csc), 2.0 * self.ramp.slack_weight)
+        native = self._guarded_native
+        native.update_data_vec(q=np.append(qp.q, self.ramp.penalty), l=lower, u=None)
+        native.update_data_mat(P_x=P_x, P_i=None, A_x=values, A_i=None)
+        native.solve()
+        step_time = time.perf_counter() - start
+        info = native.info
+        solved = info.status_val == OSQP_SOLVED
+        solution = native.solution.x if solved else None
+        U = solution[:nu] if solved else None
+        command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
+        result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),
+                           iterations=int(info.iter), solve_time=float(info.solve_time), step_time=step_time,
+                           build_time=built - start, cost=qp.cost(U) if solved else math.nan,
+                           horizon=float(qp.node_times[-1]), touchdown_in_horizon=qp.touchdown_in_horizon,
+                           prediction=self.predictor.prediction(qp, U) if solved else None)
+        clearance = float(constraint.row @ U + constraint.offset) if solved else math.nan
+        slack = max(0.0, constraint.demanded - clearance) if solved else math.nan
+        return result, RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)

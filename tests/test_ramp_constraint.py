@@ -1,0 +1,72 @@
+"""The ramp constraint in the landing QP: met when it can be, the slack used and reported when it cannot."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from acls_control.configuration import mpc_config
+from acls_control.deck_forecast import DeckForecast
+from acls_control.mpc import OSQP_SOLVED, MpcController, MpcInput
+from acls_control.ramp_constraint import RampConstraintConfig, RampGuardedMpc
+from acls_sim.uav import UavModel
+
+RAMP = 65.0         # m aft of the touchdown point: the carrier's
+
+
+@pytest.fixture(scope="module")
+def step(paper_flights):
+    """The paper's LQTI+MPC landing at the step where the ramp, 65 m aft, is 1.6 s ahead: its MPC input."""
+    flight = paper_flights["lqti+mpc"]
+    s = flight.series
+    k = int(np.flatnonzero(s["x"] - s["deck_x"] <= RAMP + 58.0)[0])
+    inputs = MpcInput(perturbation=np.array([s[n][k] for n in ("delta_speed", "delta_alpha", "delta_theta",
+                                                                "pitch_rate")]),
+                      uav_x=float(s["x"][k]), altitude=float(s["altitude"][k]), deck_x=float(s["deck_x"][k]),
+                      heave_state=np.array([s["deck_heave"][k], s["deck_heave_rate"][k]]),
+                      ship_speed=flight.scenario.carrier.ship_speed, heave_input=0.0,
+                      last_command=np.array([s["throttle"][k - 1], s["elevator"][k - 1]]), time=float(s["time"][k]))
+    return flight.scenario, inputs
+
+
+def ramp_forecast(t0: float, height: float, std: float) -> DeckForecast:
+    grid = t0 + 0.2 * np.arange(31)
+    n = grid.size
+    return DeckForecast(grid, np.full(n, height), np.zeros(n), np.full(n, std), True)
+
+
+def hook_at(prediction, t: float) -> float:
+    return float(np.interp(t, prediction.time, prediction.altitude))
+
+
+def test_the_constraint_lifts_a_plan_that_passes_the_ramp_low_and_reports_the_slack_it_cannot_avoid(step):
+    scenario, x = step
+    model = UavModel()
+    carrier = scenario.carrier_model()
+    config = mpc_config(scenario)
+    plain = MpcController(model, carrier.heave, config).solve(x)
+    assert plain.status == OSQP_SOLVED
+    constraint = RampConstraintConfig(ramp_distance=RAMP, clearance_min=3.05, k_sigma=2.0)
+    guarded = RampGuardedMpc(model, carrier.heave, config, constraint)
+    # without a ramp forecast it is the plain MPC
+    same, idle = guarded.solve_with_ramp(x, None)
+    assert not idle.active and np.allclose(same.command, plain.command, atol=1e-4)
+    # a ramp placed so that the unconstrained plan passes it 2.9 m high: below 3.05 m + 2 x 0.1 m
+    probe, plan = guarded.solve_with_ramp(x, ramp_forecast(x.time, -100.0, 0.1))     # far below: inactive
+    assert plan.active and 1.2 < plan.crossing_time < 1.9 and plan.slack == 0.0
+    assert np.allclose(probe.command, plain.command, atol=1e-4)           # an inactive constraint changes nothing
+    t_c = plan.crossing_time
+    ramp = hook_at(plain.prediction, t_c) - 2.9
+    result, plan = guarded.solve_with_ramp(x, ramp_forecast(x.time, ramp, 0.1))
+    assert result.status == OSQP_SOLVED and plan.active
+    assert plan.demanded == pytest.approx(3.25)
+    assert plan.predicted_clearance >= 3.25 - 1e-3 and plan.slack <= 1e-3, plan
+    # the plan flown is the one whose hook clears it: the prediction's altitude at the crossing says so
+    assert hook_at(result.prediction, plan.crossing_time) - ramp == pytest.approx(plan.predicted_clearance, abs=0.02)
+    assert result.command[1] != pytest.approx(plain.command[1], abs=1e-3)   # it pitches up to do it
+    # a demand beyond the inputs' reach: the step still solves, does its best and says by how much it fell short
+    beyond = RampGuardedMpc(model, carrier.heave, config, RampConstraintConfig(ramp_distance=RAMP,
+                                                                                 clearance_min=40.0))
+    result, short = beyond.solve_with_ramp(x, ramp_forecast(x.time, ramp, 0.1))
+    assert result.status == OSQP_SOLVED and result.command is not None
+    assert short.slack > 30.0 and short.slack == pytest.approx(short.demanded - short.predicted_clearance)
+    assert short.predicted_clearance > plan.predicted_clearance

@@ -140,17 +140,6 @@ def hook_above_deck(range_aft, altitude, deck_height, deck_pitch, hook_offset: f
     return altitude - hook_offset - deck_height + range_aft * deck_pitch
 
 
-def falling_crossing(key: np.ndarray, level: float, value: np.ndarray) -> float:
-    """`value` interpolated at the first sample interval where `key` falls from above `level` to at or below it."""
-    above = key > level
-    hits = np.flatnonzero(above[:-1] & ~above[1:])
-    if hits.size == 0:
-        return math.nan
-    i = int(hits[0])
-    fraction = (key[i] - level) / (key[i] - key[i + 1])
-    return float(value[i] + fraction * (value[i + 1] - value[i]))
-
-
 @dataclass(frozen=True)
 class RampPass:
     """What the hook did over the deck in one run."""
@@ -193,12 +182,13 @@ class RampWatch:
         return RampPass(self.ramp_clearance, self.x_on_deck)
 
     def _advance(self, r: float, hook: float, pitch: float) -> None:
+        # the first step whose samples straddle the level, interpolated inside it; in floats: every step runs it
         if self.previous is not None:
             r0, hook0, pitch0 = self.previous
             d = self.geometry.ramp_distance
-            if math.isnan(self.ramp_clearance):
-                self.ramp_clearance = falling_crossing(np.array([r0, r]), d, np.array(
-                    [hook0 + (d - r0) * pitch0, hook + (d - r) * pitch]))
-            if math.isnan(self.x_on_deck):
-                self.x_on_deck = -falling_crossing(np.array([hook0, hook]), 0.0, np.array([r0, r]))
+            if math.isnan(self.ramp_clearance) and r0 > d >= r:
+                above0, above = hook0 + (d - r0) * pitch0, hook + (d - r) * pitch
+                self.ramp_clearance = above0 + (r0 - d) / (r0 - r) * (above - above0)
+            if math.isnan(self.x_on_deck) and hook0 > 0.0 >= hook:
+                self.x_on_deck = -(r0 + hook0 / (hook0 - hook) * (r - r0))
         self.previous = (r, hook, pitch)

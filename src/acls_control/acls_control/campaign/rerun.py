@@ -13,6 +13,7 @@ its touchdown is compared with the stored row.
 """
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -27,7 +28,8 @@ from .spec import CampaignError, CampaignSpec
 from .store import ResultStore, differences, rows_table
 
 GRAPH_FIELDS = (("outcome", "outcome"), ("vertical_error", "vertical_error"),
-                ("sink_rate_relative", "sink_rate_relative"), ("touchdown_time", "time"))
+                ("sink_rate_relative", "sink_rate_relative"), ("touchdown_time", "time"),
+                ("verdict", "verdict"), ("hook_to_ramp", "ramp_clearance"))
 
 
 @dataclass
@@ -107,8 +109,10 @@ def rerun_graph(directory: str | Path, case_id: int, controller: str, single_pro
         diff.append("the graph gave no result")
     else:
         for row_key, result_key in GRAPH_FIELDS:
-            fresh = run.result.get(result_key)
-            if stored[row_key] != fresh and not (stored[row_key] is None and fresh is None):
+            fresh, kept = run.result.get(result_key), stored[row_key]
+            if isinstance(kept, float) and math.isnan(kept):     # a row's missing float; None in a result
+                kept = None
+            if kept != fresh and not (kept is None and fresh is None):
                 diff.append(f"{row_key}: stored {stored[row_key]!r}, graph {fresh!r}")
     return run, report, diff
 

@@ -144,7 +144,7 @@ class _Run:
 
     def step(self, k: int) -> bool:
         uav, deck, run = self.plant.uav, self.plant.deck, self.run
-        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
+        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave, deck.pitch)) is not None:
             return True
         speed = absolute_speed(self.model, uav.perturbation)
         self.observer.observe(k)

@@ -13,7 +13,7 @@ import reprlib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar, dataclass_transform, get_type_hints
+from typing import Any, TypeVar, dataclass_transform, get_args, get_type_hints
 
 from .loader import LoadError
 from .loader import load_yaml as _load_yaml
@@ -188,6 +188,14 @@ DEFAULT: Any = _Default()
 """What a `section` field with a default is set to in its class: the default itself is its Setting's."""
 
 
+def _optional_kind(hint: Any) -> Any:
+    """`float | None` as its Setting states it (kind float, default None: "the ship's" and the like)."""
+    args = get_args(hint)
+    if len(args) == 2 and type(None) in args:
+        return next(a for a in args if a is not type(None))
+    return hint
+
+
 @dataclass_transform(frozen_default=True)
 def section(settings: Iterable[Setting]) -> Callable[[type[T]], type[T]]:
     """Class decorator: the frozen dataclass of a section whose fields are declared in `settings`.
@@ -201,7 +209,8 @@ def section(settings: Iterable[Setting]) -> Callable[[type[T]], type[T]]:
     ordered = sorted(settings, key=lambda s: not s.required)
 
     def make(cls: type[T]) -> type[T]:
-        declared = [(name, kind, getattr(cls, name, None) is DEFAULT) for name, kind in get_type_hints(cls).items()]
+        declared = [(name, _optional_kind(kind), getattr(cls, name, None) is DEFAULT)
+                    for name, kind in get_type_hints(cls).items()]
         expected = [(s.name, s.kind, not s.required) for s in ordered]
         if declared != expected:
             raise TypeError(f"{cls.__name__}: fields (name, type, default) {declared} differ from its "

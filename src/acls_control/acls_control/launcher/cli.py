@@ -25,19 +25,28 @@ from acls_graph import controllers
 from acls_graph.live import DEFAULT_PORT as LIVE_PORT
 from acls_graph.node import signals
 from acls_graph.spec import SpecError
-from acls_sim.outcome import TOUCHDOWN_HEIGHT_BOUND
+from acls_sim.outcome import TOUCHDOWN_HEIGHT_BOUND, RunResult
 from acls_sim.scenario import ScenarioError
+from acls_sim.verdict import Verdict
 
 from .graph import LaunchError
 from .options import BY_NAME, LandingRun, LaunchOptions
 from .run import launch
 
-EXIT_STATUS = f"""exit status:
-  0    touchdown (the UAV reached the touchdown point within {TOUCHDOWN_HEIGHT_BOUND:g} m of the deck)
+# the exit status follows the field's verdict (acls_sim.verdict): 0 only for a landing the field accepts
+VERDICT_STATUS = {"trap": 0, "landed": 0, "wave_off": 3, "no_landing": 3, "bolter": 4, "ramp_strike": 5,
+                  "hard_landing": 6, "low_clearance": 7}
+EXIT_STATUS = f"""exit status (the last line gives the verdict, the ramp clearance and the vertical error):
+  0    a landing the field accepts: a trap (a wire caught) or, on a ship without wires, a clean landing
   1    the graph could not fly the run (a node would not start, no result in time, an unwritable file)
   2    bad input: a scenario, params file or option (the field named; nothing started)
-  3    no touchdown: a wave-off, no landing (the touchdown point reached far above or below the deck: a
-       wave-off whose reason starts "no landing") or an aborted run; the last line says which and why
+  3    no landing: a wave-off (its reason given), the touchdown point reached more than
+       {TOUCHDOWN_HEIGHT_BOUND:g} m above or below the deck (a wave-off whose reason starts "no landing"),
+       or an aborted run
+  4    bolter: down on the deck beyond the last wire
+  5    ramp strike: the hook below the ramp, or on the deck plane aft of it
+  6    hard landing: sink rate relative to the deck above the ship's limit
+  7    clearance below the minimum: the hook passed the ramp lower than the ship's minimum
   128+N  stopped by signal N: 130 SIGINT (also when started with SIGINT ignored, as a shell's background
        job is), 143 SIGTERM, 129 SIGHUP; every node stopped and the recording finished first"""
 
@@ -111,7 +120,15 @@ def summary(run: LandingRun) -> str:
         lines.append(f"recording: {run.mcap}")
     if run.report is not None:
         lines.append(f"report: {run.report}")
+    lines.append(verdict_line(r, run.scenario.deck_geometry()))
     return "\n".join(lines)
+
+
+def verdict_line(r: RunResult, geometry) -> str:
+    """The field's verdict with the ramp clearance beside the vertical error (the summary's last line)."""
+    error = "-" if r.vertical_error is None else f"{r.vertical_error:+.4f} m"
+    return (f"verdict: {Verdict(r.verdict, r.wire).describe(r.ramp_clearance, geometry, r.reason)}; "
+            f"vertical error {error}")
 
 
 def json_line(run: LandingRun) -> str:
@@ -148,4 +165,4 @@ def main(argv: list[str] | None = None) -> int:
     print(summary(run))
     if args.json:
         print(json_line(run))
-    return 0 if run.run_result.landed else 3
+    return VERDICT_STATUS[run.run_result.verdict]

@@ -1,5 +1,7 @@
 """Scenarios: initial conditions, ship and heave or sea, simulation and controller options, from YAML.
 
+The `air:` section (wind over deck, the carrier airwake, turbulence) is
+`acls_sim.air_spec`'s; without it the UAV flies in still air.
 Files state angles in degrees (the edge); the `Scenario` keeps the file form and
 hands out radians through properties. Every
 field is declared in one table below with its range, so a bad or missing field
@@ -17,6 +19,7 @@ import numpy as np
 
 from acls_graph.spec import Setting, SpecError, check_section, load_yaml, settings_dataclass
 
+from .air_spec import AirSpec, check_air
 from .deck import Carrier, DeckState, HeaveModel
 from .faults import FaultSpec, check_faults, faults_to_dict
 from .sea_deck import DeckMeasurement, SeaDeck
@@ -135,6 +138,7 @@ class Scenario:
     sea: SeaSpec = SeaSpec()
     deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
     faults: tuple[FaultSpec, ...] = ()      # injected at exact sim times (acls_sim.faults)
+    air: AirSpec | None = None              # None: still air (acls_sim.air_spec)
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -176,6 +180,8 @@ class Scenario:
                 "deck_measurement": asdict(self.deck_measurement)}
         if self.faults:         # only when there are any: a scenario without faults keeps its file form
             data["faults"] = faults_to_dict(self.faults)
+        if self.air is not None:    # likewise: a scenario in still air keeps its file form
+            data["air"] = self.air.to_dict()
         return data
 
 
@@ -184,7 +190,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     try:
         if not isinstance(data, Mapping):
             raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
-        allowed_top = {"name", "faults", *SECTIONS}
+        allowed_top = {"name", "faults", "air", *SECTIONS}
         for key in data:
             if key not in allowed_top:
                 raise SpecError(str(key), "unknown section; allowed: " + ", ".join(sorted(allowed_top)))
@@ -209,6 +215,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
             raise SpecError("controller.deck", "got 'predicted'; allowed: 'oracle' with sea.kind 'paper_heave' "
                                                "(the paper's heave has no measurement to predict from)")
         faults = check_faults(data.get("faults"))
+        air = check_air(data.get("air"), sea)
         for i, fault in enumerate(faults):
             if fault.target == "deck_measurement" and sections["controller"]["deck"] != "predicted":
                 raise SpecError(f"faults[{i}].target", "got 'deck_measurement'; allowed: with controller.deck "
@@ -225,6 +232,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
         sea=sea,
         deck_measurement=measurement,
         faults=faults,
+        air=air,
     )
 
 

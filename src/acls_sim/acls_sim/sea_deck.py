@@ -53,6 +53,8 @@ class SeaDeck:
         # Heave and pitch combined per component before summing: one sum gives the point's height.
         self._deck = HarmonicSum(self.encounter,
                                  np.stack([wave * touchdown_motion(heave, pitch, lever_arm), wave * pitch]))
+        # the pitch alone as cos and sin weights, Re(c e^{jwt}) = Re c cos - Im c sin: one instant at a time
+        self._pitch_cos, self._pitch_sin = (wave * pitch).real.copy(), -(wave * pitch).imag
 
     def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(height m, vertical rate m/s, pitch rad) at sim time(s) t; arrays take the shape of t."""
@@ -77,6 +79,12 @@ class SeaDeck:
 
     def pitch(self, t: np.ndarray | float) -> np.ndarray:
         return self.evaluate(t)[2]
+
+    def pitch_at(self, t: float) -> float:
+        """rad, the pitch at one sim time t (any t, as `pitch`): a scalar sum for callers asking one instant at a
+        time at times off the sim's grid (the air behind the ship carries the pitch of a moment ago)."""
+        phase = self.encounter * t
+        return float(np.cos(phase) @ self._pitch_cos + np.sin(phase) @ self._pitch_sin)
 
     def elevation(self, t: np.ndarray | float) -> np.ndarray:
         """m: the undisturbed wave at a fixed point (where the centre of gravity is at t = 0)."""

@@ -108,6 +108,15 @@ class UavModel:
     def _euler_steps(self) -> dict[float, np.ndarray]:
         return {}
 
+    @cached_property
+    def gust_input(self) -> np.ndarray:
+        """B_g, how [u_g m/s, alpha_g rad] enter dx_U/dt: gusts act through the aerodynamic terms only
+        (MIL-F-8785C 3.7.5), which see the velocity relative to the air, so B_g is minus A's V and alpha
+        columns (eq. 8 does not separate a gravity part from them; they are taken whole)."""
+        gust = -self.A[:, :2]
+        gust.setflags(write=False)
+        return gust
+
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class UavState:
@@ -121,6 +130,12 @@ class UavState:
 def absolute_speed(model: UavModel, perturbation: np.ndarray) -> float:
     """True airspeed V = V_trim + delta V, m/s."""
     return model.trim.speed + float(perturbation[0])
+
+
+def airspeed(model: UavModel, perturbation: np.ndarray, gust_u: float) -> float:
+    """V relative to the air, m/s: the speed through the mean air less the gust along the path (u_g, positive a
+    tailwind); in still air the absolute speed."""
+    return absolute_speed(model, perturbation) - gust_u
 
 
 def flight_path_angle(model: UavModel, perturbation: np.ndarray) -> float:
@@ -137,6 +152,20 @@ def velocity(model: UavModel, perturbation: np.ndarray) -> tuple[float, float]:
     speed = absolute_speed(model, perturbation)
     gamma = flight_path_angle(model, perturbation)
     return -speed * math.cos(gamma), speed * math.sin(gamma)
+
+
+def step_uav_in_air(model: UavModel, state: UavState, inputs: np.ndarray, dt: float, gust_u: float, gust_w: float,
+                    mean_wind: float) -> UavState:
+    """`step_uav` in moving air. The state's V and alpha are the UAV's velocity relative to the mean air mass;
+    the aerodynamic terms see it less the gust (u_g along the path, positive a tailwind; w_g positive down;
+    alpha_g = w_g / V0). The position moves with that velocity plus the mean wind (m/s along +x): the inertial
+    velocity, the air-relative one plus the gust and the mean wind.
+    """
+    x_dot, h_dot = velocity(model, state.perturbation)
+    perturbation = (model.euler_step(dt) @ np.concatenate((state.perturbation, inputs - model.trim.inputs))
+                    + model.gust_input @ np.array((gust_u, gust_w / model.trim.speed)) * dt)
+    return UavState(perturbation=perturbation, x=state.x + (x_dot + mean_wind) * dt,
+                    altitude=state.altitude + h_dot * dt)
 
 
 def step_uav(model: UavModel, state: UavState, inputs: np.ndarray, dt: float) -> UavState:

@@ -18,6 +18,7 @@ from acls_sim.air import COMPONENTS, DRYDEN_W_A, DRYDEN_W_NOISE, AirModel, AirSe
 from acls_sim.deck import DeckState
 from acls_sim.plant import Plant
 from acls_sim.scenario import ScenarioError, scenario_from_dict, shipped_scenario
+from acls_sim.sea_deck import PitchTrack
 from acls_sim.uav import UavModel, UavState, airspeed
 
 FT = 0.3048
@@ -94,6 +95,14 @@ def test_periodic_component_carries_the_ships_pitch_aft_at_0_85_wod_and_stops_at
     assert np.all(u[:, 2] == 0.0) and np.abs(w[:, 2]).max() > 0.1   # aft of -2236 ft: w only
     u, w = hover(air(periodic=True, pitch=one_degree()), -2600.0, 500)
     assert np.all(u[:, 2] == 0.0) and np.all(w[:, 2] == 0.0)         # aft of -2536 ft: nothing
+
+
+def test_the_periodic_component_reads_the_sea_decks_own_pitch():
+    sea = scenario_from_dict(CARRIER).sea_deck()
+    track = PitchTrack(sea)
+    t = np.random.default_rng(3).uniform(-60.0, 200.0, 2000)
+    exact = sea.pitch(t)
+    assert np.abs([track(float(ti)) for ti in t] - exact).max() < 1e-9 * exact.std()
 
 
 def test_random_wake_at_30_kt_has_fig_13s_sigmas_and_time_constants():

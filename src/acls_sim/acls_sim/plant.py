@@ -24,7 +24,7 @@ import numpy as np
 from .air import CALM, Gust
 from .deck import Carrier, DeckState
 from .scenario import Scenario
-from .sea_deck import SeaTrack
+from .sea_deck import PitchTrack, SeaTrack
 from .uav import UavModel, UavState, step_uav, step_uav_in_air
 
 
@@ -52,7 +52,7 @@ class Plant:
         self.previous: tuple[UavState, DeckState] | None = None
         if disturbance is None and scenario.air is not None:
             disturbance = scenario.air.model(scenario.carrier.ship_speed, scenario.sea, self.time_step,
-                                             self.model.trim.speed, None if sea is None else sea.pitch_at)
+                                             self.model.trim.speed, None if sea is None else PitchTrack(sea))
         self.disturbance = disturbance
         self.gust: Gust = CALM      # the gust over the last step flown
 

@@ -53,8 +53,7 @@ class SeaDeck:
         # Heave and pitch combined per component before summing: one sum gives the point's height.
         self._deck = HarmonicSum(self.encounter,
                                  np.stack([wave * touchdown_motion(heave, pitch, lever_arm), wave * pitch]))
-        # the pitch alone as cos and sin weights, Re(c e^{jwt}) = Re c cos - Im c sin: one instant at a time
-        self._pitch_cos, self._pitch_sin = (wave * pitch).real.copy(), -(wave * pitch).imag
+        self.pitch_coefficients = wave * pitch     # the pitch alone: Re sum c e^{j omega_e t}, rad
 
     def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(height m, vertical rate m/s, pitch rad) at sim time(s) t; arrays take the shape of t."""
@@ -80,15 +79,42 @@ class SeaDeck:
     def pitch(self, t: np.ndarray | float) -> np.ndarray:
         return self.evaluate(t)[2]
 
-    def pitch_at(self, t: float) -> float:
-        """rad, the pitch at one sim time t (any t, as `pitch`): a scalar sum for callers asking one instant at a
-        time at times off the sim's grid (the air behind the ship carries the pitch of a moment ago)."""
-        phase = self.encounter * t
-        return float(np.cos(phase) @ self._pitch_cos + np.sin(phase) @ self._pitch_sin)
-
     def elevation(self, t: np.ndarray | float) -> np.ndarray:
         """m: the undisturbed wave at a fixed point (where the centre of gravity is at t = 0)."""
         return self._wave.evaluate(t)[0][0]
+
+
+class PitchTrack:
+    """The ship's pitch at any sim time, asked one instant at a time at times off the sim's grid (the air behind
+    the ship carries the pitch of a moment ago): cubic Hermite between the closed form's values and rates on a
+    fixed grid, evaluated a block at a time. Within 1e-9 rad of the closed form (the 20 ms grid is short against
+    the shortest pitch period); the same t gives the same value however it was reached.
+    """
+
+    SPACING = 0.02      # s
+    BLOCK = 512         # grid intervals per block
+
+    def __init__(self, sea: SeaDeck):
+        self._sum = HarmonicSum(sea.encounter, sea.pitch_coefficients[np.newaxis, :])
+        self._blocks: dict[int, tuple[list[float], list[float]]] = {}
+
+    def _block(self, b: int) -> tuple[list[float], list[float]]:
+        if b not in self._blocks:
+            if len(self._blocks) > 4:
+                self._blocks.pop(min(self._blocks))
+            value, rate = self._sum.evaluate_grid(b * self.BLOCK * self.SPACING, self.SPACING, self.BLOCK + 1)
+            self._blocks[b] = value[0].tolist(), (rate[0] * self.SPACING).tolist()
+        return self._blocks[b]
+
+    def __call__(self, t: float) -> float:
+        position = t / self.SPACING
+        i = math.floor(position)
+        b = i // self.BLOCK
+        values, slopes = self._block(b)
+        j, s = i - b * self.BLOCK, position - i
+        s2, s3 = s * s, s * s * s
+        return ((2 * s3 - 3 * s2 + 1) * values[j] + (s3 - 2 * s2 + s) * slopes[j]
+                + (3 * s2 - 2 * s3) * values[j + 1] + (s3 - s2) * slopes[j + 1])
 
 
 class DeckSample(NamedTuple):

@@ -117,6 +117,18 @@ class UavModel:
         gust.setflags(write=False)
         return gust
 
+    def euler_step_in_air(self, dt: float) -> np.ndarray:
+        """[I + A dt, B dt, B_g dt]: `euler_step` with the gust [u_g, alpha_g] as two more inputs."""
+        if dt not in self._euler_steps_in_air:
+            step = np.hstack([self.euler_step(dt), self.gust_input * dt])
+            step.setflags(write=False)
+            self._euler_steps_in_air[dt] = step
+        return self._euler_steps_in_air[dt]
+
+    @cached_property
+    def _euler_steps_in_air(self) -> dict[float, np.ndarray]:
+        return {}
+
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
 class UavState:
@@ -162,8 +174,8 @@ def step_uav_in_air(model: UavModel, state: UavState, inputs: np.ndarray, dt: fl
     velocity, the air-relative one plus the gust and the mean wind.
     """
     x_dot, h_dot = velocity(model, state.perturbation)
-    perturbation = (model.euler_step(dt) @ np.concatenate((state.perturbation, inputs - model.trim.inputs))
-                    + model.gust_input @ np.array((gust_u, gust_w / model.trim.speed)) * dt)
+    gust = (gust_u, gust_w / model.trim.speed)
+    perturbation = model.euler_step_in_air(dt) @ np.concatenate((state.perturbation, inputs - model.trim.inputs, gust))
     return UavState(perturbation=perturbation, x=state.x + (x_dot + mean_wind) * dt,
                     altitude=state.altitude + h_dot * dt)
 

@@ -14,6 +14,10 @@ import pytest
 from scipy.linalg import solve_discrete_lyapunov
 from scipy.signal import welch
 
+from acls_control.configuration import measured_mean_wind, mpc_config
+from acls_control.guidance import glide_slope_guidance
+from acls_control.mpc import MpcController, mpc_input
+from acls_control.runner import fly
 from acls_sim.air import COMPONENTS, DRYDEN_W_A, DRYDEN_W_NOISE, AirModel, AirSettings, Gust, dryden_w_step, van_loan
 from acls_sim.deck import DeckState
 from acls_sim.plant import Plant
@@ -304,3 +308,39 @@ def test_the_air_over_the_carrier_flies_in_the_plant_and_reruns_bit_for_bit():
     assert np.array_equal(runs[0], runs[1])
     periodic = runs[0][:, 5]
     assert np.abs(periodic).max() > 0.0 and np.all(periodic[runs[0][:, 2] < -2536.0 * FT] == 0.0)
+
+
+# --- what the controllers know: the measured mean wind, never the gusts ---
+
+def test_with_a_headwind_over_the_sea_the_time_to_go_is_the_time_the_uav_takes_to_reach_the_deck():
+    for wind_over_deck in (7.72, 15.43, 18.0):                      # the ship's own speed: no wind over the sea
+        scenario = scenario_from_dict({**CARRIER, "air": {"wind_over_deck": wind_over_deck}})
+        plant = Plant(scenario)
+        speed = plant.model.trim.speed
+        first = glide_slope_guidance(plant.uav.x, plant.uav.altitude, speed, plant.deck.x, 0.0,
+                                     scenario.carrier.ship_speed, scenario.controller.glide_slope,
+                                     measured_mean_wind(scenario))
+        while plant.uav.x > plant.deck.x:
+            plant.advance(plant.model.trim.inputs)                   # at trim: the airspeed stays V0
+        assert plant.step * DT == pytest.approx(first.time_to_go, abs=0.1)
+
+
+def test_the_mpc_predicts_the_range_with_the_measured_mean_wind():
+    scenario = scenario_from_dict({**CARRIER, "air": {"wind_over_deck": 18.0}})
+    plant = Plant(scenario)
+    mpc = MpcController(plant.model, scenario.carrier_model().heave, mpc_config(scenario))
+    for _ in range(100):
+        plant.advance(plant.model.trim.inputs)
+    state = mpc_input(plant.uav, plant.deck, scenario.carrier_model(), plant.applied, 100 * DT)
+    K, c = mpc.predictor.kinematics(state)
+    before = plant.uav.x - plant.deck.x
+    plant.advance(plant.model.trim.inputs)
+    assert (K @ state.perturbation + c)[0] == pytest.approx((plant.uav.x - plant.deck.x - before) / DT, rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_ss5_carrier_landing_in_a_30_kt_airwake_meets_the_deck(seed):
+    section = {"free_air": True, "burble": True, "periodic": True, "random_wake": True, "seed": seed}
+    flight = fly(scenario_from_dict({**CARRIER, "air": section}))
+    assert flight.outcome == "touchdown" and abs(flight.result.vertical_error) < 0.4
+    assert flight.series["time"][-1] > fly(scenario_from_dict(CARRIER)).series["time"][-1] + 3.0   # a headwind

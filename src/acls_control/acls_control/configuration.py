@@ -10,12 +10,20 @@ from .mpc import MpcConfig
 from .supervisor import SupervisorConfig
 
 
+def measured_mean_wind(scenario: Scenario) -> float:
+    """m/s along +x: the mean wind the controllers know (the ship's anemometer gives the wind over deck, the ship
+    its own speed); never the gusts. 0 in still air."""
+    if scenario.air is None:
+        return 0.0
+    return scenario.air.settings(scenario.carrier.ship_speed, scenario.sea).mean_wind
+
+
 def mpc_config(scenario: Scenario, **overrides) -> MpcConfig:
     c = scenario.controller
     return MpcConfig(
         horizon=c.mpc_horizon, prediction_step=c.mpc_prediction_step, terminal_weight=c.mpc_terminal_weight,
         throttle_min=c.mpc_throttle_min, shrinking_horizon=c.mpc_shrinking_horizon, glide_slope=c.glide_slope,
-        **overrides,
+        mean_wind=measured_mean_wind(scenario), **overrides,
     )
 
 

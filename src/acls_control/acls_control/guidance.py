@@ -30,18 +30,21 @@ def glide_slope_guidance(
     deck_heave: float,
     ship_speed: float,
     glide_slope_angle: float,
+    mean_wind: float = 0.0,
 ) -> Guidance:
     """Deviation, range, line of sight and time to go of the UAV relative to the deck's glide slope.
 
     Both vehicles fly toward -x, the UAV from +x, so the horizontal range is
     uav_x - deck_x. t_go = R cos(gamma) / (V_U - V_ship) (eq. 32) with V_U the
-    UAV's airspeed; it is infinite when the UAV does not close on the ship.
+    UAV's airspeed; it is infinite when the UAV does not close on the ship. In moving air the UAV closes
+    slower by the measured mean wind (m/s along +x, a headwind on the approach): V_U - V_ship - W, i.e. its
+    airspeed less the wind over deck along the deck.
     """
     horizontal = uav_x - deck_x
     vertical = uav_altitude - deck_heave
     distance = math.hypot(horizontal, vertical)
     gamma = math.atan2(vertical, horizontal)
-    closing = uav_speed - ship_speed
+    closing = uav_speed - ship_speed - mean_wind
     time_to_go = horizontal / closing if closing > 0.0 else math.inf
     return Guidance(
         deviation=distance * math.sin(glide_slope_angle - gamma),

@@ -69,6 +69,7 @@ class MpcConfig:
     throttle_min: float = 0.7            # throttle floor of the final phase (bolter margin)
     shrinking_horizon: bool = True       # end the horizon at the predicted touchdown once it is inside Te
     glide_slope: float = math.radians(3.0)
+    mean_wind: float = 0.0               # m/s along +x, the measured mean wind (a headwind closes the range slower)
     eps_abs: float = 1e-6
     eps_rel: float = 1e-6
     max_iter: int = 4000
@@ -227,7 +228,7 @@ class LandingPredictor:
         """Predicted time until the range closes, from range, closing rate and its rate (second order)."""
         speed, gamma = absolute_speed(self.model, x.perturbation), flight_path_angle(self.model, x.perturbation)
         r = x.uav_x - x.deck_x
-        closing = speed * math.cos(gamma) - x.ship_speed
+        closing = speed * math.cos(gamma) - x.ship_speed - self.config.mean_wind
         if closing <= 0.0:
             return math.inf
         # Airspeed rate under the last command: the first row of the linear model.
@@ -239,12 +240,13 @@ class LandingPredictor:
         return 2.0 * r / (closing + math.sqrt(disc))
 
     def kinematics(self, x: MpcInput) -> tuple[np.ndarray, np.ndarray]:
-        """[r', h'] = K x_U + c: r' = -V cos(gamma) + V_ship, h' = V sin(gamma), linearised about x_U now."""
+        """[r', h'] = K x_U + c: r' = -V cos(gamma) + V_ship + W, h' = V sin(gamma), linearised about x_U now
+        (W the measured mean wind: the UAV moves with the air it flies through)."""
         speed, gamma = absolute_speed(self.model, x.perturbation), flight_path_angle(self.model, x.perturbation)
         cg, sg = math.cos(gamma), math.sin(gamma)
         K = np.array([[-cg, -speed * sg, speed * sg, 0.0],
                       [sg, -speed * cg, speed * cg, 0.0]])
-        c = np.array([-speed * cg + x.ship_speed, speed * sg]) - K @ x.perturbation
+        c = np.array([-speed * cg + x.ship_speed + self.config.mean_wind, speed * sg]) - K @ x.perturbation
         return K, c
 
     def build(self, x: MpcInput) -> LandingQp:

@@ -27,7 +27,7 @@ from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, absolute_speed, flight_path_angle
 from acls_sim.validation import command_values_problem, guidance_problem
 
-from .configuration import lqti_config, mpc_config, supervisor_config
+from .configuration import lqti_config, measured_mean_wind, mpc_config, supervisor_config
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckObserver, mpc_input_from_estimate
 from .guidance import glide_slope_guidance
@@ -87,7 +87,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
     model = model or UavModel()
     dt = scenario.simulation.time_step
     carrier = scenario.carrier_model()
-    gamma_r = scenario.controller.glide_slope
+    gamma_r, wind = scenario.controller.glide_slope, measured_mean_wind(scenario)
     lqti = LqtiController(model, lqti_config(scenario), dt)
     supervisor_cfg = supervisor_config(scenario)
     run = RunSupervisor(supervisor_cfg, dt, scenario.simulation.max_time, model)
@@ -110,7 +110,7 @@ def fly(scenario: Scenario, model: UavModel | None = None, mpc: MpcController | 
         estimate = observer.estimate(k, deck, carrier.ship_speed, forecast=guidance_reads_forecast)
         deck_reference = estimate.glide_slope_height(reference, deck.heave if oracle else None)
         guidance = faulted_guidance(faults, k, glide_slope_guidance(uav.x, uav.altitude, speed, estimate.x,
-                                                                    deck_reference, estimate.ship_speed, gamma_r))
+                                                                    deck_reference, estimate.ship_speed, gamma_r, wind))
         # each answer checked as its receiving node checks it; the causes worded as the supervisor node words them
         causes: dict[str, str] = {}
         problem = None if guidance is None else guidance_problem(guidance)

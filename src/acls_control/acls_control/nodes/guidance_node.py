@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
+from acls_control.configuration import measured_mean_wind
 from acls_control.guidance import glide_slope_guidance
 from acls_control.injection import faulted_guidance
 from acls_graph.node.parameters import announce_parameters, declare_settings
@@ -40,6 +41,7 @@ class GuidanceNode(Node):
     def _configure(self, scenario) -> None:
         c = scenario.controller
         self.glide_slope, self.reference, self.oracle = c.glide_slope, c.glide_slope_reference, c.deck == "oracle"
+        self.wind = measured_mean_wind(scenario)
         self.faults = FaultSchedule(scenario.faults, scenario.simulation.time_step)
         subscribe_deck(self, scenario, self.join)
         self.join.ready = True
@@ -54,7 +56,8 @@ class GuidanceNode(Node):
             estimate = prediction_estimate(deck)
             height = estimate.glide_slope_height(self.reference)
         g = faulted_guidance(self.faults, step, glide_slope_guidance(uav.x, uav.altitude, uav.speed, estimate.x,
-                                                                     height, estimate.ship_speed, self.glide_slope))
+                                                                     height, estimate.ship_speed, self.glide_slope,
+                                                                     self.wind))
         if g is not None:       # None: silent by an injected fault
             self.pub.publish(guidance_msg(uav.header, step, g))
 

@@ -106,7 +106,7 @@ def test_the_periodic_component_reads_the_sea_decks_own_pitch():
     track = PitchTrack(sea)
     t = np.random.default_rng(3).uniform(-60.0, 200.0, 2000)
     exact = sea.pitch(t)
-    assert np.abs([track(float(ti)) for ti in t] - exact).max() < 1e-9 * exact.std()
+    assert np.abs([track(float(ti)) for ti in t] - exact).max() < 1e-7 * exact.std()
 
 
 def test_random_wake_at_30_kt_has_fig_13s_sigmas_and_time_constants():

@@ -54,7 +54,8 @@ class Plant:
             disturbance = scenario.air.model(scenario.carrier.ship_speed, scenario.sea, self.time_step,
                                              self.model.trim.speed, None if sea is None else PitchTrack(sea))
         self.disturbance = disturbance
-        self.gust: Gust = CALM      # the gust over the last step flown
+        # the gust at the UAV now, which the next step flies through (what a sim publishes with the state)
+        self.gust: Gust = CALM if disturbance is None else disturbance.gust(0, self.uav, self.deck)
 
     def advance(self, command: np.ndarray) -> None:
         """Fly one step with the command (held inside the limits)."""
@@ -63,7 +64,6 @@ class Plant:
         if self.disturbance is None:
             self.uav = step_uav(self.model, self.uav, self.applied, self.time_step)
         else:
-            self.gust = self.disturbance.gust(self.step, self.uav, self.deck)
             self.uav = step_uav_in_air(self.model, self.uav, self.applied, self.time_step, self.gust.u, self.gust.w,
                                        self.disturbance.mean_wind)
         self.step += 1
@@ -71,3 +71,5 @@ class Plant:
             self.deck = self.carrier.step(self.deck, self.time_step)
         else:
             self.deck = self.sea.state(self.step, self.carrier.sailed(self.deck.x, self.time_step))
+        if self.disturbance is not None:
+            self.gust = self.disturbance.gust(self.step, self.uav, self.deck)

@@ -87,11 +87,11 @@ class SeaDeck:
 class PitchTrack:
     """The ship's pitch at any sim time, asked one instant at a time at times off the sim's grid (the air behind
     the ship carries the pitch of a moment ago): cubic Hermite between the closed form's values and rates on a
-    fixed grid, evaluated a block at a time. Within 1e-9 rad of the closed form (the 20 ms grid is short against
-    the shortest pitch period); the same t gives the same value however it was reached.
+    fixed grid, evaluated a block at a time. Within 1e-7 of the pitch's standard deviation of the closed form (the
+    50 ms grid is short against the shortest pitch period); the same t gives the same value however it was reached.
     """
 
-    SPACING = 0.02      # s
+    SPACING = 0.05      # s
     BLOCK = 512         # grid intervals per block
 
     def __init__(self, sea: SeaDeck):

@@ -18,7 +18,17 @@ from acls_control.configuration import measured_mean_wind, mpc_config
 from acls_control.guidance import glide_slope_guidance
 from acls_control.mpc import MpcController, mpc_input
 from acls_control.runner import fly
-from acls_sim.air import COMPONENTS, DRYDEN_W_A, DRYDEN_W_NOISE, AirModel, AirSettings, Gust, dryden_w_step, van_loan
+from acls_sim.air import (
+    COMPONENTS,
+    DRYDEN_W_A,
+    DRYDEN_W_NOISE,
+    DRYDEN_W_STATIONARY,
+    AirModel,
+    AirSettings,
+    Gust,
+    dryden_w_step,
+    van_loan,
+)
 from acls_sim.deck import DeckState
 from acls_sim.plant import Plant
 from acls_sim.scenario import ScenarioError, scenario_from_dict, shipped_scenario
@@ -143,6 +153,7 @@ def test_dryden_w_steps_are_exact_its_stationary_variance_is_sigma_squared_at_an
     # near touchdown V dt / L_w nears 1 at 20 ms: where an Euler form breaks down, the exact step holds
     ad, factor = step_matrices(time_step * V0 / (h_ft * FT))
     stationary = solve_discrete_lyapunov(ad, factor @ factor.T)
+    assert stationary == pytest.approx(DRYDEN_W_STATIONARY, abs=1e-12)      # where every run starts, any step
     output = np.array([math.sqrt(1.5), (1.0 - math.sqrt(3.0)) / math.sqrt(2.0)])
     assert output @ stationary @ output == pytest.approx(1.0, abs=1e-12)
 

@@ -1,5 +1,7 @@
 """Scenarios: initial conditions, ship and heave or sea, simulation and controller options, from YAML.
 
+The `air:` section (wind over deck, the carrier airwake, turbulence) is
+`acls_sim.air_spec`'s; without it the UAV flies in still air.
 Files state angles in degrees (the edge); the `Scenario` keeps the file form and
 hands out radians through properties. Every
 field is declared in one table below with its range, so a bad or missing field
@@ -27,6 +29,7 @@ from acls_graph.spec import (
     shown,
 )
 
+from .air_spec import AirSpec, check_air
 from .deck import Carrier, DeckState, HeaveModel
 from .deck_geometry import DECK_SETTINGS, HOOK_OFFSET, PAPER_DECK, SPOT_DECK, DeckGeometry, deck_geometry
 from .faults import FaultSpec, check_faults, faults_to_dict
@@ -232,6 +235,7 @@ class Scenario:
     deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
     faults: tuple[FaultSpec, ...] = ()      # injected at exact sim times (acls_sim.faults)
     deck: DeckSpec = field(default_factory=DeckSpec)
+    air: AirSpec | None = None              # None: still air (acls_sim.air_spec)
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -282,6 +286,8 @@ class Scenario:
         deck = {k: v for k, v in asdict(self.deck).items() if v is not None}
         if deck:                # likewise: a scenario on its ship's own deck keeps its file form
             data["deck"] = deck
+        if self.air is not None:    # likewise: a scenario in still air keeps its file form
+            data["air"] = self.air.to_dict()
         return data
 
 
@@ -306,7 +312,7 @@ def _scenario(data: Any, source: str) -> Scenario:
     if not isinstance(data, Mapping):
         raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
     found = Collector()
-    allowed_top = {"name", "faults", *SECTIONS}
+    allowed_top = {"name", "faults", "air", *SECTIONS}
     for key in data:
         if key not in allowed_top:
             found.errors.append(SpecError(shown(key).strip("'"), "unknown section; allowed: "
@@ -354,6 +360,10 @@ def _scenario(data: Any, source: str) -> Scenario:
     faults: tuple[FaultSpec, ...] = ()
     with found.check():
         faults = check_faults(data.get("faults"))
+    air: AirSpec | None = None
+    if sea is not None:
+        with found.check():
+            air = check_air(data.get("air"), sea)
     for i, fault in enumerate(faults):
         if fault.target == "deck_measurement" and deck is not None and deck != "predicted":
             found.errors.append(SpecError(f"faults[{i}].target", "got 'deck_measurement'; allowed: with "
@@ -371,6 +381,7 @@ def _scenario(data: Any, source: str) -> Scenario:
         deck_measurement=measurement,
         faults=faults,
         deck=DeckSpec(**sections["deck"]),
+        air=air,
     )
     for rule, problem in rule_problems(scenario):
         found.errors.append(SpecError(rule.fields[0], rule_message(rule, problem, scenario)))

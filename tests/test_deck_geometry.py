@@ -49,9 +49,9 @@ def test_each_preset_has_its_ramp_at_its_stern_and_its_own_wires():
 
 
 @pytest.mark.parametrize("deck, message", [
-    ({"target_wire": 5}, r"deck\.target_wire: got 5; allowed: an int in \[1, 4\] \(wire_count 4\)"),
+    ({"target_wire": 5}, r"deck\.target_wire: got 5; allowed: an integer in \[1, 4\] \(wire_count 4\)"),
     ({"wire_count": 0, "target_wire": 1}, r"deck\.target_wire: got 1; allowed: 0 \(a deck without wires\)"),
-    ({"ramp_distance": -1.0}, r"deck\.ramp_distance: got -1\.0; allowed: a float in \[0, 1000\] m"),
+    ({"ramp_distance": -1.0}, r"deck\.ramp_distance: got -1\.0; allowed: a number in \[0, 1000\] m"),
     ({"ramp": 60.0}, r"deck\.ramp: unknown key"),
 ])
 def test_a_deck_the_fields_make_impossible_is_refused_by_name(deck, message):

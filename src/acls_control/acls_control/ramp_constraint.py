@@ -33,7 +33,8 @@ import osqp
 from scipy import sparse
 
 from .deck_forecast import DeckForecast
-from .mpc import OSQP_SOLVED, LandingQp, MpcConfig, MpcController, MpcInput, MpcResult
+from .mpc import LandingQp, MpcConfig, MpcController, MpcInput, MpcResult
+from .qp_solver import OSQP_SOLVED
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,6 @@ class RampGuardedMpc(MpcController):
         self._guarded.setup(P0, np.zeros(nu + 1), A0, self._lower, self._upper, eps_abs=config.eps_abs,
                             eps_rel=config.eps_rel, max_iter=config.max_iter, polishing=config.polishing,
                             scaling=config.scaling_iterations, warm_starting=True, verbose=False)
-        self._guarded_native = self._guarded._solver
         # CSC values of A: per column the box (1), then the slack sign row for the last column, then the ramp row
         self._A_values = A0.data.copy()
         self._ramp_entries = np.array([A0.indptr[col + 1] - 1 for col in range(nu + 1)])
@@ -128,15 +128,15 @@ class RampGuardedMpc(MpcController):
         lower = self._lower.copy()
         lower[-1] = constraint.lower
         # P's CSC values: the inputs' upper triangle column by column (as the plain MPC's), then the slack's
-        P_x = np.append(qp.P.take(self._upper_csc), 2.0 * self.ramp.slack_weight)
-        native = self._guarded_native
-        native.update_data_vec(q=np.append(qp.q, self.ramp.penalty), l=lower, u=None)
-        native.update_data_mat(P_x=P_x, P_i=None, A_x=values, A_i=None)
-        native.solve()
+        P_x = np.append(self._qp.upper_values(qp.P), 2.0 * self.ramp.slack_weight)
+        # the public update and solve (one solve a step only while the ramp is in the horizon: their copies
+        # cost little here, and qp_solver stays the one user of OSQP's private solver)
+        self._guarded.update(q=np.append(qp.q, self.ramp.penalty), l=lower, Px=P_x, Ax=values)
+        answer = self._guarded.solve()
         step_time = time.perf_counter() - start
-        info = native.info
+        info = answer.info
         solved = info.status_val == OSQP_SOLVED
-        solution = native.solution.x if solved else None
+        solution = answer.x if solved else None
         U = solution[:nu] if solved else None
         command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
         result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),

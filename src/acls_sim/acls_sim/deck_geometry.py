@@ -130,7 +130,7 @@ def deck_geometry(layout: DeckLayout, ship_length: float | None, lever_arm: floa
     if count == 0 and "target_wire" not in {k for k, v in given.items() if v is not None}:
         target = values["target_wire"] = 0
     if not (1 <= target <= count if count else target == 0):
-        allowed = f"an int in [1, {count}] (wire_count {count})" if count else "0 (a deck without wires)"
+        allowed = f"an integer in [1, {count}] (wire_count {count})" if count else "0 (a deck without wires)"
         raise SpecError(prefix + "target_wire", f"got {target}; allowed: {allowed}")
     return DeckGeometry(hook_offset=hook_offset, **values)
 

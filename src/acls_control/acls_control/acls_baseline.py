@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import cont2discrete
 
-from acls_graph.spec import Setting, check_section, settings_dataclass
+from acls_graph.spec import DEFAULT, Setting, check_section, section
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle, velocity
 
 from .guidance import Guidance
@@ -82,13 +82,42 @@ ACLS_SETTINGS = (
 )
 
 
-def _pitch_command_limit(self) -> float:
-    """rad."""
-    return math.radians(self.pitch_command_limit_deg)
+# Typed here for readers and type checkers; the defaults (`= DEFAULT`), ranges and units are in the table above,
+# checked against these fields when the module is imported.
+@section(ACLS_SETTINGS)
+class AclsConfig:
+    """The ACLS baseline's gains, times and switches."""
 
+    glide_path_gain: float = DEFAULT
+    glide_path_integral_gain: float = DEFAULT
+    sink_rate_limit: float = DEFAULT
+    glide_path_capture_band: float = DEFAULT
+    vertical_acceleration_limit: float = DEFAULT
+    command_period: float = DEFAULT
+    link_delay: float = DEFAULT
+    path_gain: float = DEFAULT
+    path_integral_gain: float = DEFAULT
+    pitch_command_limit_deg: float = DEFAULT
+    pitch_gain: float = DEFAULT
+    pitch_rate_gain: float = DEFAULT
+    apc_alpha_gain: float = DEFAULT
+    apc_alpha_integral_gain: float = DEFAULT
+    apc_cross_feed_gain: float = DEFAULT
+    apc_washout_time: float = DEFAULT
+    throttle_rate_limit: float = DEFAULT
+    dmc_enabled: bool = DEFAULT
+    dmc_start_time_to_go: float = DEFAULT
+    dmc_fade_time: float = DEFAULT
+    dmc_natural_frequency: float = DEFAULT
+    dmc_damping: float = DEFAULT
+    dmc_roll_off: float = DEFAULT
+    freeze_enabled: bool = DEFAULT
+    freeze_time_to_go: float = DEFAULT
 
-AclsConfig = settings_dataclass("AclsConfig", ACLS_SETTINGS, "The ACLS baseline's gains, times and switches.",
-                                {"pitch_command_limit": property(_pitch_command_limit)})
+    @property
+    def pitch_command_limit(self) -> float:
+        """rad."""
+        return math.radians(self.pitch_command_limit_deg)
 
 
 def acls_config(values: Mapping[str, Any] | None = None, prefix: str = "") -> AclsConfig:

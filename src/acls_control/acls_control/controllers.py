@@ -138,6 +138,7 @@ class MpcCore:
         if view.estimate is not None:       # the predicted deck
             inputs = mpc_input_from_estimate(view.uav, view.estimate, view.applied, view.time)
         else:                               # the paper's heave model, or the sea's true future
+            assert view.deck is not None, "a view without a deck estimate carries the true deck (oracle mode)"
             inputs = mpc_input(view.uav, view.deck, self.carrier, view.applied, view.time, view.forecast)
         result = self.mpc.solve(inputs, diagnostics=self.diagnostics)
         return Answer(result.command, result.status_text, result)
@@ -160,8 +161,10 @@ class AclsCore:
     def answer(self, view: ControlView) -> Answer:
         if view.estimate is not None:
             forecast = view.estimate.forecast
+            assert forecast is not None, "a predicted deck's estimate carries the predictor's forecast"
             heave, rate = float(forecast.height[0]), float(forecast.rate[0])
         else:
+            assert view.deck is not None, "a view without a deck estimate carries the true deck (oracle mode)"
             heave, rate = view.deck.heave, self.carrier.heave_rate(view.deck)
         command = self.controller.command(view.time, view.uav, view.guidance, heave, rate)
         return Answer(command, self.controller.status)

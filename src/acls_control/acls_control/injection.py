@@ -50,7 +50,7 @@ def faulted_answer(faults: FaultSchedule, target: str, step: int, answer: Answer
         return None
     if faults.solver_fails(target, step):
         detail = answer.detail
-        if dataclasses.is_dataclass(detail):
+        if dataclasses.is_dataclass(detail) and not isinstance(detail, type):   # an instance (MpcResult)
             detail = dataclasses.replace(detail, command=None, status_text=INJECTED_SOLVER_FAIL)
         return Answer(None, INJECTED_SOLVER_FAIL, detail)
     if answer.command is None:

@@ -74,7 +74,7 @@ class Row(NamedTuple):
 
 
 SERIES = Row._fields
-NO_STEERING = (math.nan,) * 3
+NO_STEERING: tuple[float, float, float] = (math.nan,) * 3
 
 
 # (sim time of the step, the plant at that step) -> the deck forecast the MPC lands on, or None for the heave
@@ -140,7 +140,8 @@ class _Run:
         self.approach, self.final, self.has_final = p.approach, p.final, p.has_final_kind
         self.senders = ("guidance", *p.kinds)
         self.rows: list[Row] = []
-        self.keep_mpc_results, self.mpc_results = keep_mpc_results, []
+        self.keep_mpc_results = keep_mpc_results
+        self.mpc_results: list[MpcResult] = []
 
     def step(self, k: int) -> bool:
         uav, deck, run = self.plant.uav, self.plant.deck, self.run
@@ -165,6 +166,7 @@ class _Run:
                                          uav.perturbation, estimate.status, causes))
         if run.result is not None:          # the climb-out has been flown for its duration
             return True
+        assert isinstance(decision, Decision), "a RunResult is only returned once the run has its result"
         self.plant.advance(decision.command)
         self.rows.append(self._row(k, uav, deck, speed, deck_reference, guidance, decision,
                                    answers.get(self.final)))
@@ -233,13 +235,17 @@ class _Run:
         steering = NO_STEERING if guidance is None else (guidance.deviation, guidance.range, guidance.time_to_go)
         mpc = final.detail if final is not None and isinstance(final.detail, MpcResult) else None
         # as Python floats, which the columns convert from several times faster than from numpy scalars
-        return Row(k * self.dt, *uav.perturbation.tolist(), speed, flight_path_angle(model, uav.perturbation),
-                   uav.x, uav.altitude, deck.x, deck.heave, self.carrier.heave_rate(deck), deck.pitch,
-                   deck_reference, *steering, *self.plant.applied.tolist(), int(decision.mode),
+        delta_speed, delta_alpha, delta_theta, pitch_rate = uav.perturbation.tolist()
+        throttle, elevator = self.plant.applied.tolist()
+        return Row(k * self.dt, delta_speed, delta_alpha, delta_theta, pitch_rate, speed,
+                   flight_path_angle(model, uav.perturbation), uav.x, uav.altitude, deck.x, deck.heave,
+                   self.carrier.heave_rate(deck), deck.pitch,
+                   deck_reference, *steering, throttle, elevator, int(decision.mode),
                    mpc.status if mpc else 0, mpc.iterations if mpc else 0,
                    mpc.solve_time if mpc else math.nan, mpc.step_time if mpc else math.nan)
 
     def flight(self) -> Flight:
+        assert self.run.result is not None, "a flight is made once its run has ended"
         columns = zip(*self.rows, strict=True) if self.rows else [()] * len(SERIES)
         series = {name: np.asarray(values) for name, values in zip(SERIES, columns, strict=True)}
         return Flight(self.scenario, series, self.run.result, self.run.touchdown, mpc_results=self.mpc_results)

@@ -57,7 +57,8 @@ def status_name(k: ControllerKind) -> str | None:
 def answer_names(sender: str) -> tuple[str, ...]:
     """The input names a sender answers with: a kind's status (if it has one) and its command; else its name."""
     k = kinds().get(sender)
-    return (sender,) if k is None or k.status_topic is None else (status_name(k), sender)
+    status = None if k is None else status_name(k)
+    return (sender,) if status is None else (status, sender)
 
 
 def sender_of(name: str) -> str:
@@ -233,6 +234,7 @@ class StepAnswers:
 
     def awaited(self, step: int, msgs: dict) -> set[str]:
         """The answers step k still waits for: expected, from a sender not lost, and not in yet."""
+        assert self.run is not None, "steps are waited for and decided only once the scenario configured the run"
         phases = self.run.config.phases
         senders = ["guidance", phases.approach, *(("prediction",) if self.predicted else ())]
         guidance = msgs.get("guidance")
@@ -291,6 +293,7 @@ class StepAnswers:
         return events
 
     def _decide(self, step: int, msgs: dict, late_answers: set[str]) -> Decided | Ended:
+        assert self.run is not None, "steps are waited for and decided only once the scenario configured the run"
         causes = {}
         for sender in self.senders:
             cause = self.cause(sender, step, msgs)
@@ -327,6 +330,7 @@ class StepAnswers:
         return Decided(step, decision, float("nan") if guidance is None else guidance.time_to_go, uav.tag)
 
     def _end(self, step: int, result: RunResult, tag) -> Ended:
+        assert self.run is not None, "steps are waited for and decided only once the scenario configured the run"
         self.result = result
         mode = {"touchdown": Mode.TOUCHDOWN, "wave_off": Mode.WAVE_OFF}.get(result.outcome, self.run.mode)
         touchdown = self.run.touchdown

@@ -129,6 +129,7 @@ class Supervisor:
         """The command for this step from the controllers' commands."""
         c, p = self.config, self.config.phases
         if self.mode is Mode.WAVE_OFF:
+            assert self.wave_off_time is not None, "set on entering the wave-off"
             if inputs.time - self.wave_off_time >= c.wave_off_duration - 1e-9:
                 self.ended = "wave_off"
             return self._wave_off_decision(inputs)
@@ -146,6 +147,7 @@ class Supervisor:
                             self.transition_step, self.fallback_count)
         self.last_valid_time = inputs.time
         t_go, deviation = inputs.time_to_go, inputs.deviation
+        assert deviation is not None, "the guidance gives the deviation with the time to go"
         if (c.window_enabled and c.window_end_time_to_go <= t_go <= c.window_start_time_to_go
                 and abs(deviation) > c.vertical_window):
             self._wave_off(inputs, f"outside the vertical window: |d| {abs(deviation):.2f} m > {c.vertical_window:g} m "

@@ -34,7 +34,7 @@ from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 from acls_sim.validation import command_values_problem, guidance_problem
 
-from .configuration import supervisor_config
+from .configuration import measured_mean_wind, supervisor_config
 from .controllers import Answer, ControlView, MpcCore, as_sent, make_core
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckEstimate, DeckObserver
@@ -135,6 +135,7 @@ class _Run:
         self.observer = DeckObserver(scenario, self.plant.sea)
         c = scenario.controller
         self.oracle, self.reference, self.glide_slope = c.deck == "oracle", c.glide_slope_reference, c.glide_slope
+        self.wind = measured_mean_wind(scenario)       # the ship's anemometer's mean wind, never the gusts
         self.inputs = step_inputs(self.phases, predicted=not self.oracle)
         p = self.phases         # read every step: as plain attributes
         self.approach, self.final, self.has_final = p.approach, p.final, p.has_final_kind
@@ -145,7 +146,7 @@ class _Run:
 
     def step(self, k: int) -> bool:
         uav, deck, run = self.plant.uav, self.plant.deck, self.run
-        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave)) is not None:
+        if run.observe(k, (uav.x, uav.altitude), (deck.x, deck.heave, deck.pitch)) is not None:
             return True
         speed = absolute_speed(self.model, uav.perturbation)
         self.observer.observe(k)
@@ -153,7 +154,8 @@ class _Run:
                                           forecast=not self.oracle and self.reference == "heaving")
         deck_reference = estimate.glide_slope_height(self.reference, deck.heave if self.oracle else None)
         guidance = faulted_guidance(self.faults, k, glide_slope_guidance(
-            uav.x, uav.altitude, speed, estimate.x, deck_reference, estimate.ship_speed, self.glide_slope))
+            uav.x, uav.altitude, speed, estimate.x, deck_reference, estimate.ship_speed, self.glide_slope,
+            self.wind))
         # the guidance checked as its receivers check it
         problem = None if guidance is None else guidance_problem(guidance)
         guidance_cause = injected("silent") if guidance is None else None if problem is None else rejected(problem)

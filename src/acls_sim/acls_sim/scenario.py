@@ -1,5 +1,7 @@
 """Scenarios: initial conditions, ship and heave or sea, simulation and controller options, from YAML.
 
+The `air:` section (wind over deck, the carrier airwake, turbulence) is
+`acls_sim.air_spec`'s; without it the UAV flies in still air.
 Files state angles in degrees (the edge); the `Scenario` keeps the file form and
 hands out radians through properties. Every
 field is declared in one table below with its range, so a bad or missing field
@@ -16,9 +18,20 @@ from typing import Any
 import numpy as np
 
 from acls_graph import controllers
-from acls_graph.spec import DEFAULT, Collector, Setting, SpecError, check_section, load_yaml, section, shown
+from acls_graph.spec import (
+    DEFAULT,
+    Collector,
+    Setting,
+    SpecError,
+    check_section,
+    load_yaml,
+    section,
+    shown,
+)
 
+from .air_spec import AirSpec, check_air
 from .deck import Carrier, DeckState, HeaveModel
+from .deck_geometry import DECK_SETTINGS, HOOK_OFFSET, PAPER_DECK, SPOT_DECK, DeckGeometry, deck_geometry
 from .faults import FaultSpec, check_faults, faults_to_dict
 from .scenario_rules import rule_message, rule_problems
 from .sea_deck import DeckMeasurement, SeaDeck
@@ -30,6 +43,7 @@ from .sea_spec import (
     check_deck_measurement,
     check_sea,
 )
+from .ship import SHIPS
 from .uav import UavState
 
 DECK_MODES = ("oracle", "predicted")
@@ -42,6 +56,7 @@ UAV_SETTINGS = (
     Setting("delta_alpha_deg", float, 0.0, -10.0, 10.0, unit="deg", doc="initial angle-of-attack perturbation"),
     Setting("delta_theta_deg", float, 0.0, -20.0, 20.0, unit="deg", doc="initial pitch-attitude perturbation"),
     Setting("pitch_rate_deg_s", float, 0.0, -20.0, 20.0, unit="deg/s", doc="initial pitch rate q"),
+    HOOK_OFFSET,            # the aircraft's, not the ship's: the deck judges where the hook goes
 )
 CARRIER_SETTINGS = (
     Setting("x", float, 0.0, -10000.0, 10000.0, unit="m", doc="initial touchdown point position"),
@@ -95,6 +110,7 @@ SECTIONS = {
     "wave_off": WAVE_OFF_SETTINGS,
     "sea": SEA_SETTINGS,
     "deck_measurement": DECK_MEASUREMENT_SETTINGS,
+    "deck": DECK_SETTINGS,
 }
 # On a sea the deck's motion comes from the sea, so the paper heave's initial state and input must stay 0.
 SEA_MOVES_THE_DECK = ("heave", "heave_rate", "heave_input")
@@ -122,6 +138,7 @@ class UavInitial:
     delta_alpha_deg: float = DEFAULT
     delta_theta_deg: float = DEFAULT
     pitch_rate_deg_s: float = DEFAULT
+    hook_offset: float = DEFAULT
 
     @property
     def perturbation(self) -> np.ndarray:
@@ -193,6 +210,19 @@ class WaveOffOptions:
     wave_off_pitch_deg: float = DEFAULT
 
 
+@section(DECK_SETTINGS)
+class DeckSpec:
+    """The landing deck's fields the scenario states (None: the ship's, acls_sim.deck_geometry)."""
+
+    ramp_distance: float | None = DEFAULT
+    wire_count: int | None = DEFAULT
+    wire_spacing: float | None = DEFAULT
+    target_wire: int | None = DEFAULT
+    target_wire_distance: float | None = DEFAULT
+    ramp_clearance_min: float | None = DEFAULT
+    sink_rate_limit: float | None = DEFAULT
+
+
 @dataclass(frozen=True)
 class Scenario:
     name: str
@@ -204,6 +234,8 @@ class Scenario:
     sea: SeaSpec = SeaSpec()
     deck_measurement: DeckMeasurementSpec = field(default_factory=lambda: check_deck_measurement(None))
     faults: tuple[FaultSpec, ...] = ()      # injected at exact sim times (acls_sim.faults)
+    deck: DeckSpec = field(default_factory=DeckSpec)
+    air: AirSpec | None = None              # None: still air (acls_sim.air_spec)
 
     def initial_uav(self) -> UavState:
         return UavState(perturbation=self.uav.perturbation, x=self.uav.x, altitude=self.uav.altitude)
@@ -232,6 +264,10 @@ class Scenario:
         return DeckState(x=self.carrier.x, heave_state=self.carrier_model().initial_heave_state(
             self.carrier.heave, self.carrier.heave_rate))
 
+    def deck_geometry(self) -> DeckGeometry:
+        """The deck the landing is judged on: the ship's (the paper deck's without a sea), as `deck:` amends it."""
+        return _deck_geometry(self.sea, self.deck, self.uav.hook_offset)
+
     def with_controller(self, kind: str) -> Scenario:
         try:
             kind = controllers.phases(kind).name
@@ -247,7 +283,19 @@ class Scenario:
                 "deck_measurement": asdict(self.deck_measurement)}
         if self.faults:         # only when there are any: a scenario without faults keeps its file form
             data["faults"] = faults_to_dict(self.faults)
+        deck = {k: v for k, v in asdict(self.deck).items() if v is not None}
+        if deck:                # likewise: a scenario on its ship's own deck keeps its file form
+            data["deck"] = deck
+        if self.air is not None:    # likewise: a scenario in still air keeps its file form
+            data["air"] = self.air.to_dict()
         return data
+
+
+def _deck_geometry(sea: SeaSpec, deck: DeckSpec, hook_offset: float) -> DeckGeometry:
+    if not sea.is_spectrum:
+        return deck_geometry(PAPER_DECK, None, None, asdict(deck), hook_offset)
+    layout = SHIPS[sea.ship].deck if sea.ship in SHIPS else SPOT_DECK      # a custom ship: a spot unless stated
+    return deck_geometry(layout, sea.ship_length, sea.lever_arm, asdict(deck), hook_offset)
 
 
 def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
@@ -264,7 +312,7 @@ def _scenario(data: Any, source: str) -> Scenario:
     if not isinstance(data, Mapping):
         raise SpecError("<root>", f"expected a mapping of sections, got {type(data).__name__}")
     found = Collector()
-    allowed_top = {"name", "faults", *SECTIONS}
+    allowed_top = {"name", "faults", "air", *SECTIONS}
     for key in data:
         if key not in allowed_top:
             found.errors.append(SpecError(shown(key).strip("'"), "unknown section; allowed: "
@@ -290,6 +338,9 @@ def _scenario(data: Any, source: str) -> Scenario:
         with found.check():
             sections[key] = check_section(carrier_settings if key == "carrier" else settings, data.get(key),
                                           prefix=f"{key}.")
+    if sea is not None and "deck" in sections and "uav" in sections:
+        with found.check():     # what the deck section implies on this ship (e.g. a wire it does not have)
+            _deck_geometry(sea, DeckSpec(**sections["deck"]), sections["uav"]["hook_offset"])
     for field_name in SEA_MOVES_THE_DECK if spectrum and "carrier" in sections else ():
         value = sections["carrier"][field_name]
         if value != 0.0:
@@ -309,6 +360,10 @@ def _scenario(data: Any, source: str) -> Scenario:
     faults: tuple[FaultSpec, ...] = ()
     with found.check():
         faults = check_faults(data.get("faults"))
+    air: AirSpec | None = None
+    if sea is not None:
+        with found.check():
+            air = check_air(data.get("air"), sea)
     for i, fault in enumerate(faults):
         if fault.target == "deck_measurement" and deck is not None and deck != "predicted":
             found.errors.append(SpecError(f"faults[{i}].target", "got 'deck_measurement'; allowed: with "
@@ -325,6 +380,8 @@ def _scenario(data: Any, source: str) -> Scenario:
         sea=sea,
         deck_measurement=measurement,
         faults=faults,
+        deck=DeckSpec(**sections["deck"]),
+        air=air,
     )
     for rule, problem in rule_problems(scenario):
         found.errors.append(SpecError(rule.fields[0], rule_message(rule, problem, scenario)))

@@ -14,6 +14,7 @@ from acls_msgs.msg import UavState as UavStateMsg
 from std_msgs.msg import Header, String
 
 from acls_graph.loader import LoadError, parse_yaml
+from acls_graph.node.domain import WORLD
 from acls_graph.topics import SCENARIO
 from acls_sim.deck import Carrier, DeckState
 from acls_sim.outcome import OUTCOMES, RunResult
@@ -22,11 +23,12 @@ from acls_sim.sea_deck import DeckSample
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 
-def uav_state_msg(step: int, stamp, model: UavModel, uav: UavState, applied: np.ndarray) -> UavStateMsg:
+def uav_state_msg(step: int, stamp, model: UavModel, uav: UavState, applied: np.ndarray,
+                  frame: str = WORLD) -> UavStateMsg:
     p = uav.perturbation
     msg = UavStateMsg()
     msg.header.stamp = stamp
-    msg.header.frame_id = "world"
+    msg.header.frame_id = frame
     msg.step = step
     msg.delta_speed, msg.delta_alpha, msg.delta_theta, msg.pitch_rate = (float(v) for v in p)
     msg.speed = absolute_speed(model, p)
@@ -48,10 +50,10 @@ def applied_from_msg(msg: UavStateMsg) -> np.ndarray:
     return np.array([msg.throttle, msg.elevator])
 
 
-def deck_state_msg(step: int, stamp, carrier: Carrier, deck: DeckState) -> DeckStateMsg:
+def deck_state_msg(step: int, stamp, carrier: Carrier, deck: DeckState, frame: str = WORLD) -> DeckStateMsg:
     msg = DeckStateMsg()
     msg.header.stamp = stamp
-    msg.header.frame_id = "world"
+    msg.header.frame_id = frame
     msg.step = step
     msg.x = float(deck.x)
     msg.heave = float(deck.heave_state[0])
@@ -67,10 +69,11 @@ def deck_from_msg(msg: DeckStateMsg) -> DeckState:
     return DeckState(x=msg.x, heave_state=np.array([msg.heave, msg.heave_state_w]), pitch=msg.pitch)
 
 
-def deck_measurement_msg(step: int, stamp, deck: DeckState, ship_speed: float, samples) -> DeckMeasurement:
+def deck_measurement_msg(step: int, stamp, deck: DeckState, ship_speed: float, samples,
+                         frame: str = WORLD) -> DeckMeasurement:
     """The measured deck samples (acls_sim.sea_deck.DeckSample) that arrived during a step."""
     return DeckMeasurement(
-        header=Header(stamp=stamp, frame_id="world"), step=step, x=float(deck.x), ship_speed=float(ship_speed),
+        header=Header(stamp=stamp, frame_id=frame), step=step, x=float(deck.x), ship_speed=float(ship_speed),
         sample_time=[s.time for s in samples], height=[s.height for s in samples],
         vertical_rate=[s.rate for s in samples], pitch=[s.pitch for s in samples])
 
@@ -103,4 +106,5 @@ def result_msg(header, result: RunResult) -> TouchdownResult:
         controller=result.controller, time=float(result.time), step=int(result.step), x=value(result.x),
         vertical_error=value(result.vertical_error), horizontal_error=value(result.horizontal_error),
         sink_rate_relative=value(result.sink_rate_relative), mode_switch_time=value(result.mode_switch_time),
-        mode_switch_step=result.mode_switch_step or 0)
+        mode_switch_step=result.mode_switch_step or 0, verdict=result.verdict, wire=result.wire,
+        ramp_clearance=value(result.ramp_clearance), x_on_deck=value(result.x_on_deck))

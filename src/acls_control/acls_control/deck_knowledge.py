@@ -18,6 +18,7 @@ so both give the same numbers.
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
@@ -75,7 +76,15 @@ def oracle_forecast(sea: SeaTrack, step: int, config: PredictorConfig) -> DeckFo
 BULK_FEED = 20      # samples above which a feed goes in blocks (the prior history at step 0: 2400)
 
 
-def feed(predictor: DeckPredictor, samples) -> None:
+class SampleSink(Protocol):
+    """What `feed` gives samples to: the deck predictor, or the ramp's (`ramp_knowledge.RampPredictor`)."""
+
+    def add(self, time: float, height: float, rate: float = 0.0, pitch: float = 0.0) -> bool: ...
+
+    def add_many(self, time: np.ndarray, height: np.ndarray, rate: np.ndarray, pitch: np.ndarray) -> int: ...
+
+
+def feed(predictor: SampleSink, samples) -> None:
     """Every sample to the predictor, oldest first; it refuses (and counts) what is not finite or not newer."""
     if len(samples) > BULK_FEED:
         columns = dict(zip(DeckSample._fields, np.array(samples).T, strict=True))

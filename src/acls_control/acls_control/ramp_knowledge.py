@@ -103,6 +103,7 @@ class RampObserver:
     def observe(self, step: int) -> None:
         if self.predictor is None:
             return
+        assert self.measurement is not None, "a predictor is made only with its measurement"
         window = measurement_window(step, self.time_step, self.prior_history)
         if step == 0 and not self.faults.faults:
             self.predictor.add_many(*self.measurement.arrival_columns(*window))

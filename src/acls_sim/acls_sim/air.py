@@ -202,6 +202,7 @@ class AirModel:
         u1 = w1 = u2 = w2 = u3 = w3 = u4 = w4 = u5 = w5 = 0.0
         if self._free_air:
             z = self._z_free
+            assert z is not None, "drawn with its process"
             u1, w1 = spec.FREE_AIR_SIGMA_U * z[0], spec.FREE_AIR_SIGMA_W * z[1]
             phi = math.exp(-dt * speed / spec.FREE_AIR_SCALE)
             gain = math.sqrt(1.0 - phi * phi)
@@ -210,12 +211,14 @@ class AirModel:
         if s.burble:
             u2, w2 = wod * spec.BURBLE_U(x), wod * spec.BURBLE_W(x)
         if s.periodic and x >= spec.PERIODIC_W_AFT_LIMIT:
+            assert self.pitch is not None, "the constructor refuses a periodic component without it"
             theta = self.pitch(step * dt + x / self._transport)
             if x >= spec.PERIODIC_U_AFT_LIMIT:
                 u3 = theta * wod * (spec.PERIODIC_U[0] + spec.PERIODIC_U[1] * x)
             w3 = theta * wod * (spec.PERIODIC_W[0] + spec.PERIODIC_W[1] * x)
         if self._wake:
             z = self._z_wake
+            assert z is not None, "drawn with its process"
             u4, w4 = wod * spec.WAKE_SIGMA_U(x) * z[0], wod * spec.WAKE_SIGMA_W * z[1]
             eta = self._wake.draw()
             phi = self._wake_w_phi
@@ -223,6 +226,7 @@ class AirModel:
                             phi * z[1] + math.sqrt(1.0 - phi * phi) * eta[1]]
         if self._dryden:
             z = self._z_dryden
+            assert z is not None, "drawn with its process"
             sigma_u, sigma_w, scale_u, scale_w = spec.dryden_scales(uav.altitude, s.dryden_wind)
             u5 = sigma_u * z[0]
             w5 = sigma_w * (DRYDEN_W_OUTPUT[0] * z[1] + DRYDEN_W_OUTPUT[1] * z[2])

@@ -84,6 +84,7 @@ class AirSpec:
 
     def settings(self, ship_speed: float, sea: SeaSpec) -> AirSettings:
         lever_arm = sea.lever_arm if sea.is_spectrum else SHIPS[WAKE_SHIP].lever_arm
+        assert lever_arm is not None, "a spectrum's sea has its ship's lever arm (filled from the ship)"
         return AirSettings(self.wind_over_deck, self.direction, ship_speed, lever_arm, self.free_air, self.burble,
                            self.periodic, self.random_wake, DRYDEN_PRESETS.get(self.dryden, 0.0), self.seed)
 

@@ -125,6 +125,7 @@ def deck_geometry(layout: DeckLayout, ship_length: float | None, lever_arm: floa
     values = {f.name: getattr(layout, f.name) for f in fields(layout)}
     values.update({k: v for k, v in given.items() if v is not None})
     if values["ramp_distance"] is None:
+        assert ship_length is not None and lever_arm is not None, "a layout without a ramp distance is a ship's"
         values["ramp_distance"] = ship_length / 2.0 + lever_arm
     count, target = values["wire_count"], values["target_wire"]
     if count == 0 and "target_wire" not in {k for k, v in given.items() if v is not None}:

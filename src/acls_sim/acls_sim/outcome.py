@@ -45,8 +45,8 @@ class Touchdown:
 
 
 def detect_touchdown(step: int, dt: float,
-                     uav_before: tuple[float, float], deck_before: tuple[float, float],
-                     uav_after: tuple[float, float], deck_after: tuple[float, float]) -> Touchdown | None:
+                     uav_before: tuple[float, ...], deck_before: tuple[float, ...],
+                     uav_after: tuple[float, ...], deck_after: tuple[float, ...]) -> Touchdown | None:
     """Touchdown inside the step from (x, altitude) of the UAV and (x, height) of the deck before and after it.
 
     Within a forward-Euler step every position moves linearly, so the crossing
@@ -114,7 +114,7 @@ def run_result(outcome: str, reason: str, controller: str, touchdown: Touchdown 
         verdict=verdict, wire=wire, ramp_clearance=_present(ramp_clearance), x_on_deck=_present(x_on_deck))
 
 
-def _present(value: float) -> float | None:
+def _present(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 

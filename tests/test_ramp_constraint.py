@@ -6,7 +6,8 @@ import pytest
 
 from acls_control.configuration import mpc_config
 from acls_control.deck_forecast import DeckForecast
-from acls_control.mpc import OSQP_SOLVED, MpcController, MpcInput
+from acls_control.mpc import MpcController, MpcInput
+from acls_control.qp_solver import OSQP_SOLVED
 from acls_control.ramp_constraint import RampConstraintConfig, RampGuardedMpc
 from acls_sim.uav import UavModel
 

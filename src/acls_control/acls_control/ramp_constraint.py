@@ -33,7 +33,8 @@ import osqp
 from scipy import sparse
 
 from .deck_forecast import DeckForecast
-from .mpc import OSQP_SOLVED, LandingQp, MpcConfig, MpcController, MpcInput, MpcResult
+from .mpc import LandingQp, MpcConfig, MpcController, MpcInput, MpcResult
+from .qp_solver import OSQP_SOLVED
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,7 @@ class RampGuardedMpc(MpcController):
         lower = self._lower.copy()
         lower[-1] = constraint.lower
         # P's CSC values: the inputs' upper triangle column by column (as the plain MPC's), then the slack's
-        P_x = np.append(qp.P.take(self._upper_csc), 2.0 * self.ramp.slack_weight)
+        P_x = np.append(self._qp.upper_values(qp.P), 2.0 * self.ramp.slack_weight)
         native = self._guarded_native
         native.update_data_vec(q=np.append(qp.q, self.ramp.penalty), l=lower, u=None)
         native.update_data_mat(P_x=P_x, P_i=None, A_x=values, A_i=None)
@@ -136,14 +137,13 @@ class RampGuardedMpc(MpcController):
         step_time = time.perf_counter() - start
         info = native.info
         solved = info.status_val == OSQP_SOLVED
-        solution = native.solution.x if solved else None
-        U = solution[:nu] if solved else None
-        command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
+        U = native.solution.x[:nu] if solved else None
+        command = None if U is None else np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper)
         result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),
                            iterations=int(info.iter), solve_time=float(info.solve_time), step_time=step_time,
-                           build_time=built - start, cost=qp.cost(U) if solved else math.nan,
+                           build_time=built - start, cost=math.nan if U is None else qp.cost(U),
                            horizon=float(qp.node_times[-1]), touchdown_in_horizon=qp.touchdown_in_horizon,
-                           prediction=self.predictor.prediction(qp, U) if solved else None)
-        clearance = float(constraint.row @ U + constraint.offset) if solved else math.nan
+                           prediction=None if U is None else self.predictor.prediction(qp, U))
+        clearance = math.nan if U is None else float(constraint.row @ U + constraint.offset)
         slack = max(0.0, constraint.demanded - clearance) if solved else math.nan
         return result, RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)

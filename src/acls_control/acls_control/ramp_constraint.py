@@ -136,14 +136,13 @@ class RampGuardedMpc(MpcController):
         step_time = time.perf_counter() - start
         info = answer.info
         solved = info.status_val == OSQP_SOLVED
-        solution = answer.x if solved else None
-        U = solution[:nu] if solved else None
-        command = np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper) if solved else None
+        U = answer.x[:nu] if solved else None
+        command = None if U is None else np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper)
         result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),
                            iterations=int(info.iter), solve_time=float(info.solve_time), step_time=step_time,
-                           build_time=built - start, cost=qp.cost(U) if solved else math.nan,
+                           build_time=built - start, cost=math.nan if U is None else qp.cost(U),
                            horizon=float(qp.node_times[-1]), touchdown_in_horizon=qp.touchdown_in_horizon,
-                           prediction=self.predictor.prediction(qp, U) if solved else None)
-        clearance = float(constraint.row @ U + constraint.offset) if solved else math.nan
+                           prediction=None if U is None else self.predictor.prediction(qp, U))
+        clearance = math.nan if U is None else float(constraint.row @ U + constraint.offset)
         slack = max(0.0, constraint.demanded - clearance) if solved else math.nan
         return result, RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)

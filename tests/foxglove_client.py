@@ -4,7 +4,9 @@ The protocol (foxglove/ws-protocol, spec v1): the server sends a JSON `serverInf
 (channels with id, topic, encoding, schemaName, schemaEncoding, schema); the client sends
 `{"op": "subscribe", "subscriptions": [{"id", "channelId"}]}`; data comes as binary frames, opcode 1
 (message data: uint32 subscription id, uint64 log time ns, payload) and opcode 2 (time: uint64 ns),
-little-endian. Nothing here is shared with the server side.
+little-endian. Nothing here is shared with the server side. A viewer offers both subprotocol names the
+protocol has had (`foxglove.sdk.v1`, the Foxglove app's, and `foxglove.websocket.v1`, ws-protocol's and
+Lichtblick's) unless told to offer others, and keeps the one the server chose (`subprotocol`).
 
 - `Viewer`: connects (retrying while the server starts), subscribes, collects `Received` messages.
 - `StalledViewer`: a raw socket that completes the handshake, subscribes to every channel and never
@@ -25,7 +27,7 @@ import time
 from dataclasses import dataclass
 from urllib.parse import urlparse
 
-SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 MESSAGE_DATA = 0x01
 TIME = 0x02
 
@@ -37,14 +39,14 @@ class Received:
     payload: bytes
 
 
-def _connect(url: str, timeout: float):
+def _connect(url: str, timeout: float, subprotocols):
     from websockets.sync.client import connect
 
     deadline = time.monotonic() + timeout
     while True:
         try:
             # max_queue None: the connection's thread takes every frame off the socket whatever the test does
-            return connect(url, subprotocols=SUBPROTOCOLS, max_size=None, max_queue=None, open_timeout=timeout,
+            return connect(url, subprotocols=list(subprotocols), max_size=None, max_queue=None, open_timeout=timeout,
                            legacy=True)
         except OSError:
             if time.monotonic() >= deadline:
@@ -55,8 +57,9 @@ def _connect(url: str, timeout: float):
 class Viewer:
     """A Foxglove WebSocket client: the advertised channels, subscriptions, the messages received."""
 
-    def __init__(self, url: str, timeout: float = 20.0):
-        self.ws = _connect(url, timeout)
+    def __init__(self, url: str, timeout: float = 20.0, subprotocols=SUBPROTOCOLS):
+        self.ws = _connect(url, timeout, subprotocols)
+        self.subprotocol: str | None = self.ws.subprotocol
         self.server_info: dict = {}
         self.channels: dict[str, dict] = {}        # topic -> advertised channel
         self.received: list[Received] = []
@@ -125,7 +128,7 @@ class Viewer:
 class StalledViewer:
     """Handshake and a subscription to every advertised channel, then never a byte read again (or `drain`)."""
 
-    def __init__(self, url: str, timeout: float = 20.0, receive_buffer: int = 4096):
+    def __init__(self, url: str, timeout: float = 20.0, receive_buffer: int = 4096, subprotocols=SUBPROTOCOLS):
         parsed = urlparse(url)
         deadline = time.monotonic() + timeout
         while True:
@@ -140,10 +143,12 @@ class StalledViewer:
         key = base64.b64encode(os.urandom(16)).decode()
         self.sock.sendall((f"GET / HTTP/1.1\r\nHost: {parsed.netloc}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
                            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
-                           f"Sec-WebSocket-Protocol: {', '.join(SUBPROTOCOLS)}\r\n\r\n").encode())
+                           f"Sec-WebSocket-Protocol: {', '.join(subprotocols)}\r\n\r\n").encode())
         buffer = self._read_until(b"\r\n\r\n")
         if b" 101 " not in buffer.split(b"\r\n", 1)[0]:
             raise ConnectionError(f"{url} refused the handshake: {buffer[:200]!r}")
+        self.subprotocol = next((line.split(b":", 1)[1].strip().decode() for line in buffer.split(b"\r\n")
+                                 if line.lower().startswith(b"sec-websocket-protocol:")), None)
         self._buffer = buffer.split(b"\r\n\r\n", 1)[1]
         ids = []
         while not ids:

@@ -15,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from foxglove_client import StalledViewer, Viewer
+from foxglove_client import SUBPROTOCOLS, StalledViewer, Viewer
 
 from acls_graph import topics as graph
 from acls_graph.live import DECK_FORECAST, MPC_PREDICTION, LiveServer, SeriesDecoder, deck_forecast, served_topics
+from acls_graph.live.bridge import translate_request
 from acls_graph.recording import schema_text
 from harness import ROOT, launched, ros_graph, wait_until
 
+SDK, WEBSOCKET = SUBPROTOCOLS          # the Foxglove app's subprotocol; ws-protocol's and Lichtblick's
 WATCHED = (graph.UAV_STATE, graph.COMMAND, graph.LQTI_COMMAND, graph.MPC_COMMAND, graph.CLOCK)
 
 
@@ -110,6 +112,44 @@ def test_topics_are_read_only_while_watched_and_a_late_viewer_gets_the_latched_m
         assert graph.CLOCK.name not in server.wanted()
 
 
+@pytest.mark.parametrize("offer, chosen", [((SDK,), SDK), ((WEBSOCKET,), WEBSOCKET), ((SDK, WEBSOCKET), SDK),
+                                           ((WEBSOCKET, SDK), SDK)])
+def test_a_viewer_offering_either_subprotocol_connects_and_receives_the_messages(offer, chosen):
+    with LiveServer(port=0) as server:
+        viewer = Viewer(server.url, timeout=10.0, subprotocols=offer)
+        assert viewer.subprotocol == chosen
+        assert set(viewer.channels) >= {t.name for t in served_topics()}
+        viewer.subscribe(graph.CLOCK.name)
+        wait_until(lambda: server.watched(graph.CLOCK.name), 5.0, "the subscription")
+        sent = [cdr_clock(n * 20_000_000) for n in range(50)]
+        server.forward(graph.CLOCK.name, sent)
+        server.refresh()
+        viewer.read(5.0, until=lambda v: len(v.of(graph.CLOCK.name)) == len(sent) and v.times)
+        assert [(m.log_time, m.payload) for m in viewer.of(graph.CLOCK.name)] == [
+            (n * 20_000_000, data) for n, data in enumerate(sent)]
+        assert viewer.times[-1] == 49 * 20_000_000
+        viewer.close()
+        wait_until(lambda: not server.watched(graph.CLOCK.name), 5.0, "the viewer gone")
+
+
+def test_a_viewer_offering_no_foxglove_subprotocol_is_refused_by_the_sdk():
+    with LiveServer(port=0) as server:
+        with pytest.raises(ConnectionError, match=" 400 "):
+            StalledViewer(server.url, timeout=5.0, subprotocols=("chat.v2",))
+        assert Viewer(server.url, timeout=5.0, subprotocols=(WEBSOCKET,)).subprotocol == WEBSOCKET  # still serving
+
+
+def test_only_an_offer_of_websocket_v1_alone_is_renamed_for_the_sdk():
+    request = (b"GET / HTTP/1.1\r\nHost: h\r\nsec-websocket-protocol: x.v1, " + WEBSOCKET.encode()
+               + b"\r\nUpgrade: websocket")
+    renamed, rename = translate_request(request)
+    assert rename and renamed == (b"GET / HTTP/1.1\r\nSec-WebSocket-Protocol: " + SDK.encode()
+                                  + b"\r\nHost: h\r\nUpgrade: websocket")
+    both = b"GET / HTTP/1.1\r\nSec-WebSocket-Protocol: " + f"{WEBSOCKET}, {SDK}".encode()
+    assert translate_request(both) == (both, False)
+    assert translate_request(b"GET / HTTP/1.1\r\nHost: h") == (b"GET / HTTP/1.1\r\nHost: h", False)
+
+
 def test_a_viewer_that_never_reads_never_holds_up_the_forwarding():
     with LiveServer(port=0, backlog=256) as server:
         stalled = StalledViewer(server.url)
@@ -195,17 +235,21 @@ def test_the_shipped_foxglove_layout_is_generated_and_names_only_what_the_live_v
 @pytest.fixture(scope="module")
 def watched_landing(tmp_path_factory):
     """A landing in one process with the live view held until a viewer subscribed: one viewer reads the states
-    and commands, one subscribes to everything and never reads, one comes and goes during the flight."""
+    and commands offering `foxglove.sdk.v1`, another the same offering `foxglove.websocket.v1` only, one subscribes
+    to everything and never reads, one comes and goes during the flight."""
     runs = tmp_path_factory.mktemp("live")
     port = free_port()
     url = f"ws://127.0.0.1:{port}"
     with launched(runs, "--single-process", "--live", str(port), "--live-hold", "30", "--no-report") as run:
-        viewer = Viewer(url, timeout=60.0)
+        viewer = Viewer(url, timeout=60.0, subprotocols=(SDK,))
+        legacy = Viewer(url, timeout=60.0, subprotocols=(WEBSOCKET,))
+        legacy.subscribe(*(t.name for t in WATCHED))
         viewer.subscribe(*(t.name for t in WATCHED), MPC_PREDICTION.name)
         stalled = StalledViewer(url)
         visits = 0
         while run.proc.poll() is None:
             viewer.read(0.1)
+            legacy.poll()
             if visits < 5:                  # connects, subscribes to everything, leaves
                 try:
                     passing = Viewer(url, timeout=1.0)
@@ -217,23 +261,28 @@ def watched_landing(tmp_path_factory):
                     pass
         assert run.communicate() == 0, run.report()
         viewer.read(1.0)
+        legacy.read(1.0)
         viewer.close()
+        legacy.close()
         stalled.close()
-        yield run, viewer, visits
+        yield run, viewer, visits, legacy
 
 
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_stalled_and_a_passing_viewer_change_nothing_in_the_landing(watched_landing, paper_flights):
-    run, _, visits = watched_landing
+    run, _, visits, _ = watched_landing
     assert visits >= 1
     assert run.printed["result"] == paper_flights["lqti+mpc"].result.to_dict()
 
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_a_viewer_receives_the_recorded_bytes_stamps_and_values(watched_landing):
-    run, viewer, _ = watched_landing
+@pytest.mark.parametrize("which", [SDK, WEBSOCKET])
+def test_a_viewer_receives_the_recorded_bytes_stamps_and_values(watched_landing, which):
+    run, sdk_viewer, _, websocket_viewer = watched_landing
+    viewer = sdk_viewer if which == SDK else websocket_viewer
+    assert viewer.subprotocol == which
     recorded = recorded_messages(Path(run.printed["mcap"]))
     end_ns = max(t for (topic, t) in recorded if topic == graph.UAV_STATE.name)
     for topic in WATCHED:
@@ -264,7 +313,7 @@ def test_the_mpc_prediction_series_lies_on_the_trajectory_flown(watched_landing)
     MPC's model is the plant's up to its discretisation, and further out the plan is revised by later steps."""
     from acls_graph.recording import read_run
 
-    run, viewer, _ = watched_landing
+    run, viewer, _, _ = watched_landing
     flown = read_run(run.printed["mcap"]).messages[graph.UAV_STATE.name]
     t = np.array([ns / 1e9 for ns, _ in flown])
     altitude = np.array([m.altitude for _, m in flown])
@@ -287,7 +336,7 @@ def test_a_replayed_run_feeds_the_live_view(watched_landing, domain_id):
     from acls_sim.nodes.live_view_node import LiveViewNode
     from acls_sim.nodes.replay_node import ReplayNode
 
-    run, _, _ = watched_landing
+    run, _, _, _ = watched_landing
     mcap = Path(run.printed["mcap"])
     recorded = sorted((t, data) for (topic, t), data in recorded_messages(mcap).items()
                       if topic == graph.UAV_STATE.name)

@@ -16,7 +16,10 @@ What the SDK does, measured with foxglove-sdk 0.30.3 on this machine:
 - `WebSocketServer.stop()` waits for every viewer's connection to close, which a stalled viewer
   never does: `close` therefore stops the server on a daemon thread and waits for it only a
   bounded time (the process can exit; the stalled connection dies with it).
-- The server accepts only the `foxglove.sdk.v1` subprotocol (the Foxglove app's).
+- The SDK server accepts only the `foxglove.sdk.v1` subprotocol (the Foxglove app's), with no option
+  for others: it therefore listens on a loopback port of its own behind `bridge.SubprotocolBridge`,
+  which takes the public address and lets viewers offering `foxglove.websocket.v1` (Foxglove's
+  ws-protocol client library, Lichtblick) in too.
 
 The one-shot topics (scenario, parameters, result) are latched in ROS but not in the
 protocol: the server keeps the ones it has seen and sends them again when a viewer subscribes
@@ -35,6 +38,7 @@ from foxglove.websocket import Capability, ServerListener
 
 from acls_graph.topics import Topic
 
+from .bridge import SDK_SUBPROTOCOL, SubprotocolBridge
 from .channels import LiveChannel, always_read, channel_names, log_time, raw_channel, served_topics
 from .series import Series, SeriesDecoder, series_of
 
@@ -42,7 +46,7 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 DEFAULT_BACKLOG = 16384       # messages queued per viewer (about 1 s of every topic at a 30x lock-step flight)
 STOP_WAIT = 1.0               # s, longest wait for the server to stop (a stalled viewer never lets it)
-SUBPROTOCOL = "foxglove.sdk.v1"
+SUBPROTOCOL = SDK_SUBPROTOCOL  # the SDK's own; SUBPROTOCOLS are those viewers may offer
 
 
 class _Listener(ServerListener):
@@ -82,10 +86,15 @@ class LiveServer:
         self._time_ns = -1          # newest sim time forwarded
         self._told_ns = -1          # newest sim time told to viewers
         self._server = foxglove.start_server(
-            name=name, host=host, port=port, capabilities=[Capability.Time], server_listener=self._listener,
+            name=name, host="127.0.0.1", port=0, capabilities=[Capability.Time], server_listener=self._listener,
             context=self._context, message_backlog_size=backlog)
+        try:
+            self._bridge = SubprotocolBridge(("127.0.0.1", self._server.port), host=host, port=port)
+        except OSError as error:       # e.g. the port is taken: the same kind of error as the SDK's own
+            self._server.stop()
+            raise RuntimeError(f"cannot listen on {host}:{port}: {error}") from error
         self.host = host
-        self.port = self._server.port
+        self.port = self._bridge.port
         self.closed = False
 
     @property
@@ -151,6 +160,7 @@ class LiveServer:
         self.closed = True
         for channel in self._sdk.values():
             channel.close()
+        self._bridge.close()          # ends every viewer's connection, which lets the SDK server stop
         stopper = threading.Thread(target=self._server.stop, name="live-view-stop", daemon=True)
         stopper.start()
         stopper.join(wait)

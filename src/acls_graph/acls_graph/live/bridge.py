@@ -107,6 +107,7 @@ class SubprotocolBridge:
         try:
             viewer.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             if not self._track(viewer):
+                self._drop(viewer)
                 return
             viewer.settimeout(HANDSHAKE_TIMEOUT)
             request, rest = _read_head(viewer)
@@ -114,6 +115,7 @@ class SubprotocolBridge:
             server = socket.create_connection(self.target, timeout=HANDSHAKE_TIMEOUT)
             server.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             if not self._track(server):
+                self._drop(viewer, server)
                 return
             server.sendall(request + b"\r\n\r\n" + rest)
             response, rest = _read_head(server)

@@ -1,11 +1,11 @@
-# Sea states SS3-SS6 in head and bow seas, both controllers on the predicted deck (what a real system has:
+# Sea states SS3-SS6 in head and bow seas, the three controllers on the predicted deck (what a real system has:
 # the deck predicted from noisy, late measurements, never its true future).
 #   python -m acls_control.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
 name: sea_states
-description: "Sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI and LQTI+MPC on the predicted deck"
+description: "Sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC and the ACLS baseline on the predicted deck"
 base: ss5_frigate             # the frigate in a spectral sea, predicted deck, heave-stabilised glide slope
 seed: 20261215
-cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 2 controllers = 2000 landings
+cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 3 controllers = 3000 landings
 set:
   wave_off.window_enabled: true          # field practice: wave off outside the vertical window
   controller.deck: predicted             # the deck predicted from its measurement, not the oracle
@@ -22,3 +22,4 @@ dispersions:
 controllers:
   lqti: {controller.kind: lqti}
   lqti+mpc: {controller.kind: lqti+mpc}
+  acls: {controller.kind: acls}          # the field's baseline: glide-path PI, APC, deck motion compensation

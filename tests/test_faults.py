@@ -46,11 +46,12 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
 import acls_control.launcher as launcher
+from acls_control.launcher.cli import VERDICT_STATUS
 from acls_control.launcher.processes import LOSS_GRACE, STOP_GRACE
 from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
-from acls_graph import topics
+from acls_graph import controllers, topics
 from acls_graph.node import signals
 from acls_graph.node.domain import run_frame
 from acls_graph.node.qos import message_class
@@ -252,15 +253,19 @@ def pause(pid: int, seconds: float = PAUSE) -> None:
 def comparable(path: Path) -> dict[str, list[tuple[int, str]]]:
     """A recording's messages per topic, as (log time, decoded message's repr) in log-time order, for comparing
     two runs field by field (not bytes: CDR's padding bytes are not defined), the MPC's wall-clock fields
-    zeroed, the parameters only counted (the recorder's own differ between one process and several)."""
+    zeroed, the headers' run id dropped (each run has its own), the parameters only counted (the recorder's
+    own differ between one process and several)."""
     found = {}
+    types = {t.name: t.type_name for t in controllers.run_topics()}
     for name, msgs in raw_messages(path).items():
-        cls = message_class(topics.BY_NAME[name].type_name)
+        cls = message_class(types[name])
         decoded = []
         for t, data in msgs:
             msg = deserialize_message(data, cls)
             for field in WALL_CLOCK_FIELDS if name == topics.MPC_DIAGNOSTICS.name else ():
                 setattr(msg, field, 0.0)
+            if hasattr(msg, "header"):
+                msg.header.frame_id = msg.header.frame_id.split("_")[0]
             decoded.append((t, "" if name == topics.PARAMETERS.name else repr(msg)))
         found[name] = sorted(decoded)
     return found
@@ -608,9 +613,9 @@ def test_recorder_killed_mid_run_the_flight_lands_and_the_file_is_recoverable(tm
         os.kill(recorder, signal.SIGKILL)
         code = run.communicate()
         report = run.report()
-        assert code == 0, report
         result = run.printed["result"]
         assert result["outcome"] == "touchdown", report
+        assert code == VERDICT_STATUS[result["verdict"]], report      # the LQTI's long approach: a bolter
         assert "warning: recorder exited" in run.stderr
         assert f"python -m acls_sim.recover {mcap}" in run.stderr, run.stderr
     broken = read_run(mcap)

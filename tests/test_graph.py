@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from acls_control.launcher import run_landing
+from acls_graph import controllers
 from acls_graph.topics import (
     DECK_MEASUREMENT,
     DECK_PREDICTION,
@@ -74,7 +75,8 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, pap
 
     with AnyReader([Path(mcap)]) as reader:
         topics = {c.topic: c for c in reader.connections}
-        assert set(topics) == {t.name for t in RUN_TOPICS}
+        # the topic table's and every registered kind's answers (empty channels for the kinds not flown)
+        assert set(topics) == {t.name for t in controllers.run_topics()}
         for topic in RUN_TOPICS:
             assert topics[topic.name].msgtype == topic.type_name
             assert topics[topic.name].ext.offered_qos_profiles
@@ -88,7 +90,9 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, pap
                 diagnostics = reader.deserialize(raw, connection.msgtype)
                 assert diagnostics.solved and len(diagnostics.predicted_altitude) == 11
     # the paper's heave is not measured: no deck measurement or prediction; every other topic carried messages
-    assert {name for name, n in counts.items() if n == 0} == {DECK_MEASUREMENT.name, DECK_PREDICTION.name}, counts
+    idle = {t.name for t in controllers.run_topics()} - {t.name for t in RUN_TOPICS}
+    assert idle and {name for name, n in counts.items() if n == 0} == {DECK_MEASUREMENT.name, DECK_PREDICTION.name,
+                                                                        *idle}, counts
     assert counts[UAV_STATE.name] == printed["result"]["step"] + 2          # steps 0..touchdown step + 1
     assert len(results) == 1
     result = results[0]
@@ -186,3 +190,8 @@ def test_the_acls_baseline_flies_through_the_graph_exactly_as_the_runner(tmp_pat
                           domain_id=domain_id)
     assert run.result == fly(shipped_scenario(scenario_name).with_controller("acls")).result.to_dict()
     assert run.result["outcome"] == "touchdown" and run.result["controller"] == "acls"
+    # the recording holds the kind's own answers, one a step to the result's (the registry's topics recorded)
+    from acls_graph.recording import read_run
+
+    commands = read_run(run.mcap).messages[controllers.kinds()["acls"].command_topic.name]
+    assert [m.step for _, m in commands] == list(range(run.result["step"] + 1))

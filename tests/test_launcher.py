@@ -147,3 +147,14 @@ def test_a_run_without_wall_time_has_no_real_time_factor(paper, tmp_path):
     run = LandingRun(paper, result, tmp_path, None, wall_time=0.0, mode="one process")
     assert run.real_time_factor is None and strict_json(json_line(run))["real_time_factor"] is None
     assert not math.isnan(run.to_dict()["wall_time"])
+
+
+def test_every_verdict_has_its_own_documented_exit_status_and_only_a_success_exits_0():
+    from acls_control.launcher.cli import EXIT_STATUS, VERDICT_STATUS
+    from acls_sim.verdict import SUCCESSES, VERDICTS
+
+    assert set(VERDICT_STATUS) == set(VERDICTS)
+    assert {v for v, status in VERDICT_STATUS.items() if status == 0} == set(SUCCESSES)
+    for status in set(VERDICT_STATUS.values()):
+        assert f"\n  {status}    " in EXIT_STATUS, status       # each status is explained in --help
+    assert not {1, 2} & set(VERDICT_STATUS.values())         # kept for "could not fly" and "bad input"

@@ -20,6 +20,7 @@ import sys
 
 import pytest
 
+from acls_control.launcher.cli import VERDICT_STATUS
 from acls_graph.node.domain import DomainBusy, DomainLease, run_frame
 from harness import Launch, Probe, launched, ros_graph, wait_until
 
@@ -97,8 +98,8 @@ def test_two_launches_at_once_on_default_domains_each_land_as_the_runner(tmp_pat
         for run in runs:
             run.kill()
     paper, other = (run.printed for run in runs)
-    assert codes[0] == 0, runs[0].report()
     assert paper["result"] == paper_flights["lqti"].result.to_dict(), runs[0].report()
+    assert codes[0] == VERDICT_STATUS[paper["result"]["verdict"]] == 4, runs[0].report()   # the paper's LQTI bolters
     assert other["result"] == fly(window).result.to_dict(), runs[1].report()
     assert paper["domain_leased"] and other["domain_leased"]
     assert paper["domain_id"] != other["domain_id"] and paper["run_id"] != other["run_id"]
@@ -121,11 +122,12 @@ def test_a_second_graph_on_a_chosen_domain_is_refused_before_step_0_and_the_firs
         assert code == 1, second.report()
         assert f"another graph is on DDS domain {first.domain_id}" in second.stderr, second.report()
         # what it saw: the first graph's publishers (named once discovery has their nodes' names too)
-        assert re.search(r"(/sim_node|/supervisor_node|a node \(name not known yet\)) publishing /", second.stderr)
+        assert re.search(r"(/\w+_node|/recorder|a node \(name not known yet\)) publishing /acls/", second.stderr)
         assert "refused before step 0" in second.stderr
         assert "Traceback" not in second.stderr and "{" not in second.stdout
         wait_until(lambda: first.proc.poll() is not None, 120.0, "the first run's end")
-        assert first.communicate() == 0, first.report()
+        code = first.communicate()
         printed = first.printed
+        assert code == VERDICT_STATUS[printed["result"]["verdict"]] == 4, first.report()    # the LQTI bolters
     assert printed["result"] == paper_flights["lqti"].result.to_dict()
     assert printed["foreign_messages"] == {} and not printed["domain_leased"]

@@ -41,7 +41,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from acls_control.supervisor import Mode
-from acls_graph import topics
+from acls_graph import controllers, topics
 from acls_graph.recording import (
     METADATA_FILE,
     RunFileError,
@@ -57,6 +57,9 @@ from acls_graph.recording import (
 )
 from acls_sim.nodes.recorder_node import RecorderNode
 from harness import ROOT, Probe, ros_graph
+
+# what the recorder records: the topic table's run topics and every registered kind's answers (fed: RUN_TOPICS)
+RECORDED = controllers.run_topics()
 
 pytestmark = pytest.mark.ros
 
@@ -125,7 +128,7 @@ def run_messages() -> list[tuple[str, object]]:
 
 
 def expected_counts(msgs) -> dict[str, int]:
-    counts = {t.name: 0 for t in topics.RUN_TOPICS}
+    counts = {t.name: 0 for t in RECORDED}
     for topic, _ in msgs:
         counts[topic] += 1
     return counts
@@ -180,6 +183,8 @@ def recorded(tmp_path_factory):
         # the graph's view of each topic: type hash and offered QoS (for the tests below)
         reported = {t.name: probe.node.get_publishers_info_by_topic(t.name)[0] for t in topics.RUN_TOPICS}
         hashes = {name: str(info.topic_type_hash) for name, info in reported.items()}
+        by_type = {t.type_name: hashes[t.name] for t in topics.RUN_TOPICS}      # a type's hash on every topic
+        hashes.update({t.name: by_type[t.type_name] for t in RECORDED})
         yield SimpleNamespace(path=path, run_dir=path.parent, msgs=msgs, recorder=recorder, reported=reported,
                               hashes=hashes)
 
@@ -196,8 +201,8 @@ def test_recorder_counts_and_end_of_run(recorded):
 def test_rosbags_reads_every_topic_with_types_and_qos(recorded):
     with AnyReader([recorded.path]) as reader:        # registers the types from the connections' msgdef
         by_topic = {c.topic: c for c in reader.connections}
-        assert set(by_topic) == {t.name for t in topics.RUN_TOPICS}
-        for topic in topics.RUN_TOPICS:
+        assert set(by_topic) == {t.name for t in RECORDED}
+        for topic in RECORDED:
             connection = by_topic[topic.name]
             assert connection.msgtype == topic.type_name
             (qos,) = connection.ext.offered_qos_profiles
@@ -235,8 +240,8 @@ def test_run_directory_is_a_rosbag2_bag(recorded):
     (entry,) = info["files"]
     assert entry["path"] == "run.mcap" and entry["message_count"] == info["message_count"]
     by_topic = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
-    assert set(by_topic) == {t.name for t in topics.RUN_TOPICS}
-    for topic in topics.RUN_TOPICS:
+    assert set(by_topic) == {t.name for t in RECORDED}
+    for topic in RECORDED:
         meta = by_topic[topic.name]["topic_metadata"]
         assert (meta["type"], meta["serialization_format"]) == (topic.type_name, "cdr")
         assert parse_offered_qos(meta["offered_qos_profiles"]) == topic.qos      # the table's QoS, back

@@ -36,7 +36,7 @@ from std_msgs.msg import String
 from acls_control import report
 from acls_control.launcher import run_landing
 from acls_control.nodes.mpc_node import MpcNode
-from acls_graph import topics
+from acls_graph import controllers, topics
 from acls_graph.node.qos import subscription
 from acls_graph.recording import (
     METADATA_FILE,
@@ -183,7 +183,7 @@ def test_replay_recorded_again_gives_the_same_run(runs, mpc_run, tmp_path):
 
     a, b = mpc_run, read_run(target.parent)
     assert a.complete and b.complete
-    assert set(a.channels) == set(b.channels) == {t.name for t in topics.RUN_TOPICS}
+    assert set(a.channels) == set(b.channels) == {t.name for t in controllers.run_topics()}
     for topic in a.channels:
         assert a.channels[topic] == b.channels[topic], topic           # type and offered QoS
         assert [t for t, _ in a.messages[topic]] == [t for t, _ in b.messages[topic]], topic   # log times

@@ -149,9 +149,10 @@ class AclsController:
 
     Reads, each step, only what the node graph publishes anyway: the UAV state (its perturbation about
     the trim: speed, angle of attack, pitch attitude and rate), the glide-slope guidance (deviation d,
-    horizontal range, height above the reference deck, time to go, glide-slope angle) and the deck
-    measurement at the touchdown point (measured heave and heave rate: the newest sample that has arrived,
-    which the host holds between samples; never a forecast), at the step's sim time. The guidance's
+    horizontal range, height above the reference deck, time to go, glide-slope angle) and the deck's heave
+    and heave rate at the touchdown point now, as the host knows them (`controllers.AclsCore`: on a
+    predicted deck the deck predictor's estimate of the present, its newest measurements filtered and carried
+    across their latency, never a look ahead; on an oracle deck the true deck), at the step's sim time. The guidance's
     glide slope is taken to be the inertially stabilised one (scenario glide_slope_reference
     'stabilised'): the DMC's input is the measured heave minus the height the guidance anchored the
     glide slope at, so that against a heaving glide slope it adds nothing.

@@ -30,7 +30,7 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from .spec import SpecError
-from .topics import MPC_DIAGNOSTICS, RUN_TOPICS, Topic, controller_command
+from .topics import CONTROLLER_TOPICS, MPC_DIAGNOSTICS, RUN_TOPICS, Topic, controller_command
 
 ENTRY_POINT_GROUP = "acls.controllers"
 PHASES = ("approach", "final")
@@ -227,5 +227,13 @@ def cause_of(sender: str, inputs: Mapping[str, tuple[str, ...]], own: Callable[[
 def run_topics() -> tuple[Topic, ...]:
     """What a run's recording holds: the topic table's run topics and every registered kind's answers."""
     known = {t.name for t in RUN_TOPICS}
-    extra = [t for k in kinds().values() for t in k.topics if t.name not in known]
-    return (*RUN_TOPICS, *extra)
+    extra = {t.name: t for k in kinds().values() for t in k.topics if t.name not in known}
+    return (*RUN_TOPICS, *extra.values())
+
+
+def answer_topics() -> tuple[Topic, ...]:
+    """The controllers' answers to the states (a recording ends them at the result's step): the topic table's
+    and every registered kind's."""
+    known = {t.name for t in CONTROLLER_TOPICS}
+    extra = {t.name: t for k in kinds().values() for t in k.topics if t.name not in known}
+    return (*CONTROLLER_TOPICS, *extra.values())

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from acls_graph import controllers
 from acls_graph import topics as graph
 from acls_graph.loader import LoadError, parse_yaml
 
@@ -24,7 +25,7 @@ from .writer import EndOfRunFilter
 DEFAULT_TIME_STEP = 0.02
 QUIET = 5.0         # s of wall time without an end topic's message after the result: nothing more is coming
 # every topic with a message per step: the run is completely recorded once each is at the end (or gone)
-END_TOPICS = tuple(t.name for t in graph.RUN_TOPICS if t.role in (graph.Role.CLOCK, graph.Role.LOCK_STEP))
+END_TOPICS = tuple(t.name for t in controllers.run_topics() if t.role in (graph.Role.CLOCK, graph.Role.LOCK_STEP))
 # published with each state (the end step's state included), not in answer to one
 STATE_TOPICS = frozenset((graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name,
                           graph.DECK_MEASUREMENT.name))
@@ -80,12 +81,12 @@ def parameters_node(text: str) -> str | None:
 
 
 # the controllers' answers to the states: dropped after the run's last step
-CONTROLLER_TOPICS = tuple(t.name for t in graph.CONTROLLER_TOPICS)
+ANSWER_TOPICS = tuple(t.name for t in controllers.answer_topics())
 
 
 def end_filter(end_step: int, scenario_yaml: str | None) -> EndOfRunFilter:
     """The RunWriter filter dropping the controllers' answers to states after the run's last decided step."""
-    return EndOfRunFilter(end_step, scenario_time_step(scenario_yaml), CONTROLLER_TOPICS)
+    return EndOfRunFilter(end_step, scenario_time_step(scenario_yaml), ANSWER_TOPICS)
 
 
 def run_record(scenario_yaml: str | None, result, domain_id: int | None = None,
@@ -94,7 +95,7 @@ def run_record(scenario_yaml: str | None, result, domain_id: int | None = None,
     record names the graph recorded (its DDS domain and run id: acls_graph.node.domain)."""
     run = {"recorder": "acls", "profile": "ros2", "format": "1",
            **({} if domain_id is None else {"domain_id": str(domain_id)}), "run_id": run_id,
-           "topics": ",".join(sorted(t.name for t in graph.RUN_TOPICS)),
+           "topics": ",".join(sorted(t.name for t in controllers.run_topics())),
            "time_step": repr(scenario_time_step(scenario_yaml)),
            "scenario_received": str(scenario_yaml is not None).lower(),
            "result_received": str(result is not None).lower()}

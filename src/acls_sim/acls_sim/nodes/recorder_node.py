@@ -1,17 +1,15 @@
 """The run recorder: every run topic into one MCAP file, deterministic in sim time, in a rosbag2 bag directory.
 
-Subscribes raw (CDR bytes, no deserialisation) to every topic of the topic table
-(`acls_graph.topics.RUN_TOPICS`) with the topic's own QoS and hands the bytes to
-`acls_graph.recording.RunWriter`. The scenario and each node's parameters are
-also stored as metadata records (`scenario`, `parameters:<node>`), next to a
-`run` record. When the supervisor's /acls/touchdown result has arrived, the
-controllers' answers to states after the result's step are dropped at
-finish, so that repeated runs record the same messages however long the
-graph kept running after the end.
+Subscribes raw (CDR bytes) to the topic table's run topics and every registered controller kind's answers
+(`acls_graph.controllers.run_topics`), each with its own QoS, and hands the bytes to
+`acls_graph.recording.RunWriter`. The scenario and each node's parameters are stored as metadata records
+(`scenario`, `parameters:<node>`), next to a `run` record. When the supervisor's /acls/touchdown result has
+arrived, the controllers' answers to states after the result's step are dropped at finish, so that
+repeated runs record the same messages however long the graph kept running after the end.
 
-The run counts as completely recorded (`completed`) by `recording.run_end`'s rule. The flight
-does not wait for the recorder: one stopped for a while (a debugger, a swap storm) gets what it
-missed as the writers' reliable re-sends, and waits for them while the writer is there.
+The run counts as completely recorded (`completed`) by `recording.run_end`'s rule. The flight does not wait
+for the recorder: one stopped for a while (a debugger, a swap storm) gets what it missed as the writers'
+reliable re-sends, and waits for them while the writer is there.
 
 The file is finished (summary, footer) and rosbag2's metadata.yaml written beside it on `destroy_node()`, and
 by `main` on a stop signal or the launcher's death: a readable bag after any of them (`ros2 bag info DIR`).
@@ -30,6 +28,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from acls_graph import controllers
 from acls_graph import topics as graph
 from acls_graph.node import signals
 from acls_graph.node.parameters import ParameterError, declare_settings
@@ -48,13 +47,14 @@ END_CHECK_PERIOD = 0.1      # s of wall time between checks for publishers gone,
 
 
 class RecorderNode(Node):
-    """Records graph.RUN_TOPICS to the MCAP file named by parameter `output`."""
+    """Records the run topics (controllers.run_topics()) to the MCAP file named by parameter `output`."""
 
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
         self.settings = declare_settings(self, RECORDER_SETTINGS)
+        self.topics = controllers.run_topics()
         self.output = Path(self.settings["output"]).expanduser().resolve()
-        self.writer = RunWriter(self.output, graph.RUN_TOPICS, held_topics=(graph.PARAMETERS.name,),
+        self.writer = RunWriter(self.output, self.topics, held_topics=(graph.PARAMETERS.name,),
                                 awaited_topics=(graph.SCENARIO.name,))
         self.scenario_yaml: str | None = None
         self.result = None             # acls_msgs/TouchdownResult once it has arrived
@@ -68,7 +68,7 @@ class RecorderNode(Node):
                 topic.name: self.create_subscription(message_class(topic.type_name), topic.name,
                                                      lambda data, name=topic.name: self._on_message(name, data),
                                                      topic_qos(topic), raw=True)
-                for topic in graph.RUN_TOPICS}
+                for topic in self.topics}
             self.get_logger().info(f"recording {len(self._by_topic)} topics to {self.output}")
         except BaseException:          # e.g. Ctrl-C while starting: main never gets the node to finish
             self.writer.finish()

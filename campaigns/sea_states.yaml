@@ -1,9 +1,10 @@
-# Sea states SS3-SS6 in head and bow seas, the three controllers on the predicted deck (what a real system has:
-# the deck predicted from noisy, late measurements, never its true future).
+# The carrier (330 m, four wires; scored on its own ramp) in sea states SS3-SS6, head and bow seas:
+# the three controllers on the predicted deck (what a real system has: the deck predicted from noisy, late
+# measurements, never its true future).
 #   python -m acls_control.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
 name: sea_states
-description: "Sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC and the ACLS baseline on the predicted deck"
-base: ss5_frigate             # the frigate in a spectral sea, predicted deck, heave-stabilised glide slope
+description: "The carrier: sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC and the ACLS baseline on the predicted deck"
+base: ss5_carrier             # the carrier in a spectral sea, predicted deck, heave-stabilised glide slope
 seed: 20261215
 cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 3 controllers = 3000 landings
 set:

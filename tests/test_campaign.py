@@ -86,8 +86,14 @@ def test_the_sea_states_spec_loads_once_the_scenario_has_a_sea():
     from acls_sim.scenario import SECTIONS
     if "sea" not in SECTIONS or "deck_measurement" not in SECTIONS:
         pytest.skip("needs the scenario's sea and deck_measurement sections")
-    spec = load_spec(CAMPAIGNS / "sea_states.yaml")
-    assert spec.n_cells == 8 and spec.total_cases == 8 * spec.cases
+    ships = {}
+    for name in ("sea_states.yaml", "frigate_sea_states.yaml"):
+        spec = load_spec(CAMPAIGNS / name)
+        assert spec.n_cells == 8 and spec.total_cases == 8 * spec.cases
+        assert spec.controller_names == ["lqti", "lqti+mpc", "acls"]
+        ships[name] = case_scenario(spec, 0, "acls").sea.ship
+    # Each ship's landings are flown (and so scored) on that ship's own deck.
+    assert ships == {"sea_states.yaml": "carrier", "frigate_sea_states.yaml": "frigate"}
 
 
 # ------------------------------------------------------------------------------------------------ seeds

@@ -249,3 +249,11 @@ def test_the_report_lists_every_failure_with_its_rerun_command(serial, tmp_path,
         assert (out / "report" / name).stat().st_size > 10_000
     summary = json.loads((out / "report" / "summary.json").read_text())
     assert {g["cell"] for g in summary["groups"]} == {"glide_slope_deg=3.0", "glide_slope_deg=3.5"}
+    # The Markdown verdict table: one row per group, its rates those of summary.json's verdicts.
+    table = (out / "report" / "verdicts.md").read_text().splitlines()
+    assert len(table) == 2 + len(summary["groups"])
+    for line, g in zip(table[2:], summary["groups"], strict=True):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[:2] == [g["cell"], g["controller"]]
+        landed = g["verdicts"]["trap"]["count"] + g["verdicts"]["landed"]["count"]
+        assert float(cells[2]) == pytest.approx(100.0 * landed / g["landings"], abs=0.05)

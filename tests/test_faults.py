@@ -798,11 +798,13 @@ def test_two_recorded_runs_record_the_same_messages(tmp_path, domain_id):
     second = {topic: [(t, data.replace(frames[1], frames[0])) for t, data in messages]
               for topic, messages in second.items()}
     assert any(frames[0] in data for _, data in first[topics.UAV_STATE.name])
-    assert sorted(first) == sorted(second) == sorted(t.name for t in topics.RUN_TOPICS)
+    assert sorted(first) == sorted(second) == sorted(t.name for t in controllers.run_topics())
+    # the kinds that do not fly lqti+mpc have their channels, and nothing on them
+    idle = {t.name for k in controllers.kinds().values() if k.name not in ("lqti", "mpc") for t in k.topics}
     for topic in sorted(first):
         a, b = first[topic], second[topic]
         # an oracle deck (the paper's) is neither measured nor predicted
-        assert a or topic in (topics.DECK_MEASUREMENT.name, topics.DECK_PREDICTION.name), topic
+        assert bool(a) != (topic in idle | {topics.DECK_MEASUREMENT.name, topics.DECK_PREDICTION.name}), topic
         assert len(a) == len(b), topic
         if topic == topics.MPC_DIAGNOSTICS.name:
             assert [t for t, _ in a] == [t for t, _ in b], topic

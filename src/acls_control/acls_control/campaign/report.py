@@ -3,7 +3,8 @@
     python -m acls_control.campaign report DIR [--out DIR/report]
 
 Writes `index.html` (inline CSS and script only, no network: it reads offline), the PNGs
-of `figures`, and `summary.json` with every number of the tables. The field's verdicts
+of `figures`, `summary.json` with every number of the tables and `verdicts.md`, the verdict table in
+Markdown (`markdown`) for a README or a review. The field's verdicts
 (acls_sim.verdict) are counted per cell and controller with their Wilson intervals; the
 failure list (every landing whose verdict is not a trap or a clean landing on a spot) is
 sortable by any column, filterable by text and verdict, and each row carries its rerun
@@ -23,6 +24,7 @@ import numpy as np
 from acls_sim.verdict import VERDICTS
 
 from . import figures
+from .markdown import verdict_table
 from .statistics import PERCENTILE_METRICS, RATES, Group, failure_mask, geometry_of, summarise
 from .store import ResultStore
 
@@ -332,6 +334,7 @@ def build_report(directory: str | Path, out: str | Path | None = None) -> Campai
                 "fitted": {k: asdict(f) for k, f in grp.fitted.items()}} for grp in groups]
     (out / "summary.json").write_text(json.dumps(_clean({"groups": summary, "failures": failures}), indent=2,
                                                  allow_nan=False) + "\n")
+    (out / "verdicts.md").write_text(verdict_table(groups))
     return CampaignReport(index, groups, failures, text)
 
 

@@ -1,12 +1,12 @@
 # The frigate (175 m, a landing spot, no wires; scored on its own stern) in sea states SS3-SS6, head and bow seas:
-# the three controllers on the predicted deck (what a real system has: the deck predicted from noisy, late
+# the controllers on the predicted deck (what a real system has: the deck predicted from noisy, late
 # measurements, never its true future).
 #   python -m acls_control.campaign run campaigns/frigate_sea_states.yaml --out runs/campaign-frigate-sea-states
 name: frigate_sea_states
-description: "The frigate: sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC and the ACLS baseline on the predicted deck"
+description: "The frigate: sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC (with and without its ramp guard) and the ACLS baseline on the predicted deck"
 base: ss5_frigate             # the frigate in a spectral sea, predicted deck, heave-stabilised glide slope
 seed: 20261215
-cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 3 controllers = 3000 landings
+cases: 125                    # per cell: 8 cells x 125 cases = 1000 cases, x 4 controllers = 4000 landings
 set:
   wave_off.window_enabled: true          # field practice: wave off outside the vertical window
   controller.deck: predicted             # the deck predicted from its measurement, not the oracle
@@ -22,5 +22,6 @@ dispersions:
   deck_measurement.seed: {dist: seed}    # the case's measurement noise
 controllers:
   lqti: {controller.kind: lqti}
-  lqti+mpc: {controller.kind: lqti+mpc}
+  lqti+mpc: {controller.kind: lqti+mpc}  # the ramp guard on (the default): the hook kept above the ramp
+  lqti+mpc-unguarded: {controller.kind: lqti+mpc, controller.ramp_guard: false}   # what the ramp costs
   acls: {controller.kind: acls}          # the field's baseline: glide-path PI, APC, deck motion compensation

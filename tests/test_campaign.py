@@ -90,7 +90,7 @@ def test_the_sea_states_spec_loads_once_the_scenario_has_a_sea():
     for name in ("sea_states.yaml", "frigate_sea_states.yaml"):
         spec = load_spec(CAMPAIGNS / name)
         assert spec.n_cells == 8 and spec.total_cases == 8 * spec.cases
-        assert spec.controller_names == ["lqti", "lqti+mpc", "acls"]
+        assert spec.controller_names == ["lqti", "lqti+mpc", "lqti+mpc-unguarded", "acls"]
         ships[name] = case_scenario(spec, 0, "acls").sea.ship
     # Each ship's landings are flown (and so scored) on that ship's own deck.
     assert ships == {"sea_states.yaml": "carrier", "frigate_sea_states.yaml": "frigate"}

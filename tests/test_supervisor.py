@@ -107,6 +107,22 @@ def test_the_vertical_window_waves_off_only_inside_its_time_to_go_band():
     assert Supervisor(SupervisorConfig()).decide(inputs(0, t_go=8.0, d=50.0)).mode is Mode.APPROACH   # off
 
 
+def test_a_final_plan_low_at_the_ramp_waves_off_inside_the_window_only():
+    cfg = SupervisorConfig(window_enabled=True)          # the paper deck's 3.05 m minimum clearance
+
+    def step(t_go, clearance, mpc=MPC, config=cfg):
+        return Supervisor(config).decide(replace(inputs(0, t_go=t_go, mpc=mpc), final_ramp_clearance=clearance))
+
+    low = step(4.0, 2.9)
+    assert low.mode is Mode.WAVE_OFF
+    assert "low at the ramp: planned hook clearance 2.90 m < 3.05 m at time to go 4.00 s" in low.reason
+    assert step(4.0, 3.1).mode is Mode.FINAL                     # the plan clears the minimum
+    assert step(4.0, float("nan")).mode is Mode.FINAL            # no ramp in the horizon (or no guard)
+    assert step(1.0, 2.9).mode is Mode.FINAL                     # committed: past the window's end
+    assert step(4.0, 2.9, mpc=None).mode is not Mode.WAVE_OFF    # not the plan flown: the fallback's step
+    assert step(4.0, 2.9, config=SupervisorConfig()).mode is Mode.FINAL       # the window is off
+
+
 def test_a_wave_off_climbs_at_full_throttle_and_ends_after_its_duration():
     sup = Supervisor(SupervisorConfig(stale_wave_off_time=0.02, wave_off_duration=0.1))
     sup.decide(inputs(0))

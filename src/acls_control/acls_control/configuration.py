@@ -7,6 +7,7 @@ from acls_sim.scenario import Scenario
 
 from .lqti import LqtiConfig
 from .mpc import MpcConfig
+from .ramp_constraint import RampConstraintConfig
 from .supervisor import SupervisorConfig
 
 
@@ -25,6 +26,16 @@ def mpc_config(scenario: Scenario, **overrides) -> MpcConfig:
         throttle_min=c.mpc_throttle_min, shrinking_horizon=c.mpc_shrinking_horizon, glide_slope=c.glide_slope,
         mean_wind=measured_mean_wind(scenario), **overrides,
     )
+
+
+def ramp_config(scenario: Scenario) -> RampConstraintConfig | None:
+    """The ramp guard of the kinds that read the ramp: the ship's ramp, minimum clearance and the UAV's hook;
+    None without a ship (the paper's heaving deck has no ramp to forecast) or with controller.ramp_guard off."""
+    if not scenario.controller.ramp_guard or scenario.sea_deck() is None:
+        return None
+    deck = scenario.deck_geometry()
+    return RampConstraintConfig(ramp_distance=deck.ramp_distance, clearance_min=deck.ramp_clearance_min,
+                                k_sigma=scenario.controller.ramp_k_sigma, hook_offset=deck.hook_offset)
 
 
 def supervisor_config(scenario: Scenario) -> SupervisorConfig:

@@ -22,12 +22,13 @@ from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState
 
 from .acls_baseline import AclsController, acls_config
-from .configuration import mpc_config
+from .configuration import mpc_config, ramp_config
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckEstimate, mpc_input_from_estimate
 from .guidance import Guidance
 from .lqti import LqtiConfig, LqtiController
 from .mpc import MpcConfig, MpcController, mpc_input
+from .ramp_constraint import RampGuardedMpc
 
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
@@ -44,6 +45,8 @@ class ControlView:
     deck: DeckState | None = None
     forecast: DeckForecast | None = None
     estimate: DeckEstimate | None = None
+    # kinds that read the ramp, on a ship with controller.ramp_guard on: the ramp's forecast (true or predicted)
+    ramp: DeckForecast | None = None
 
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
@@ -129,7 +132,9 @@ MPC_SETTINGS = (
 
 
 class MpcCore:
-    """The landing MPC on the deck it is given; its answer's detail is the solve's `MpcResult`."""
+    """The landing MPC on the deck it is given; its answer's detail is the solve's `MpcResult`. A ramp-guarded
+    MPC (`RampGuardedMpc`, a ship with controller.ramp_guard on) also keeps the hook above the ramp's forecast
+    (the view's `ramp`) and says how in the result's `ramp`."""
 
     def __init__(self, mpc: MpcController, scenario: Scenario, diagnostics: bool = True):
         self.mpc, self.carrier, self.diagnostics = mpc, scenario.carrier_model(), diagnostics
@@ -140,12 +145,17 @@ class MpcCore:
         else:                               # the paper's heave model, or the sea's true future
             assert view.deck is not None, "a view without a deck estimate carries the true deck (oracle mode)"
             inputs = mpc_input(view.uav, view.deck, self.carrier, view.applied, view.time, view.forecast)
-        result = self.mpc.solve(inputs, diagnostics=self.diagnostics)
+        if isinstance(self.mpc, RampGuardedMpc):
+            result = self.mpc.solve_with_ramp(inputs, view.ramp, diagnostics=self.diagnostics)[0]
+        else:
+            result = self.mpc.solve(inputs, diagnostics=self.diagnostics)
         return Answer(result.command, result.status_text, result)
 
 
 def mpc_core(scenario: Scenario, model: UavModel, params: Mapping[str, Any]) -> MpcCore:
-    return MpcCore(MpcController(model, scenario.carrier_model().heave, mpc_config(scenario, **params)), scenario)
+    heave, config, ramp = scenario.carrier_model().heave, mpc_config(scenario, **params), ramp_config(scenario)
+    mpc = MpcController(model, heave, config) if ramp is None else RampGuardedMpc(model, heave, config, ramp)
+    return MpcCore(mpc, scenario)
 
 
 # ------------------------------------------------------------------ acls (the field's baseline)

@@ -119,8 +119,9 @@ class DeckObserver:
     forecast whenever it is computed, so the runner computes it only when it is read.
     """
 
-    def __init__(self, scenario: Scenario, sea: SeaTrack | None = None):
-        """`sea`: the plant's own track of the scenario's sea deck, so that its blocks are summed once."""
+    def __init__(self, scenario: Scenario, sea: SeaTrack | None = None, channels: tuple[SampleSink, ...] = ()):
+        """`sea`: the plant's own track of the scenario's sea deck, so that its blocks are summed once;
+        `channels`: further predictors fed the very samples the deck predictor is (the ramp's)."""
         self.mode = scenario.controller.deck
         self.time_step = scenario.simulation.time_step
         self.config = predictor_config(scenario)
@@ -132,6 +133,7 @@ class DeckObserver:
         self.prior_history = scenario.deck_measurement.prior_history
         self.predictor = DeckPredictor(self.config) if self.mode == "predicted" else None
         self.faults = FaultSchedule(scenario.faults, self.time_step)     # the sim's, on the measurement
+        self.sinks: tuple[SampleSink, ...] = () if self.predictor is None else (self.predictor, *channels)
 
     def arrivals(self, step: int) -> list[DeckSample]:
         assert self.measurement is not None, "only the predicted deck is measured"
@@ -144,9 +146,13 @@ class DeckObserver:
             return
         if step == 0 and not self.faults.faults:    # the prior history, thousands of samples: as arrays
             window = measurement_window(step, self.time_step, self.prior_history)
-            self.predictor.add_many(*self.measurement.arrival_columns(*window))
+            columns = self.measurement.arrival_columns(*window)
+            for sink in self.sinks:
+                sink.add_many(*columns)
         else:
-            feed(self.predictor, self.arrivals(step))
+            samples = self.arrivals(step)
+            for sink in self.sinks:
+                feed(sink, samples)
 
     def with_forecast(self, step: int, estimate: DeckEstimate) -> DeckEstimate:
         """`estimate` (this step's) with its forecast, computed now if it was asked without."""

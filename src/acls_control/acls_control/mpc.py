@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -52,6 +53,9 @@ from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 from .deck_forecast import DeckForecast
 from .prediction_grid import DECK, INTEGRAL, node_grids
 from .qp_solver import BoxQp
+
+if TYPE_CHECKING:
+    from .ramp_constraint import RampPlan
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,7 @@ class MpcResult:
     horizon: float             # s
     touchdown_in_horizon: bool
     prediction: Prediction | None
+    ramp: RampPlan | None = None   # the ramp guard's step (acls_control.ramp_constraint); None: no guard flown
 
 
 @record

@@ -13,9 +13,11 @@ the cost. For rho above the constraint's multiplier the optimum is the hard cons
 whenever that is feasible (s = 0), and otherwise the QP still solves with the least
 violation the inputs' limits allow, so a demand beyond reach never leaves the step
 unsolved; the step says so (`RampPlan.slack`). A quadratic weight on s (1 m^-2) beside the
-linear one keeps OSQP's ADMM converging: with 1e-6 it stopped at 4000 iterations on the
-QP test's step, with 1 it takes 200-300; the penalty stays exact while rho exceeds the
-multiplier. The guarded problem is set up once (its sparsity fixed) and updated each step
+linear one keeps OSQP's ADMM converging (the penalty stays exact while rho exceeds the
+multiplier: the quadratic term's slope is 0 at s = 0): with 1e-6 it stopped at 4000
+iterations on the QP test's step; over the 872 guarded steps of nine SS6 carrier landings
+(the shipped campaign's cases 751-783), a weight of 1 m^-2 left 9 steps unsolved (median
+525 iterations), 100 m^-2 none (median 225, max 3400). The guarded problem is set up once (its sparsity fixed) and updated each step
 the crossing lies inside the horizon; on any other step the plain MPC's own QP is solved.
 
 `RampGuardedMpc` is the landing MPC with the constraint (`MpcController` builds the QP the
@@ -44,7 +46,7 @@ class RampConstraintConfig:
     k_sigma: float = 2.0                 # margin in standard deviations of the ramp's forecast height
     hook_offset: float = 0.0             # m, hook below the UAV's reference point
     penalty: float = 1e3                 # rho, cost per m of slack (above any multiplier the cost gives)
-    slack_weight: float = 1.0            # m^-2, the slack's quadratic weight (ADMM's convergence)
+    slack_weight: float = 100.0          # m^-2, the slack's quadratic weight (ADMM's convergence)
 
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)
@@ -114,13 +116,17 @@ class RampGuardedMpc(MpcController):
         self._A_values = A0.data.copy()
         self._ramp_entries = np.array([A0.indptr[col + 1] - 1 for col in range(nu + 1)])
 
-    def solve_with_ramp(self, x: MpcInput, ramp: DeckForecast | None) -> tuple[MpcResult, RampPlan]:
-        """One step's plan with the ramp kept below the hook; without a forecast, the plain MPC's."""
+    def solve_with_ramp(self, x: MpcInput, ramp: DeckForecast | None,
+                        diagnostics: bool = True) -> tuple[MpcResult, RampPlan]:
+        """One step's plan with the ramp kept below the hook; without a forecast, or with the crossing outside
+        the horizon, the plain MPC's (`diagnostics` as `MpcController.solve`'s; the result's `ramp` is the plan)."""
         start = time.perf_counter()
         qp = self.predictor.build(x)
         constraint = None if ramp is None else ramp_row(qp, x, ramp, self.ramp)
         if constraint is None:
-            return self.solve(x), RampPlan(False, math.nan, math.nan, math.nan, math.nan)
+            result, plan = self.solve(x, diagnostics), RampPlan(False, math.nan, math.nan, math.nan, math.nan)
+            result.ramp = plan
+            return result, plan
         built = time.perf_counter()
         nu = self._nu
         values = self._A_values
@@ -138,11 +144,13 @@ class RampGuardedMpc(MpcController):
         solved = info.status_val == OSQP_SOLVED
         U = answer.x[:nu] if solved else None
         command = None if U is None else np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper)
-        result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),
-                           iterations=int(info.iter), solve_time=float(info.solve_time), step_time=step_time,
-                           build_time=built - start, cost=math.nan if U is None else qp.cost(U),
-                           horizon=float(qp.node_times[-1]), touchdown_in_horizon=qp.touchdown_in_horizon,
-                           prediction=None if U is None else self.predictor.prediction(qp, U))
         clearance = math.nan if U is None else float(constraint.row @ U + constraint.offset)
         slack = max(0.0, constraint.demanded - clearance) if solved else math.nan
-        return result, RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)
+        plan = RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)
+        result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),
+                           iterations=int(info.iter), solve_time=float(info.solve_time), step_time=step_time,
+                           build_time=built - start, cost=math.nan if U is None or not diagnostics else qp.cost(U),
+                           horizon=float(qp.node_times[-1]), touchdown_in_horizon=qp.touchdown_in_horizon,
+                           prediction=None if U is None or not diagnostics else self.predictor.prediction(qp, U),
+                           ramp=plan)
+        return result, plan

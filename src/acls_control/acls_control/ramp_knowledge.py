@@ -13,9 +13,11 @@ at a carrier's 65 m a 1 deg pitch moves it 1.1 m, more than the heave does at sh
 - "oracle": the sea deck's true ramp height and rate on the same grid (std 0), as the
   touchdown point's oracle forecast is made.
 
-`RampObserver` is the runner-side object (one per run, fed the same measurement samples as
-the touchdown point's predictor); the forecast has the `DeckForecast` form (height = the
-ramp's), so whatever reads the touchdown point's forecast reads this one the same way.
+`RampListener` is what a flight knows (the runner's `DeckObserver` feeds it the samples it
+feeds the touchdown point's predictor, the MPC node each measurement message's: the same
+numbers); `RampObserver` the same with a measurement of its own, for a ramp studied alone.
+The forecast has the `DeckForecast` form (height = the ramp's), so whatever reads the touchdown
+point's forecast reads this one the same way.
 """
 from __future__ import annotations
 
@@ -79,6 +81,41 @@ def oracle_ramp_forecast(sea: SeaTrack, step: int, config: PredictorConfig, ramp
                         touchdown.rate - ramp_distance * pitch_rate, np.zeros(len(grid)), True)
 
 
+def ramp_forecast(predictor: RampPredictor | None, sea: SeaTrack | None, step: int, time_step: float,
+                  config: PredictorConfig, ramp_distance: float) -> DeckForecast | None:
+    """Step k's ramp forecast: its prediction channel's (predicted), the sea's true ramp (oracle), or None."""
+    if predictor is not None:
+        return predictor.forecast(step * time_step)
+    if sea is not None:
+        return oracle_ramp_forecast(sea, step, config, ramp_distance)
+    return None
+
+
+class RampListener:
+    """The ramp as a flight knows it: a prediction channel fed the deck measurement's samples (predicted; a
+    `SampleSink`: the runner's `DeckObserver` feeds it the samples it feeds the deck predictor, the MPC node
+    those of each step's measurement message, so both give the same numbers), or the sea's true ramp (oracle)."""
+
+    def __init__(self, scenario: Scenario, sea: SeaTrack | None):
+        self.ramp_distance = scenario.deck_geometry().ramp_distance
+        self.time_step = scenario.simulation.time_step
+        self.config = predictor_config(scenario)
+        self.sea = sea
+        predicted = scenario.controller.deck == "predicted"
+        self.predictor = RampPredictor(self.ramp_distance, self.config) if predicted else None
+
+    def add(self, time: float, height: float, rate: float = 0.0, pitch: float = 0.0) -> bool:
+        assert self.predictor is not None, "only a predicted deck's ramp is fed samples"
+        return self.predictor.add(time, height, rate, pitch)
+
+    def add_many(self, time: np.ndarray, height: np.ndarray, rate: np.ndarray, pitch: np.ndarray) -> int:
+        assert self.predictor is not None, "only a predicted deck's ramp is fed samples"
+        return self.predictor.add_many(time, height, rate, pitch)
+
+    def forecast(self, step: int) -> DeckForecast | None:
+        return ramp_forecast(self.predictor, self.sea, step, self.time_step, self.config, self.ramp_distance)
+
+
 class RampObserver:
     """The ramp as the runner knows it: `observe(step)` once a step, then `forecast(step)`.
 
@@ -111,8 +148,4 @@ class RampObserver:
             feed(self.predictor, faulted_samples(self.faults, step, self.measurement.arrivals(*window)))
 
     def forecast(self, step: int) -> DeckForecast | None:
-        if self.predictor is not None:
-            return self.predictor.forecast(step * self.time_step)
-        if self.sea is not None:
-            return oracle_ramp_forecast(self.sea, step, self.config, self.ramp_distance)
-        return None
+        return ramp_forecast(self.predictor, self.sea, step, self.time_step, self.config, self.ramp_distance)

@@ -34,13 +34,14 @@ from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 from acls_sim.validation import command_values_problem, guidance_problem
 
-from .configuration import measured_mean_wind, supervisor_config
+from .configuration import measured_mean_wind, ramp_config, supervisor_config
 from .controllers import Answer, ControlView, MpcCore, as_sent, make_core
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckEstimate, DeckObserver
 from .guidance import Guidance, glide_slope_guidance
 from .injection import faulted_answer, faulted_guidance
 from .mpc import MpcController, MpcResult
+from .ramp_knowledge import RampListener
 from .supervisor import Decision, RunSupervisor, StepInputs
 
 
@@ -132,7 +133,10 @@ class _Run:
         self.kinds = {name: kind(name) for name in self.phases.kinds}
         self.plant = Plant(scenario, model)
         self.faults = FaultSchedule(scenario.faults, self.dt)
-        self.observer = DeckObserver(scenario, self.plant.sea)
+        reads_ramp = any(k.reads_ramp for k in self.kinds.values())
+        self.ramp = RampListener(scenario, self.plant.sea) if reads_ramp and ramp_config(scenario) else None
+        fed = () if self.ramp is None or self.ramp.predictor is None else (self.ramp,)
+        self.observer = DeckObserver(scenario, self.plant.sea, channels=fed)
         c = scenario.controller
         self.oracle, self.reference, self.glide_slope = c.deck == "oracle", c.glide_slope_reference, c.glide_slope
         self.wind = measured_mean_wind(scenario)       # the ship's anemometer's mean wind, never the gusts
@@ -165,7 +169,9 @@ class _Run:
         causes, approach, final = self._commands(k, guidance_cause, answers)
         decision = run.decide(StepInputs(k, k * self.dt, None if guidance is None else guidance.time_to_go,
                                          None if guidance is None else guidance.deviation, approach, final,
-                                         uav.perturbation, estimate.status, causes))
+                                         uav.perturbation, estimate.status, causes,
+                                         self._ramp_clearance(answers.get(self.final)) if final is not None
+                                         else math.nan))
         if run.result is not None:          # the climb-out has been flown for its duration
             return True
         assert isinstance(decision, Decision), "a RunResult is only returned once the run has its result"
@@ -188,18 +194,27 @@ class _Run:
         flying = [self.approach]
         if self.has_final and self.run.expects_final(guidance.time_to_go):
             flying.append(self.final)
-        answers, deck = {}, None
+        answers, deck, ramp = {}, None, None
         for name in flying:
             kind = self.kinds[name]
             view = ControlView(k, k * self.dt, self.plant.uav, self.plant.applied, guidance)
             if kind.reads_deck:
                 deck = deck or self._deck(k, estimate)         # once a step, whoever reads it
                 view.deck, view.forecast, view.estimate = deck
+            if kind.reads_ramp and self.ramp is not None:
+                view.ramp = ramp = ramp or self.ramp.forecast(k)
             answer = as_sent(kind, self.cores[name].answer(view))
             if self.keep_mpc_results and isinstance(answer.detail, MpcResult):
                 self.mpc_results.append(answer.detail)
             answers[name] = faulted_answer(self.faults, name, k, answer)
         return answers
+
+    @staticmethod
+    def _ramp_clearance(final: Answer | None) -> float:
+        """The final kind's planned hook clearance over the ramp (its ramp guard's), as its diagnostics say it."""
+        mpc = None if final is None else final.detail
+        plan = mpc.ramp if isinstance(mpc, MpcResult) else None
+        return plan.predicted_clearance if plan is not None and plan.active else math.nan
 
     def _commands(self, k: int, guidance_cause: str | None, answers: dict[str, Answer | None]):
         """Each sender's cause, as the supervisor node words it, and the approach and final commands used."""

@@ -35,6 +35,8 @@ time (stamps, not wall time) waves off, naming the sender and cause. ROS-free.
 """
 from __future__ import annotations
 
+import math
+
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -85,6 +87,7 @@ class DiagnosticsAnswer:
 
     solved: bool
     status_text: str
+    ramp_clearance: float = math.nan     # m, the plan's hook clearance over the ramp (its guard's); NaN: none
 
 
 @dataclass(frozen=True)
@@ -309,7 +312,7 @@ class StepAnswers:
         guidance: Guidance | None = usable("guidance")
         phases = self.run.config.phases
         prediction = usable("prediction")
-        final_command = None
+        final_command, final_ramp = None, math.nan
         if phases.has_final_kind:
             final_command, names = usable(phases.final), answer_names(phases.final)
             if len(names) > 1:        # a kind with a status: its command only when solved
@@ -317,13 +320,15 @@ class StepAnswers:
                 if status is not None and not status.solved:
                     causes[phases.final] = not_solved(status.status_text)
                 final_command = final_command if status is not None and status.solved else None
+                if final_command is not None:
+                    final_ramp = status.ramp_clearance
         deck_unknown = ("" if not self.predicted
                         else missing("prediction", causes.get("prediction")) if prediction is None
                         else "" if prediction.converged else prediction.status)
         decision = self.run.decide(StepInputs(
             step, step * self.run.time_step, None if guidance is None else guidance.time_to_go,
             None if guidance is None else guidance.deviation, usable(phases.approach), final_command,
-            uav.state.perturbation, deck_unknown=deck_unknown, causes=causes))
+            uav.state.perturbation, deck_unknown=deck_unknown, causes=causes, final_ramp_clearance=final_ramp))
         if isinstance(decision, RunResult):
             return self._end(step, decision, uav.tag)
         self.next_step = step + 1

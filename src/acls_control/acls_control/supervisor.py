@@ -12,7 +12,9 @@ fallback and wave-off reasons name the sender and that cause. Guarding as
 carrier landing systems do: a missing or stale command is replaced by a safe
 hold (trim: the steady 3 deg descent), and after `stale_wave_off_time` of sim
 time without a valid command the supervisor waves off; outside the vertical window between `window_start_time_to_go` and
-`window_end_time_to_go` it waves off. A wave-off is full throttle and a
+`window_end_time_to_go` it waves off, and there too when the final kind's plan passes the ramp below the
+ship's minimum clearance ("low at the ramp": its ramp guard found no feasible correction). A wave-off is full
+throttle and a
 pitch-up hold, flown for `wave_off_duration` (or until the UAV passes the
 deck), and ends the run with a wave-off result. Touchdown is the instant the
 UAV reaches the touchdown point's x, found inside the step by interpolation.
@@ -109,6 +111,9 @@ class StepInputs:
     final_command: np.ndarray | None     # the final kind's; None: no command, missing or not run
     perturbation: np.ndarray             # UAV state, for the wave-off hold
     deck_unknown: str = ""               # why the deck prediction cannot be trusted yet ("": it can)
+    # m, the hook's clearance over the ramp at the predicted crossing in the final kind's plan flown this step
+    # (its ramp guard's); NaN: no ramp in its horizon, or no guard
+    final_ramp_clearance: float = math.nan
     # sender ("guidance", a kind) -> why its answer is missing this step (acls_graph.causes wording)
     causes: Mapping[str, str] = field(default_factory=dict)
 
@@ -157,6 +162,14 @@ class Supervisor:
                 and abs(deviation) > c.vertical_window):
             self._wave_off(inputs, f"outside the vertical window: |d| {abs(deviation):.2f} m > {c.vertical_window:g} m "
                                    f"at time to go {t_go:.2f} s")
+            return self._wave_off_decision(inputs)
+        minimum = c.deck.ramp_clearance_min
+        if (c.window_enabled and c.window_end_time_to_go <= t_go <= c.window_start_time_to_go
+                and inputs.final_command is not None and inputs.final_ramp_clearance < minimum):
+            # the plan that keeps the hook highest still passes the ramp below the ship's minimum: no feasible
+            # correction is left, and the field waves off rather than fly into the stern
+            self._wave_off(inputs, f"low at the ramp: planned hook clearance {inputs.final_ramp_clearance:.2f} m "
+                                   f"< {minimum:g} m at time to go {t_go:.2f} s")
             return self._wave_off_decision(inputs)
         if self.mode is Mode.APPROACH and in_final_phase(t_go, c):
             if inputs.deck_unknown:       # the final phase would land on a deck nobody can predict

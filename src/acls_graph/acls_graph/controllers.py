@@ -3,7 +3,7 @@
 A `ControllerKind` says, for one kind: its label, the phases it can fly
 (approach, final), its core (a factory, loaded only when flown) and its
 settings, the senders whose answers to the same step it needs ("whose answer
-needs whose", `inputs`), whether it reads the deck, the topics it answers on
+needs whose", `inputs`), whether it reads the deck and the ramp, the topics it answers on
 and the fault kinds a scenario may inject into its output. The scenario's
 `controller.kind`, the fault targets, the supervisor, the runner, the step
 answers, the launcher, the recorder, the report and the campaign all read it
@@ -54,6 +54,9 @@ class ControllerKind:
     phases: tuple[str, ...] = PHASES     # which phases it can fly
     inputs: tuple[str, ...] = ("guidance",)    # senders whose answer to the same step it needs
     reads_deck: bool = False             # reads the deck (its state, or its prediction on a predicted deck)
+    # reads the ramp's forecast (the true one on an oracle deck, its own prediction channel on a predicted one)
+    # on a ship, when the scenario's controller.ramp_guard is on
+    reads_ramp: bool = False
     fault_kinds: tuple[str, ...] = COMMON_FAULT_KINDS
     # where it says that a step has no command and why (then its liveliness is judged there); None: it always
     # answers a command
@@ -85,7 +88,7 @@ BUILT_IN = (
     ControllerKind("lqti", "LQTI", "acls_control.controllers:lqti_core", "acls_control.controllers:LQTI_SETTINGS",
                    node="acls_control.nodes.lqti_node:LqtiNode", config="lqti.yaml"),
     ControllerKind("mpc", "MPC", "acls_control.controllers:mpc_core", "acls_control.controllers:MPC_SETTINGS",
-                   phases=("final",), inputs=("guidance", "prediction"), reads_deck=True,
+                   phases=("final",), inputs=("guidance", "prediction"), reads_deck=True, reads_ramp=True,
                    fault_kinds=(*COMMON_FAULT_KINDS, "solver_fail"), status_topic=MPC_DIAGNOSTICS,
                    node="acls_control.nodes.mpc_node:MpcNode", config="mpc.yaml"),
     # the field's baseline (glide-path PI, flight-path and pitch loops, APC, deck motion compensation)

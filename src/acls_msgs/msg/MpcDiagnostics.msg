@@ -21,3 +21,10 @@ float64[] predicted_deck_heave         # m, deck heave
 float64[] predicted_deviation          # m, glide-slope deviation (positive below)
 float64[] planned_throttle             # fraction, input held from each node to the next
 float64[] planned_elevator             # rad
+
+# The ramp guard (on a ship with controller.ramp_guard on): the hook kept above the ramp at the predicted crossing
+bool ramp_guard_active                 # the crossing was inside the horizon and the constraint was posed
+float64 ramp_crossing_time             # s from this step to the predicted crossing (NaN: not posed)
+float64 ramp_clearance_demanded        # m, the ship's minimum plus k standard deviations of the ramp forecast
+float64 ramp_clearance_planned         # m, hook above the forecast ramp at the crossing, in the plan flown
+float64 ramp_slack                     # m, how far the plan falls short of the demand (0: met)

@@ -84,6 +84,11 @@ CONTROLLER_SETTINGS = (
     Setting("mpc_terminal_weight", float, 10.0, 0.0, 1e6, doc="p_d"),
     Setting("mpc_shrinking_horizon", bool, True, doc="end the horizon at the predicted touchdown"),
     Setting("mpc_throttle_min", float, 0.7, 0.0, 1.0, doc="throttle floor in the final phase"),
+    Setting("ramp_guard", bool, True,
+            doc="a kind that reads the ramp (the MPC) keeps the hook above it at the predicted crossing, by the "
+                "ship's minimum clearance plus ramp_k_sigma of the ramp forecast's std (ships only)"),
+    Setting("ramp_k_sigma", float, 2.0, 0.0, 10.0, doc="the ramp guard's margin in standard deviations of the "
+                                                       "ramp's forecast height"),
     Setting("deck", str, "oracle", choices=DECK_MODES,
             doc="what guidance and MPC know of the deck: its exact model and state (the paper) or its "
                 "prediction from the deck measurement alone (needs sea.kind 'spectrum')"),
@@ -182,6 +187,8 @@ class ControllerOptions:
     mpc_terminal_weight: float = DEFAULT
     mpc_shrinking_horizon: bool = DEFAULT
     mpc_throttle_min: float = DEFAULT
+    ramp_guard: bool = DEFAULT
+    ramp_k_sigma: float = DEFAULT
     deck: str = DEFAULT
     glide_slope_reference: str = DEFAULT
 

@@ -2,6 +2,8 @@
 cores' values, and back (the supervisor's answers: `acls_control.step_answers`)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from acls_msgs.msg import ControlCommand, DeckPrediction, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus
 
@@ -41,6 +43,10 @@ def diagnostics_msg(header, step: int, r: MpcResult) -> MpcDiagnostics:
                          solved=r.command is not None, iterations=r.iterations, solve_time=r.solve_time,
                          step_time=r.step_time, cost=r.cost, horizon=r.horizon,
                          touchdown_in_horizon=r.touchdown_in_horizon)
+    ramp = r.ramp
+    msg.ramp_guard_active = ramp is not None and ramp.active
+    msg.ramp_crossing_time, msg.ramp_clearance_demanded, msg.ramp_clearance_planned, msg.ramp_slack = (
+        (math.nan,) * 4 if ramp is None else (ramp.crossing_time, ramp.demanded, ramp.predicted_clearance, ramp.slack))
     p = r.prediction
     if p is not None:
         msg.prediction_time = p.time.tolist()
@@ -63,7 +69,8 @@ def deck_answer(msg) -> tuple[float, float, float]:
 
 
 def diagnostics_answer(msg: MpcDiagnostics) -> DiagnosticsAnswer:
-    return DiagnosticsAnswer(msg.solved, msg.solver_status_text)
+    return DiagnosticsAnswer(msg.solved, msg.solver_status_text,
+                             msg.ramp_clearance_planned if msg.ramp_guard_active else math.nan)
 
 
 def prediction_answer(msg: DeckPrediction) -> PredictionAnswer:

@@ -1,0 +1,93 @@
+"""The ramp guard flown: the MPC keeps the hook above the ship's ramp at the predicted crossing, in the runner and
+in the node graph alike; the kinds that do not read the ramp, and the paper's heaving deck, fly as before."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from acls_control.campaign.sampling import case_scenario
+from acls_control.campaign.spec import load_spec
+from acls_control.runner import fly
+from acls_sim.scenario import shipped_scenario
+
+CAMPAIGNS = Path(__file__).resolve().parent.parent / "campaigns"
+# a carrier case of the shipped campaign (SS6, bow seas, predicted deck) whose unguarded MPC passed the ramp
+# 2.55 m up, below the carrier's 3.05 m
+LOW_CASE = 767
+
+
+def guarded(scenario, on: bool):
+    return dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller, ramp_guard=on))
+
+
+@pytest.fixture(scope="module")
+def low_case():
+    scenario = case_scenario(load_spec(CAMPAIGNS / "sea_states.yaml"), LOW_CASE, "lqti+mpc")
+    assert (scenario.sea.ship, scenario.sea.sea_state, scenario.controller.deck) == ("carrier", "SS6", "predicted")
+    assert scenario.controller.ramp_guard           # on by default
+    return scenario
+
+
+def active_plans(flight):
+    return [r.ramp for r in flight.mpc_results if r.ramp is not None and r.ramp.active]
+
+
+def test_a_carrier_case_that_passed_low_over_the_ramp_clears_it_with_the_guard(low_case):
+    minimum = low_case.deck_geometry().ramp_clearance_min
+    off = fly(guarded(low_case, False), keep_mpc_results=True)
+    assert off.result.verdict == "low_clearance" and off.result.ramp_clearance < minimum
+    assert all(r.ramp is None for r in off.mpc_results)
+    on = fly(low_case, keep_mpc_results=True)
+    assert on.result.verdict == "trap" and on.result.ramp_clearance >= minimum
+    assert abs(on.result.vertical_error) < 0.15
+    plans = active_plans(on)
+    assert len(plans) > 50                            # the crossing is inside the 2 s horizon for about 2 s
+    for plan in plans:
+        assert 0.0 < plan.crossing_time <= low_case.controller.mpc_horizon + 1e-9
+        # the demand is the minimum plus k standard deviations of a forecast that is not certain
+        assert plan.demanded > minimum
+        assert plan.slack == pytest.approx(max(0.0, plan.demanded - plan.predicted_clearance), abs=1e-12)
+        assert plan.predicted_clearance >= plan.demanded - 1e-3 or plan.slack > 0.0
+
+
+def test_the_guard_is_the_mpcs_alone_and_needs_a_ship(low_case):
+    """LQTI does not read the ramp: the guard changes nothing of its flight. The paper's heaving deck has no ramp
+    to forecast: its MPC flies unguarded, bit for bit as with the guard off."""
+    lqti = dataclasses.replace(low_case, controller=dataclasses.replace(low_case.controller, kind="lqti"))
+    assert fly(lqti).result == fly(guarded(lqti, False)).result
+    paper = shipped_scenario("paper")
+    flight = fly(paper, keep_mpc_results=True)
+    assert flight.result == fly(guarded(paper, False)).result
+    assert flight.mpc_results and all(r.ramp is None for r in flight.mpc_results)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_graph_flies_the_guard_exactly_as_the_runner(low_case, tmp_path):
+    """The MPC node's ramp channel is fed every step's deck measurement: the landing, and every step's ramp
+    plan in the recorded diagnostics, are the runner's."""
+    from acls_control.launcher import run_landing
+    from acls_graph.recording import read_run
+    from acls_graph.topics import MPC_DIAGNOSTICS
+    from harness import DomainLease
+
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(low_case.to_dict(), sort_keys=False))
+    with DomainLease() as domain_id:
+        run = run_landing(str(path), single_process=True, runs_dir=tmp_path, timeout=180, domain_id=domain_id)
+    flight = fly(low_case, keep_mpc_results=True)
+    assert run.result == flight.result.to_dict()
+    recorded = [m for _, m in read_run(run.mcap).messages[MPC_DIAGNOSTICS.name]]
+    assert len(recorded) == len(flight.mpc_results)
+    for msg, result in zip(recorded, flight.mpc_results, strict=True):
+        plan = result.ramp
+        assert msg.ramp_guard_active == plan.active
+        if plan.active:
+            assert (msg.ramp_clearance_planned, msg.ramp_clearance_demanded, msg.ramp_slack) == \
+                (plan.predicted_clearance, plan.demanded, plan.slack)
+        else:
+            assert math.isnan(msg.ramp_clearance_planned)

@@ -17,8 +17,9 @@ linear one keeps OSQP's ADMM converging (the penalty stays exact while rho excee
 multiplier: the quadratic term's slope is 0 at s = 0): with 1e-6 it stopped at 4000
 iterations on the QP test's step; over the 872 guarded steps of nine SS6 carrier landings
 (the shipped campaign's cases 751-783), a weight of 1 m^-2 left 9 steps unsolved (median
-525 iterations), 100 m^-2 none (median 225, max 3400). The guarded problem is set up once (its sparsity fixed) and updated each step
-the crossing lies inside the horizon; on any other step the plain MPC's own QP is solved.
+525 iterations), 100 m^-2 none (median 225, max 3400). The guarded problem is set up once
+(its sparsity fixed) and updated each step the crossing lies inside the horizon; on any other
+step the plain MPC's own QP is solved.
 
 `RampGuardedMpc` is the landing MPC with the constraint (`MpcController` builds the QP the
 same way; only the solve differs); its `RampPlan` is the diagnostics' predicted clearance

@@ -36,7 +36,6 @@ time (stamps, not wall time) waves off, naming the sender and cause. ROS-free.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Callable
 from dataclasses import dataclass
 

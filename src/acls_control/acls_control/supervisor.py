@@ -111,11 +111,11 @@ class StepInputs:
     final_command: np.ndarray | None     # the final kind's; None: no command, missing or not run
     perturbation: np.ndarray             # UAV state, for the wave-off hold
     deck_unknown: str = ""               # why the deck prediction cannot be trusted yet ("": it can)
+    # sender ("guidance", a kind) -> why its answer is missing this step (acls_graph.causes wording)
+    causes: Mapping[str, str] = field(default_factory=dict)
     # m, the hook's clearance over the ramp at the predicted crossing in the final kind's plan flown this step
     # (its ramp guard's); NaN: no ramp in its horizon, or no guard
     final_ramp_clearance: float = math.nan
-    # sender ("guidance", a kind) -> why its answer is missing this step (acls_graph.causes wording)
-    causes: Mapping[str, str] = field(default_factory=dict)
 
 
 class Supervisor:

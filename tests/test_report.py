@@ -175,6 +175,26 @@ def test_a_sea_landing_report_draws_the_deck_figures(sea):
 
 
 @pytest.mark.slow
+def test_a_sea_landing_report_draws_the_ramp_crossing_the_mpc_planned(sea):
+    """The frigate's stern crossing: found where the recorded range falls to the ship's ramp distance, drawn with
+    the MPC's planned clearances (its ramp guard was posed on the steps before the crossing)."""
+    from acls_control.report.ramp import crossing_time, deck_geometry
+
+    run, report = sea
+    assert "ramp_1.png" in report.figures and "ramp_1.png" in images(report.index)
+    assert (report.index.parent / "ramp_1.png").stat().st_size > 30_000
+    (data,) = report.runs
+    geometry = deck_geometry(data)
+    assert geometry.ramp_distance == pytest.approx(17.5)          # the frigate's own stern
+    crossing = crossing_time(data, geometry.ramp_distance)
+    assert data.switch_time < crossing < data.result.time
+    planned = data.diag["ramp_active"] > 0.5
+    assert planned.sum() > 20 and np.all(data.diag["t"][planned] <= crossing + 0.02)
+    assert np.all(data.diag["ramp_planned"][planned] >= geometry.ramp_clearance_min)
+    assert data.result.ramp_clearance >= geometry.ramp_clearance_min
+
+
+@pytest.mark.slow
 def test_deck_prediction_errors_equal_those_read_straight_from_the_mcap(sea):
     run, report = sea
     (row,) = strict_json((report.index.parent / "touchdown.json").read_text())
@@ -222,8 +242,8 @@ def test_a_paper_landing_report_has_no_deck_figures_or_rows(paper_landing, capsy
     run = paper_landing
     assert run.report is not None
     page = run.report.read_text()
-    assert not [name for name in images(run.report) if name.startswith("deck")]
-    assert not list(run.report.parent.glob("deck*"))
+    assert not [name for name in images(run.report) if name.startswith(("deck", "ramp"))]
+    assert not list(run.report.parent.glob("deck*")) and not list(run.report.parent.glob("ramp*"))
     (row,) = strict_json((run.report.parent / "touchdown.json").read_text())
     assert not [key for key in row if key.startswith("deck_")]
     assert "deck prediction" not in page and 'data-key="deck_' not in page

@@ -9,7 +9,7 @@ values, so a core flies the same in both. ROS-free.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -45,8 +45,9 @@ class ControlView:
     deck: DeckState | None = None
     forecast: DeckForecast | None = None
     estimate: DeckEstimate | None = None
-    # kinds that read the ramp, on a ship with controller.ramp_guard on: the ramp's forecast (true or predicted)
-    ramp: DeckForecast | None = None
+    # kinds that read the ramp, on a ship with controller.ramp_guard on: the ramp's forecast (true or predicted),
+    # computed when asked (`ramp_constraint.RampSource`: the MPC asks only while the crossing is in its horizon)
+    ramp: Callable[[], DeckForecast | None] | None = None
 
 
 @dataclass(slots=True)   # made every control step: not frozen (a frozen __init__ costs 3x)

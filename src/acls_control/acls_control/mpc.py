@@ -315,7 +315,10 @@ class MpcController:
         """One step's plan; `diagnostics=False` leaves out what only the diagnostics read, the plan's cost
         (nan) and predicted trajectory (None), for a caller that only flies the command."""
         start = time.perf_counter()
-        qp = self.predictor.build(x)
+        return self.solve_built(self.predictor.build(x), start, diagnostics)
+
+    def solve_built(self, qp: LandingQp, start: float, diagnostics: bool = True) -> MpcResult:
+        """`solve` on a QP already built from the step's input (`start`: when the step began, perf_counter)."""
         built = time.perf_counter()
         answer = self._qp.solve(qp.P, qp.q)
         step_time = time.perf_counter() - start

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,9 @@ from scipy import sparse
 from .deck_forecast import DeckForecast
 from .mpc import LandingQp, MpcConfig, MpcController, MpcInput, MpcResult
 from .qp_solver import OSQP_SOLVED
+
+# the ramp's forecast computed when asked: a step reads it only when the crossing lies inside its horizon
+RampSource = Callable[[], DeckForecast | None]
 
 
 @dataclass(frozen=True)
@@ -72,8 +76,10 @@ class RampRow:
     demanded: float
 
 
-def ramp_row(qp: LandingQp, x: MpcInput, ramp: DeckForecast, config: RampConstraintConfig) -> RampRow | None:
-    """The constraint's row for this step's QP, or None when the ramp crossing is not inside the horizon."""
+def ramp_row(qp: LandingQp, x: MpcInput, ramp: DeckForecast | RampSource,
+             config: RampConstraintConfig) -> RampRow | None:
+    """The constraint's row for this step's QP, or None when the ramp crossing is not inside the horizon (or no
+    forecast is given; `ramp` may be a source, asked only once the crossing is known to be inside)."""
     hold = np.tile(x.last_command, len(qp.lower) // 2)
     integral = qp.forced_integral @ hold                     # (M+1, 4)
     r = qp.range_altitude[:, 0] + integral @ qp.kinematics[0]
@@ -81,13 +87,16 @@ def ramp_row(qp: LandingQp, x: MpcInput, ramp: DeckForecast, config: RampConstra
     beyond = np.flatnonzero((r[:-1] > d) & (r[1:] <= d))
     if beyond.size == 0:
         return None
+    forecast = ramp() if callable(ramp) else ramp
+    if forecast is None:
+        return None
     j = int(beyond[0])
     f = (r[j] - d) / (r[j] - r[j + 1])
     t_c = float(qp.node_times[j] + f * (qp.node_times[j + 1] - qp.node_times[j]))
     # altitude at node i = range_altitude[i, 1] + K[1] @ forced_integral[i] @ U
     row = ((1.0 - f) * qp.kinematics[1] @ qp.forced_integral[j] + f * qp.kinematics[1] @ qp.forced_integral[j + 1])
-    z_ramp = float(ramp.height_at(x.time + t_c))
-    demanded = config.clearance_min + config.k_sigma * float(ramp.std_at(x.time + t_c))
+    z_ramp = float(forecast.height_at(x.time + t_c))
+    demanded = config.clearance_min + config.k_sigma * float(forecast.std_at(x.time + t_c))
     offset = float((1.0 - f) * qp.range_altitude[j, 1] + f * qp.range_altitude[j + 1, 1]) - config.hook_offset - z_ramp
     return RampRow(row, demanded - offset, offset, t_c, demanded)
 
@@ -117,7 +126,7 @@ class RampGuardedMpc(MpcController):
         self._A_values = A0.data.copy()
         self._ramp_entries = np.array([A0.indptr[col + 1] - 1 for col in range(nu + 1)])
 
-    def solve_with_ramp(self, x: MpcInput, ramp: DeckForecast | None,
+    def solve_with_ramp(self, x: MpcInput, ramp: DeckForecast | RampSource | None,
                         diagnostics: bool = True) -> tuple[MpcResult, RampPlan]:
         """One step's plan with the ramp kept below the hook; without a forecast, or with the crossing outside
         the horizon, the plain MPC's (`diagnostics` as `MpcController.solve`'s; the result's `ramp` is the plan)."""
@@ -125,7 +134,8 @@ class RampGuardedMpc(MpcController):
         qp = self.predictor.build(x)
         constraint = None if ramp is None else ramp_row(qp, x, ramp, self.ramp)
         if constraint is None:
-            result, plan = self.solve(x, diagnostics), RampPlan(False, math.nan, math.nan, math.nan, math.nan)
+            result = self.solve_built(qp, start, diagnostics)
+            plan = RampPlan(False, math.nan, math.nan, math.nan, math.nan)
             result.ramp = plan
             return result, plan
         built = time.perf_counter()

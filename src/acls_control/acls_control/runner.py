@@ -16,6 +16,7 @@ result and reason.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Mapping
@@ -194,7 +195,7 @@ class _Run:
         flying = [self.approach]
         if self.has_final and self.run.expects_final(guidance.time_to_go):
             flying.append(self.final)
-        answers, deck, ramp = {}, None, None
+        answers, deck = {}, None
         for name in flying:
             kind = self.kinds[name]
             view = ControlView(k, k * self.dt, self.plant.uav, self.plant.applied, guidance)
@@ -202,7 +203,7 @@ class _Run:
                 deck = deck or self._deck(k, estimate)         # once a step, whoever reads it
                 view.deck, view.forecast, view.estimate = deck
             if kind.reads_ramp and self.ramp is not None:
-                view.ramp = ramp = ramp or self.ramp.forecast(k)
+                view.ramp = functools.partial(self.ramp.forecast, k)
             answer = as_sent(kind, self.cores[name].answer(view))
             if self.keep_mpc_results and isinstance(answer.detail, MpcResult):
                 self.mpc_results.append(answer.detail)

@@ -9,6 +9,8 @@ on a predicted deck its ramp channel is fed every step's deck measurement, as th
 """
 from __future__ import annotations
 
+import functools
+
 from rclpy.node import Node
 
 from acls_control.configuration import ramp_config, supervisor_config
@@ -84,7 +86,7 @@ class MpcNode(Node):
         else:
             view.estimate = prediction_estimate(deck)
         if self.ramp is not None:
-            view.ramp = self.ramp.forecast(step)
+            view.ramp = functools.partial(self.ramp.forecast, step)
         answer = faulted_answer(self.faults, "mpc", step, self.mpc.answer(view))
         if answer is None:          # silent by an injected fault: no diagnostics, no command
             return

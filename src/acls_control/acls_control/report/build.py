@@ -16,6 +16,7 @@ from .deck import deck_figures
 from .figures import draw_figures
 from .load import RunData, label_runs, load_run
 from .page import page_html
+from .ramp import ramp_figures
 from .table import table_row, touchdown_json
 
 
@@ -40,6 +41,7 @@ def build_report(paths: Sequence[str | Path], out_dir: str | Path | None = None)
     out.mkdir(parents=True, exist_ok=True)
     figures, notes = draw_figures(runs, out)
     figures += deck_figures(runs, out)
+    figures += ramp_figures(runs, out)
     rows = [table_row(run) for run in runs]
     (out / "touchdown.json").write_text(touchdown_json(rows))
     index = out / "index.html"

@@ -38,12 +38,15 @@ _NS = 1e9
 # column name -> message field, per topic
 UAV_FIELDS = {"x": "x", "altitude": "altitude", "speed": "speed", "alpha": "alpha", "theta": "theta",
               "q": "pitch_rate", "throttle": "throttle", "elevator": "elevator", "step": "step"}
-DECK_FIELDS = {"x": "x", "heave": "heave"}
+DECK_FIELDS = {"x": "x", "heave": "heave", "pitch": "pitch"}
 GUIDANCE_FIELDS = {"deviation": "deviation", "horizontal_range": "horizontal_range", "time_to_go": "time_to_go",
                    "height_above_deck": "height_above_deck"}
 STATUS_FIELDS = {"mode": "mode", "fallback_count": "fallback_count"}
 DIAGNOSTICS_FIELDS = {"solve_time": "solve_time", "step_time": "step_time", "iterations": "iterations",
-                      "solved": "solved", "status": "solver_status", "horizon": "horizon"}
+                      "solved": "solved", "status": "solver_status", "horizon": "horizon",
+                      # the ramp guard's plan (NaN in recordings made before it was flown)
+                      "ramp_active": "ramp_guard_active", "ramp_planned": "ramp_clearance_planned",
+                      "ramp_demanded": "ramp_clearance_demanded", "ramp_slack": "ramp_slack"}
 DECK_PREDICTION_FIELDS = {"mean_height": "mean_height", "converged": "converged",
                           "rejected_samples": "rejected_samples"}
 
@@ -97,7 +100,7 @@ def _columns(messages, fields: dict) -> dict:
     """{name: array} of message attributes, plus 't' (log time, s)."""
     out = {"t": np.array([t / _NS for t, _ in messages], dtype=float)}
     for name, attr in fields.items():
-        out[name] = np.array([getattr(m, attr) for _, m in messages], dtype=float)
+        out[name] = np.array([getattr(m, attr, np.nan) for _, m in messages], dtype=float)
     return out
 
 

@@ -577,4 +577,7 @@ def test_on_a_predicted_deck_no_controller_or_guidance_subscribes_to_the_true_de
     ros.spin_until(lambda: readers(topics.DECK_PREDICTION) >= wanted, what="the deck prediction's subscribers")
     assert readers(topics.DECK_PREDICTION) == wanted
     assert readers(topics.DECK_STATE) == {"supervisor_node"}
-    assert readers(topics.DECK_MEASUREMENT) == {"deck_predictor_node"}
+    # the MPC's ramp guard runs a prediction channel of its own on the ramp, fed the same measurement
+    ros.spin_until(lambda: readers(topics.DECK_MEASUREMENT) >= {"deck_predictor_node", "mpc_node"},
+                   what="the deck measurement's subscribers")
+    assert readers(topics.DECK_MEASUREMENT) == {"deck_predictor_node", "mpc_node"}

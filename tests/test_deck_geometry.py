@@ -82,6 +82,19 @@ def test_a_hook_meeting_the_deck_plane_aft_of_the_stern_is_a_ramp_strike_never_a
     assert judge("touchdown", high, 2.0, replace(g, ramp_clearance_min=1.0)).name == "low_clearance"
 
 
+def test_a_hook_below_the_deck_plane_far_aft_that_rises_again_has_met_nothing():
+    """Aft of the ship the deck plane runs on through the air: a hook that dips below it 400 m aft (the ship
+    pitched bow down) and then clears the ramp is judged by the ramp and the deck, never struck far aft."""
+    g = DeckGeometry(ramp_distance=65.0)
+    ranges = np.linspace(500.0, 0.5, 1000)
+    hooks = np.where(np.abs(ranges - 440.0) < 10.0, -0.5, 0.00525 * ranges + 0.05)    # ~3 deg path, one dip
+    watch = path_watch(g, ranges, hooks)
+    ramp = watch.close(0.05, 2.0, 20.0)
+    assert ramp.ramp_clearance == pytest.approx(0.00525 * 65.0 + 0.05, abs=1e-6)
+    assert 0.0 < ramp.x_on_deck < 10.0                     # down forward of the aim point, not 440 m aft
+    assert judge("touchdown", ramp, 2.0, replace(g, ramp_clearance_min=0.3)).name != "ramp_strike"
+
+
 def test_the_ramp_pitches_with_the_ship_by_its_distance_aft():
     g = DeckGeometry(ramp_distance=65.0)
     ranges = np.linspace(100.0, 30.0, 71)

@@ -192,4 +192,9 @@ class RampWatch:
                 self.ramp_clearance = above0 + (r0 - d) / (r0 - r) * (above - above0)
             if math.isnan(self.x_on_deck) and hook0 > 0.0 >= hook:
                 self.x_on_deck = -(r0 + hook0 / (hook0 - hook) * (r - r0))
+            elif hook0 <= 0.0 < hook and r0 > d and self.x_on_deck < -d:
+                # risen above the plane again before the ramp: aft of the ship the deck plane runs on through
+                # the air (1 deg of pitch moves it 7 m at 400 m aft), and where the hook met it there it met
+                # nothing; it is judged where it meets the plane next (or at the ramp, if still below it there)
+                self.x_on_deck = math.nan
         self.previous = (r, hook, pitch)

@@ -1,6 +1,6 @@
 # The carrier (330 m, four wires; scored on its own ramp) in sea states SS3-SS6, head and bow seas:
 # the controllers on the predicted deck (what a real system has: the deck predicted from noisy, late
-# measurements, never its true future).
+# measurements, never its true future), on the field's 3.5 deg basic angle (the base scenario's).
 #   python -m acls_control.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
 name: sea_states
 description: "The carrier: sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC (with and without its ramp guard) and the ACLS baseline on the predicted deck"
@@ -14,7 +14,7 @@ cells:
   sea.sea_state: [SS3, SS4, SS5, SS6]
   sea.heading_deg: [180.0, 135.0]        # head seas, bow seas
 dispersions:
-  uav.altitude: {dist: normal, mean: 63.0, std: 5.0, low: 48.0, high: 78.0}      # m (3 deg slope at 1.2 km)
+  uav.altitude: {dist: normal, mean: 73.0, std: 5.0, low: 58.0, high: 88.0}      # m (the 3.5 deg slope at 1.2 km)
   uav.x: {dist: uniform, low: 1100.0, high: 1300.0}                           # m
   uav.delta_speed: {dist: normal, mean: 0.0, std: 1.0, low: -3.0, high: 3.0}    # m/s
   carrier.ship_speed: {dist: uniform, low: 10.0, high: 20.0}                   # m/s

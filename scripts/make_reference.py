@@ -27,6 +27,7 @@ from acls_control.campaign.scoring import METRICS, SCORING_SETTINGS, Column
 from acls_control.campaign.spec import DISTRIBUTION_SETTINGS, TOP_SETTINGS
 from acls_graph import controllers
 from acls_graph.spec import Setting
+from acls_sim.air_spec import AIR_SETTINGS
 from acls_sim.faults import FAULT_SETTINGS
 from acls_sim.scenario import SEA_MOVES_THE_DECK, SECTIONS
 
@@ -127,6 +128,17 @@ def page() -> str:
         if section in SECTION_NOTES:
             out += [SECTION_NOTES[section], ""]
         out += settings_table(settings, PRESET.get(section, "required")) + [""]
+    out += [
+        "### `air` (optional)",
+        "",
+        "Without an `air:` section the UAV flies in still air, as the paper does. With it, the wind over deck",
+        "and each component of the MIL-F-8785C carrier landing disturbance (3.7.4) and of Dryden turbulence",
+        "(3.7.3), each switched on alone. The wake's components (burble, periodic, random wake) are a",
+        "carrier's and are refused on another ship; the periodic one needs the sea's pitch. Shipped:",
+        "`ss5_carrier_airwake`, `paper_airwake`.",
+        "",
+    ]
+    out += settings_table(AIR_SETTINGS) + [""]
     out += [
         "### `faults` (a list of entries)",
         "",

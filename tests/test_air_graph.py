@@ -3,25 +3,22 @@ same gusts (the air section rides in the scenario message), guidance and MPC the
 from __future__ import annotations
 
 import pytest
-import yaml
 
 from acls_control.launcher import run_landing
 from acls_control.runner import fly
-from acls_sim.scenario import scenario_from_dict, shipped_scenario
+from acls_sim.scenario import shipped_scenario
 from harness import DomainLease
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.mark.slow
-def test_the_ss5_carrier_in_a_30_kt_airwake_lands_through_the_graph_exactly_as_the_runner(tmp_path):
-    section = {"free_air": True, "burble": True, "periodic": True, "random_wake": True, "dryden": "light",
-               "seed": 3}
-    data = {**shipped_scenario("ss5_carrier").to_dict(), "name": "ss5_carrier_airwake_test", "air": section}
-    path = tmp_path / "ss5_carrier_airwake_test.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
+def test_the_shipped_ss5_carrier_airwake_lands_through_the_graph_exactly_as_the_runner(tmp_path):
+    """ss5_carrier_airwake: 30 kt over deck, every 3.7.4 component and light Dryden turbulence on."""
+    scenario = shipped_scenario("ss5_carrier_airwake")
+    assert scenario.air is not None and scenario.air.periodic and scenario.air.random_wake
     with DomainLease() as domain_id:
-        run = run_landing(str(path), single_process=True, runs_dir=tmp_path / "runs", timeout=120,
+        run = run_landing("ss5_carrier_airwake", single_process=True, runs_dir=tmp_path / "runs", timeout=120,
                           domain_id=domain_id)
-    assert run.result == fly(scenario_from_dict(data)).result.to_dict()
+    assert run.result == fly(scenario).result.to_dict()
     assert run.result["outcome"] == "touchdown"

@@ -15,9 +15,9 @@ from acls_control.runner import fly
 from acls_sim.scenario import shipped_scenario
 
 CAMPAIGNS = Path(__file__).resolve().parent.parent / "campaigns"
-# a carrier case of the shipped campaign (SS6, bow seas, predicted deck) whose unguarded MPC passed the ramp
-# 2.55 m up, below the carrier's 3.05 m
-LOW_CASE = 767
+# a carrier case of the shipped campaign (SS6, bow seas, predicted deck, 3.5 deg) whose unguarded MPC passed the
+# ramp 2.40 m up, below the carrier's 3.05 m
+LOW_CASE = 7
 
 
 def guarded(scenario, on: bool):

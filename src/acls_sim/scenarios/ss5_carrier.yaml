@@ -13,7 +13,7 @@ simulation:
   seed: 0
 controller:
   kind: lqti+mpc
-  glide_slope_deg: 3.0
+  glide_slope_deg: 3.5             # manned carrier practice's basic angle (3.75-4 deg with more wind over deck); the paper flies 3
   final_phase_time_to_go: 6.0
   mpc_horizon: 2.0
   mpc_prediction_step: 0.2

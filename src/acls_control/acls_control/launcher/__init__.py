@@ -1,6 +1,6 @@
 """The launcher: start the whole node graph, fly a scenario to touchdown, stop every node, report.
 
-    python -m acls_control.launcher [--scenario NAME|FILE] [--controller lqti|lqti+mpc] [--single-process] ...
+    python -m acls_control.launcher [--scenario NAME|FILE] [--controller KIND] [--single-process] ...
     launch(LaunchOptions(scenario="paper", single_process=True)) -> LandingRun
 
 Each node runs in its own process by default (its installed executable, so `ros2 run`

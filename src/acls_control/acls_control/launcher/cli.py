@@ -1,6 +1,6 @@
 """launch_landing: start the whole node graph, fly a scenario to touchdown, stop every node, report.
 
-    launch_landing [--scenario paper|FILE] [--controller lqti|lqti+mpc] [--single-process]
+    launch_landing [--scenario paper|FILE] [--controller KIND] [--single-process]
                    [--real-time [--real-time-factor F]] [--runs-dir DIR] [--no-record] [--no-report]
                    [--timeout S] [--config-dir DIR] [--live [PORT] [--live-hold S]] [--domain-id N]
                    [--liveliness-lease S] [--debug] [--json]

@@ -1,0 +1,94 @@
+"""What the air costs: a landing's runner time with every air component on, in steady wind alone and in still air.
+
+    scripts/run.sh python bench/bench_airwake.py [--spec campaigns/airwake.yaml] [--cases 6] [--controller lqti+mpc]
+                                                 [--cell sea_state=SS5 ...]
+
+Flies each selected case of the spec three ways, alternating (so that a machine's drift falls on all alike): as
+the spec has it (the carrier airwake: free air, burble, periodic, random wake, Dryden), in the same mean wind with
+every component off, and in still air (no `air:` section, as every scenario without one). Prints each case's
+vertical error and hook clearance the three ways, the median runner time per landing of each and the ratios to
+still air.
+"""
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+WAYS = ("airwake", "steady wind", "still air")
+
+
+def variants(scenario) -> dict:
+    """The case as the spec has it, in its mean wind alone, and in still air."""
+    steady = dataclasses.replace(scenario.air, free_air=False, burble=False, periodic=False, random_wake=False,
+                                 dryden="off")
+    return {"airwake": scenario, "steady wind": dataclasses.replace(scenario, air=steady),
+            "still air": dataclasses.replace(scenario, air=None)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from acls_control.campaign.sampling import case_scenario
+    from acls_control.campaign.spec import CampaignError, load_spec
+    from acls_control.runner import fly
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", type=Path, default=ROOT / "campaigns" / "airwake.yaml")
+    parser.add_argument("--cases", type=int, default=6, help="cases per selected cell (default 6)")
+    parser.add_argument("--controller", default="lqti+mpc", help="the spec's controller to fly (default lqti+mpc)")
+    parser.add_argument("--cell", action="append", default=None,
+                        help="cell selector, e.g. sea_state=SS5 (repeatable; default every cell)")
+    args = parser.parse_args(argv)
+    try:
+        spec = load_spec(args.spec)
+    except CampaignError as error:
+        print(f"bench_airwake: {error}", file=sys.stderr)
+        return 2
+    if args.controller not in spec.controller_names:
+        print(f"bench_airwake: no controller {args.controller!r} in {spec.name}; "
+              f"allowed: {', '.join(spec.controller_names)}", file=sys.stderr)
+        return 2
+    wanted = args.cell or [""]
+    chosen = [c.index for c in spec.cells if any(all(p in c.label for p in w.split(",")) for w in wanted)]
+    if not chosen:
+        print(f"bench_airwake: no cell of {spec.name} matches {', '.join(wanted)}", file=sys.stderr)
+        return 2
+    per_cell = {c: [k for k in range(spec.total_cases) if spec.cell_of(k) == c][:args.cases] for c in chosen}
+    cases = [k for c in chosen for k in per_cell[c]]
+    if case_scenario(spec, cases[0], args.controller).air is None:
+        print(f"bench_airwake: {spec.name}'s cases have no air section", file=sys.stderr)
+        return 2
+    seconds: dict[str, list[float]] = {way: [] for way in WAYS}
+    print(f"{len(cases)} cases of {spec.name}, {args.controller}: {', '.join(WAYS)}")
+    print(f"{'case':>5} {'cell':<38} {'|dz| m (' + ' / '.join(WAYS) + ')':>44} {'clearance m':>20}")
+    for k in cases:
+        results = {}
+        for way, scenario in variants(case_scenario(spec, k, args.controller)).items():
+            start = time.perf_counter()
+            results[way] = fly(scenario).result
+            seconds[way].append(time.perf_counter() - start)
+
+        def shown(value, fmt):
+            return "-" if value is None or value != value else fmt.format(value)
+
+        errors = " / ".join(shown(results[w].vertical_error, "{:+.3f}") for w in WAYS)
+        clearances = " / ".join(shown(results[w].ramp_clearance, "{:.2f}") for w in WAYS)
+        print(f"{k:>5} {spec.cells[spec.cell_of(k)].label:<38} {errors:>44} {clearances:>20}")
+    medians = {way: float(np.median(seconds[way])) for way in WAYS}
+    still = medians["still air"]
+    print("runner time per landing, median: " + ", ".join(f"{w} {medians[w]:.3f} s" for w in WAYS))
+    print("ratio to still air: " + ", ".join(f"{w} {medians[w] / still:.2f}" for w in WAYS[:2]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,13 +1,14 @@
 """What the air costs: a landing's runner time with every air component on, in steady wind alone and in still air.
 
     scripts/run.sh python bench/bench_airwake.py [--spec campaigns/airwake.yaml] [--cases 6] [--controller lqti+mpc]
-                                                 [--cell sea_state=SS5 ...]
+                                                 [--cell sea_state=SS5 ...] [--each-component]
 
 Flies each selected case of the spec three ways, alternating (so that a machine's drift falls on all alike): as
 the spec has it (the carrier airwake: free air, burble, periodic, random wake, Dryden), in the same mean wind with
 every component off, and in still air (no `air:` section, as every scenario without one). Prints each case's
 vertical error and hook clearance the three ways, the median runner time per landing of each and the ratios to
-still air.
+still air. With --each-component, it also flies each of the spec's components alone (the same mean wind, the
+others off) and prints the |vertical error| p50 / p95 of each: which of them the landing pays for.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -26,14 +28,25 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 WAYS = ("airwake", "steady wind", "still air")
+COMPONENTS = ("free_air", "burble", "periodic", "random_wake", "dryden")
+
+
+def steady(air):
+    """The same air section with every component off: its mean wind alone."""
+    return dataclasses.replace(air, free_air=False, burble=False, periodic=False, random_wake=False, dryden="off")
 
 
 def variants(scenario) -> dict:
     """The case as the spec has it, in its mean wind alone, and in still air."""
-    steady = dataclasses.replace(scenario.air, free_air=False, burble=False, periodic=False, random_wake=False,
-                                 dryden="off")
-    return {"airwake": scenario, "steady wind": dataclasses.replace(scenario, air=steady),
+    return {"airwake": scenario, "steady wind": dataclasses.replace(scenario, air=steady(scenario.air)),
             "still air": dataclasses.replace(scenario, air=None)}
+
+
+def alone(scenario) -> dict:
+    """The case with each of its air components on alone (those the case has on)."""
+    air = scenario.air
+    return {name: dataclasses.replace(scenario, air=dataclasses.replace(steady(air), **{name: getattr(air, name)}))
+            for name in COMPONENTS if getattr(air, name) not in (False, "off")}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controller", default="lqti+mpc", help="the spec's controller to fly (default lqti+mpc)")
     parser.add_argument("--cell", action="append", default=None,
                         help="cell selector, e.g. sea_state=SS5 (repeatable; default every cell)")
+    parser.add_argument("--each-component", action="store_true",
+                        help="also fly each air component alone and print its vertical error")
     args = parser.parse_args(argv)
     try:
         spec = load_spec(args.spec)
@@ -68,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench_airwake: {spec.name}'s cases have no air section", file=sys.stderr)
         return 2
     seconds: dict[str, list[float]] = {way: [] for way in WAYS}
+    each: dict[str, list[float]] = {}
     print(f"{len(cases)} cases of {spec.name}, {args.controller}: {', '.join(WAYS)}")
     print(f"{'case':>5} {'cell':<38} {'|dz| m (' + ' / '.join(WAYS) + ')':>44} {'clearance m':>20}")
     for k in cases:
@@ -76,6 +92,10 @@ def main(argv: list[str] | None = None) -> int:
             start = time.perf_counter()
             results[way] = fly(scenario).result
             seconds[way].append(time.perf_counter() - start)
+        if args.each_component:
+            for name, scenario in alone(case_scenario(spec, k, args.controller)).items():
+                error = fly(scenario).result.vertical_error
+                each.setdefault(name, []).append(math.nan if error is None else abs(error))
 
         def shown(value, fmt):
             return "-" if value is None or value != value else fmt.format(value)
@@ -87,6 +107,10 @@ def main(argv: list[str] | None = None) -> int:
     still = medians["still air"]
     print("runner time per landing, median: " + ", ".join(f"{w} {medians[w]:.3f} s" for w in WAYS))
     print("ratio to still air: " + ", ".join(f"{w} {medians[w] / still:.2f}" for w in WAYS[:2]))
+    for name, errors in each.items():
+        landed = np.array(errors)[~np.isnan(errors)]
+        shown = f"{np.median(landed):.3f} / {np.percentile(landed, 95):.3f} m" if landed.size else "-"
+        print(f"{name} alone: |vertical error| p50 / p95 {shown} over {landed.size} of {len(errors)} touchdowns")
     return 0
 
 

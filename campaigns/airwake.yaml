@@ -1,4 +1,4 @@
-# The carrier in its airwake (MIL-F-8785C 3.7.4: free air, burble, periodic, random wake; light Dryden on top):
+# The carrier in its airwake (MIL-F-8785C 3.7.4: free air, burble, periodic, random wake; no Dryden on top):
 # wind over deck 25 / 30 / 35 kt x SS4 / SS5, head seas, the controllers on the predicted deck, window on.
 # `lqti+mpc-steady-wind` flies the same cases in the same mean wind without the wake and the turbulence:
 # the pair shows what the airwake's disturbances cost.

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.ros
 
 @pytest.mark.slow
 def test_the_shipped_ss5_carrier_airwake_lands_through_the_graph_exactly_as_the_runner(tmp_path):
-    """ss5_carrier_airwake: 30 kt over deck, every 3.7.4 component and light Dryden turbulence on."""
+    """ss5_carrier_airwake: 30 kt over deck, every 3.7.4 component on."""
     scenario = shipped_scenario("ss5_carrier_airwake")
     assert scenario.air is not None and scenario.air.periodic and scenario.air.random_wake
     with DomainLease() as domain_id:

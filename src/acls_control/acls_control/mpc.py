@@ -52,7 +52,7 @@ from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
 from .deck_forecast import DeckForecast
 from .prediction_grid import DECK, INTEGRAL, node_grids
-from .qp_solver import BoxQp
+from .qp_solver import BoxQp, QpAnswer
 
 if TYPE_CHECKING:
     from .ramp_constraint import RampPlan
@@ -320,7 +320,11 @@ class MpcController:
     def solve_built(self, qp: LandingQp, start: float, diagnostics: bool = True) -> MpcResult:
         """`solve` on a QP already built from the step's input (`start`: when the step began, perf_counter)."""
         built = time.perf_counter()
-        answer = self._qp.solve(qp.P, qp.q)
+        return self.result_of(qp, self._qp.solve(qp.P, qp.q), start, built, diagnostics)
+
+    def result_of(self, qp: LandingQp, answer: QpAnswer, start: float, built: float, diagnostics: bool) -> MpcResult:
+        """The step's result from the plain QP's answer (`start`, `built`: perf_counter at the step's start and
+        once the QP was built)."""
         step_time = time.perf_counter() - start
         U = answer.x
         if U is None:                   # unsolved: the plan is never flown

@@ -12,7 +12,9 @@ It is soft with an exact (L1) penalty: a slack s >= 0 is added to its left side 
 the cost. For rho above the constraint's multiplier the optimum is the hard constraint's
 whenever that is feasible (s = 0), and otherwise the QP still solves with the least
 violation the inputs' limits allow, so a demand beyond reach never leaves the step
-unsolved; the step says so (`RampPlan.slack`). A quadratic weight on s (1 m^-2) beside the
+unsolved; the step says so (`RampPlan.slack`). The plain QP is solved first: a plan that
+already passes high enough is the constrained optimum as well, and only a plan that would
+pass low is solved again with the constraint. A quadratic weight on s (1 m^-2) beside the
 linear one keeps OSQP's ADMM converging (the penalty stays exact while rho exceeds the
 multiplier: the quadratic term's slope is 0 at s = 0): with 1e-6 it stopped at 4000
 iterations on the QP test's step; over the 872 guarded steps of nine SS6 carrier landings
@@ -139,6 +141,17 @@ class RampGuardedMpc(MpcController):
             result.ramp = plan
             return result, plan
         built = time.perf_counter()
+        # The plain optimum, when it already passes the ramp as high as asked, is the guarded problem's optimum
+        # too (the slack 0): the guarded QP, whose dense row costs OSQP about 7x the iterations, is solved only
+        # for a plan that would pass low.
+        plain = self._qp.solve(qp.P, qp.q)
+        if plain.x is not None:
+            clearance = float(constraint.row @ plain.x + constraint.offset)
+            if clearance >= constraint.demanded:
+                result = self.result_of(qp, plain, start, built, diagnostics)
+                plan = RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, 0.0)
+                result.ramp = plan
+                return result, plan
         nu = self._nu
         values = self._A_values
         values[self._ramp_entries[:nu]] = constraint.row

@@ -1,6 +1,6 @@
 # The paper's scenario in the air behind a carrier: 30 kt of wind over deck (all of it the ship's 30 kt),
 # the MIL-F-8785C 3.7.4 components the paper's deck can drive (free air, burble, random wake: the paper's
-# heave model has no pitch, so the periodic component is refused) and light Dryden turbulence.
+# heave model has no pitch, so the periodic component is refused).
 # SI units; angles in degrees in this file (radians inside the code).
 name: paper_airwake
 uav:
@@ -44,5 +44,6 @@ air:
   burble: true         # 3.7.4.2, Fig. 12 (from a centre of pitch the carrier preset's lever arm forward)
   periodic: false      # 3.7.4.3 needs the ship's pitch, which the paper's heave model does not have
   random_wake: true    # 3.7.4.4, Fig. 13
-  dryden: light        # 3.7.3, u20 = 15 kt
+  dryden: "off"        # 3.7.3 is the land approach's turbulence: 3.7.4.1's free air is the carrier model's own,
+                       # and both on would count it twice (`light` on top makes a stress case)
   seed: 30

@@ -1,6 +1,6 @@
 # ss5_carrier in the air behind the carrier: 30 kt of wind over deck (the ship's 15 kn and 15 kn of wind),
-# every MIL-F-8785C 3.7.4 component on (free air, burble, periodic locked to the ship's pitch, random wake)
-# and light Dryden turbulence.
+# every MIL-F-8785C 3.7.4 component on (free air, burble, periodic locked to the ship's pitch, random wake;
+# no Dryden on top, which would count the turbulence twice).
 # SI units; angles in degrees in this file (radians inside the code).
 name: ss5_carrier_airwake
 uav:
@@ -47,5 +47,6 @@ air:
   burble: true         # 3.7.4.2, Fig. 12
   periodic: true       # 3.7.4.3, driven by the sea's pitch of this ship
   random_wake: true    # 3.7.4.4, Fig. 13
-  dryden: light        # 3.7.3, u20 = 15 kt
+  dryden: "off"        # 3.7.3 is the land approach's turbulence: 3.7.4.1's free air is the carrier model's own,
+                       # and both on would count it twice (`light` on top makes a stress case)
   seed: 30             # each component draws from its own child of this seed

@@ -83,9 +83,13 @@ def ramp_row(qp: LandingQp, x: MpcInput, ramp: DeckForecast | RampSource,
     """The constraint's row for this step's QP, or None when the ramp crossing is not inside the horizon (or no
     forecast is given; `ramp` may be a source, asked only once the crossing is known to be inside)."""
     hold = np.tile(x.last_command, len(qp.lower) // 2)
+    d = config.ramp_distance
+    # The range only closes over the horizon: still beyond the ramp at the last node, it crosses nowhere inside
+    # (one row of the product below instead of every node's, on most steps of a landing).
+    if qp.range_altitude[-1, 0] + qp.kinematics[0] @ (qp.forced_integral[-1] @ hold) > d:
+        return None
     integral = qp.forced_integral @ hold                     # (M+1, 4)
     r = qp.range_altitude[:, 0] + integral @ qp.kinematics[0]
-    d = config.ramp_distance
     beyond = np.flatnonzero((r[:-1] > d) & (r[1:] <= d))
     if beyond.size == 0:
         return None

@@ -71,3 +71,47 @@ def test_the_constraint_lifts_a_plan_that_passes_the_ramp_low_and_reports_the_sl
     assert result.status == OSQP_SOLVED and result.command is not None
     assert short.slack > 30.0 and short.slack == pytest.approx(short.demanded - short.predicted_clearance)
     assert short.predicted_clearance > plan.predicted_clearance
+
+
+@pytest.fixture(scope="module")
+def final_step(paper_flights):
+    """The paper's LQTI+MPC landing 25 m before the touchdown point: the horizon ends at the predicted touchdown."""
+    flight = paper_flights["lqti+mpc"]
+    s = flight.series
+    k = int(np.flatnonzero(s["x"] - s["deck_x"] <= 25.0)[0])
+    inputs = MpcInput(perturbation=np.array([s[n][k] for n in ("delta_speed", "delta_alpha", "delta_theta",
+                                                                "pitch_rate")]),
+                      uav_x=float(s["x"][k]), altitude=float(s["altitude"][k]), deck_x=float(s["deck_x"][k]),
+                      heave_state=np.array([s["deck_heave"][k], s["deck_heave_rate"][k]]),
+                      ship_speed=flight.scenario.carrier.ship_speed, heave_input=0.0,
+                      last_command=np.array([s["throttle"][k - 1], s["elevator"][k - 1]]), time=float(s["time"][k]))
+    return flight.scenario, inputs
+
+
+def test_the_touchdown_sink_bound_lowers_a_plan_that_would_land_harder_than_the_limit(final_step):
+    scenario, x = final_step
+    model, carrier, config = UavModel(), scenario.carrier_model(), mpc_config(scenario)
+
+    def mpc(limit):
+        return RampGuardedMpc(model, carrier.heave, config, RampConstraintConfig(ramp_distance=RAMP,
+                                                                                 sink_rate_limit=limit))
+
+    plain = MpcController(model, carrier.heave, config).solve(x)
+    assert plain.touchdown_in_horizon
+    # a limit the plan is well within: the plain plan, its planned sink reported
+    free, loose = mpc(50.0).solve_with_ramp(x, None)
+    assert not loose.active and loose.sink_slack == 0.0 and np.allclose(free.command, plain.command, atol=1e-4)
+    p = free.prediction
+    over_last = ((p.deck_heave[-1] - p.deck_heave[-2]) - (p.altitude[-1] - p.altitude[-2])) / (p.time[-1] - p.time[-2])
+    assert loose.sink_rate_planned == pytest.approx(over_last, abs=1e-6) and loose.sink_rate_planned > 0.5
+    # a limit below it: the plan lands softer, within the limit or saying by how much it is not
+    limit = loose.sink_rate_planned - 0.3
+    bounded, plan = mpc(limit).solve_with_ramp(x, None)
+    assert bounded.status == OSQP_SOLVED and bounded.command is not None
+    assert plan.sink_rate_planned < loose.sink_rate_planned - 0.1
+    assert plan.sink_slack == pytest.approx(max(0.0, plan.sink_rate_planned - limit), abs=1e-12)
+    assert plan.sink_rate_planned <= limit + 1e-3 or plan.sink_slack > 0.0
+    # a limit beyond reach: the step still solves and reports the excess
+    stiff, beyond = mpc(0.0).solve_with_ramp(x, None)
+    assert stiff.status == OSQP_SOLVED and beyond.sink_slack > 0.0
+    assert beyond.sink_rate_planned <= plan.sink_rate_planned + 1e-6

@@ -12,7 +12,7 @@ import yaml
 from acls_control.campaign.sampling import case_scenario
 from acls_control.campaign.spec import load_spec
 from acls_control.runner import fly
-from acls_sim.scenario import shipped_scenario
+from acls_sim.scenario import scenario_from_dict, shipped_scenario
 
 CAMPAIGNS = Path(__file__).resolve().parent.parent / "campaigns"
 # a carrier case of the shipped campaign (SS6, bow seas, predicted deck, 3.5 deg) whose unguarded MPC passed the
@@ -91,3 +91,38 @@ def test_the_graph_flies_the_guard_exactly_as_the_runner(low_case, tmp_path):
                 (plan.predicted_clearance, plan.demanded, plan.slack)
         else:
             assert math.isnan(msg.ramp_clearance_planned)
+
+
+def hard_deck(limit: float):
+    """The shipped ss5_carrier on a deck whose sink-rate limit is below what its MPC touches down with."""
+    data = shipped_scenario("ss5_carrier").to_dict()
+    data["deck"] = {**(data.get("deck") or {}), "sink_rate_limit": limit}
+    return scenario_from_dict(data)
+
+
+def test_the_mpc_touches_down_within_the_ships_sink_rate_limit():
+    """The guard bounds the plan's relative sink over its last interval by the ship's limit: a landing that
+    touched down at 2.86 m/s lands within a 2.4 m/s limit, still a trap; off, it lands hard."""
+    scenario = hard_deck(2.4)
+    unguarded = fly(guarded(scenario, False)).result
+    assert unguarded.sink_rate_relative > 2.4 and unguarded.verdict == "hard_landing"
+    flight = fly(scenario, keep_mpc_results=True)
+    assert flight.result.verdict == "trap" and flight.result.sink_rate_relative <= 2.4
+    assert abs(flight.result.vertical_error) < 0.15
+    bounded = [r.ramp for r in flight.mpc_results if r.ramp is not None and not math.isnan(r.ramp.sink_rate_planned)]
+    assert len(bounded) > 50 and all(plan.sink_rate_planned <= 2.4 + 1e-3 or plan.sink_slack > 0 for plan in bounded)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_graph_flies_the_sink_bound_exactly_as_the_runner(tmp_path):
+    from acls_control.launcher import run_landing
+    from harness import DomainLease
+
+    scenario = hard_deck(2.4)
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
+    with DomainLease() as domain_id:
+        run = run_landing(str(path), single_process=True, runs_dir=tmp_path, timeout=180, domain_id=domain_id)
+    assert run.result == fly(scenario).result.to_dict()
+    assert run.result["verdict"] == "trap"

@@ -29,13 +29,15 @@ def mpc_config(scenario: Scenario, **overrides) -> MpcConfig:
 
 
 def ramp_config(scenario: Scenario) -> RampConstraintConfig | None:
-    """The ramp guard of the kinds that read the ramp: the ship's ramp, minimum clearance and the UAV's hook;
-    None without a ship (the paper's heaving deck has no ramp to forecast) or with controller.ramp_guard off."""
+    """The ramp guard of the kinds that read the ramp: the ship's ramp, minimum clearance, sink-rate limit and the
+    UAV's hook; None without a ship (the paper's heaving deck has no ramp to forecast) or with
+    controller.ramp_guard off."""
     if not scenario.controller.ramp_guard or scenario.sea_deck() is None:
         return None
     deck = scenario.deck_geometry()
     return RampConstraintConfig(ramp_distance=deck.ramp_distance, clearance_min=deck.ramp_clearance_min,
-                                k_sigma=scenario.controller.ramp_k_sigma, hook_offset=deck.hook_offset)
+                                k_sigma=scenario.controller.ramp_k_sigma, hook_offset=deck.hook_offset,
+                                sink_rate_limit=deck.sink_rate_limit)
 
 
 def supervisor_config(scenario: Scenario) -> SupervisorConfig:

@@ -1,4 +1,5 @@
-"""The ramp in the landing MPC: the hook kept above the ramp at the predicted crossing, as a soft constraint.
+"""The ramp in the landing MPC: the hook kept above the ramp at the predicted crossing, and the touchdown
+within the ship's sink-rate limit, as soft constraints.
 
 When the UAV's predicted range passes the ramp's distance d inside the horizon (between
 nodes j and j+1, at fraction f, found on the plan that holds the last command: over 2 s the
@@ -22,6 +23,15 @@ iterations on the QP test's step; over the 872 guarded steps of nine SS6 carrier
 525 iterations), 100 m^-2 none (median 225, max 3400). The guarded problem is set up once
 (its sparsity fixed) and updated each step the crossing lies inside the horizon; on any other
 step the plain MPC's own QP is solved.
+
+The touchdown's sink rate is bounded the same way, once the horizon ends at the predicted
+touchdown: the plan's sink relative to the deck over its last interval tau,
+
+    ((z_M - z_{M-1}) - (h_M - h_{M-1})) / tau <= the ship's sink_rate_limit,
+
+linear in U like the ramp's row, soft with a slack of its own. It is posed only for a plan
+that would land harder than that (in a QP with both rows, set up the first time one does),
+so a landing within the limit flies exactly as without it.
 
 `RampGuardedMpc` is the landing MPC with the constraint (`MpcController` builds the QP the
 same way; only the solve differs); its `RampPlan` is the diagnostics' predicted clearance
@@ -52,6 +62,7 @@ class RampConstraintConfig:
     clearance_min: float = 3.05          # m, the ship's minimum hook-to-ramp clearance
     k_sigma: float = 2.0                 # margin in standard deviations of the ramp's forecast height
     hook_offset: float = 0.0             # m, hook below the UAV's reference point
+    sink_rate_limit: float = math.inf    # m/s, the ship's hard-landing limit on the relative sink rate
     penalty: float = 1e3                 # rho, cost per m of slack (above any multiplier the cost gives)
     slack_weight: float = 100.0          # m^-2, the slack's quadratic weight (ADMM's convergence)
 
@@ -65,6 +76,8 @@ class RampPlan:
     demanded: float              # m, clearance asked: c_min + k sigma
     predicted_clearance: float   # m, hook above the forecast ramp at the crossing, in the plan flown
     slack: float                 # m, how far the plan falls short of the demand (0: met)
+    sink_rate_planned: float = math.nan   # m/s, the plan's relative sink over its last interval (touchdown bound)
+    sink_slack: float = math.nan          # m/s, by how much it exceeds the ship's limit (0: within it)
 
 
 @dataclass(slots=True)
@@ -107,6 +120,30 @@ def ramp_row(qp: LandingQp, x: MpcInput, ramp: DeckForecast | RampSource,
     return RampRow(row, demanded - offset, offset, t_c, demanded)
 
 
+@dataclass(slots=True)
+class SinkRow:
+    """The touchdown bound's row a U + s >= lower: the plan's relative sink over its last interval of tau,
+    (dz - dh_free - row @ U) / tau, at most the limit."""
+
+    row: np.ndarray
+    lower: float
+    offset: float                # dz - dh_free: the sink over the interval is (offset - row @ U) / tau
+    tau: float
+
+    def sink_rate(self, U: np.ndarray) -> float:
+        return (self.offset - float(self.row @ U)) / self.tau
+
+
+def sink_row(qp: LandingQp, limit: float) -> SinkRow | None:
+    """The touchdown bound's row once the horizon ends at the predicted touchdown, else None."""
+    if not qp.touchdown_in_horizon or not math.isfinite(limit):
+        return None
+    tau = float(qp.node_times[-1] - qp.node_times[-2])
+    row = qp.kinematics[1] @ (qp.forced_integral[-1] - qp.forced_integral[-2])
+    offset = float(qp.deck_height[-1] - qp.deck_height[-2] - (qp.range_altitude[-1, 1] - qp.range_altitude[-2, 1]))
+    return SinkRow(row, offset - limit * tau, offset, tau)
+
+
 class RampGuardedMpc(MpcController):
     """The landing MPC with the ramp constraint; `solve` takes the ramp's forecast beside the input."""
 
@@ -131,6 +168,8 @@ class RampGuardedMpc(MpcController):
         # CSC values of A: per column the box (1), then the slack sign row for the last column, then the ramp row
         self._A_values = A0.data.copy()
         self._ramp_entries = np.array([A0.indptr[col + 1] - 1 for col in range(nu + 1)])
+        # the touchdown's sink bound, set up the first time a plan would land harder than the ship allows
+        self._bounded: osqp.OSQP | None = None
 
     def solve_with_ramp(self, x: MpcInput, ramp: DeckForecast | RampSource | None,
                         diagnostics: bool = True) -> tuple[MpcResult, RampPlan]:
@@ -139,23 +178,30 @@ class RampGuardedMpc(MpcController):
         start = time.perf_counter()
         qp = self.predictor.build(x)
         constraint = None if ramp is None else ramp_row(qp, x, ramp, self.ramp)
-        if constraint is None:
+        sink = sink_row(qp, self.ramp.sink_rate_limit)
+        if constraint is None and sink is None:
             result = self.solve_built(qp, start, diagnostics)
             plan = RampPlan(False, math.nan, math.nan, math.nan, math.nan)
             result.ramp = plan
             return result, plan
         built = time.perf_counter()
-        # The plain optimum, when it already passes the ramp as high as asked, is the guarded problem's optimum
-        # too (the slack 0): the guarded QP, whose dense row costs OSQP about 7x the iterations, is solved only
-        # for a plan that would pass low.
+        # The plain optimum, when it already passes the ramp as high as asked (and touches down within the sink
+        # limit), is the guarded problem's optimum too (the slacks 0): the guarded QP, whose dense row costs OSQP
+        # about 7x the iterations, is solved only for a plan that would pass low (or land hard).
         plain = self._qp.solve(qp.P, qp.q)
-        if plain.x is not None:
-            clearance = float(constraint.row @ plain.x + constraint.offset)
-            if clearance >= constraint.demanded:
+        if plain.x is not None and (sink is None or sink.sink_rate(plain.x) <= self.ramp.sink_rate_limit):
+            clearance = math.nan if constraint is None else float(constraint.row @ plain.x + constraint.offset)
+            if constraint is None or clearance >= constraint.demanded:
                 result = self.result_of(qp, plain, start, built, diagnostics)
-                plan = RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, 0.0)
+                plan = (RampPlan(False, math.nan, math.nan, math.nan, math.nan) if constraint is None else
+                        RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, 0.0))
+                if sink is not None:
+                    plan.sink_rate_planned, plan.sink_slack = sink.sink_rate(plain.x), 0.0
                 result.ramp = plan
                 return result, plan
+        if constraint is None:
+            assert sink is not None, "only the sink bound is left to be met"
+            return self._bounded_solve(qp, None, sink, start, built, diagnostics)
         nu = self._nu
         values = self._A_values
         values[self._ramp_entries[:nu]] = constraint.row
@@ -167,14 +213,30 @@ class RampGuardedMpc(MpcController):
         # cost little here, and qp_solver stays the one user of OSQP's private solver)
         self._guarded.update(q=np.append(qp.q, self.ramp.penalty), l=lower, Px=P_x, Ax=values)
         answer = self._guarded.solve()
+        solved = answer.info.status_val == OSQP_SOLVED
+        U = answer.x[:nu] if solved else None
+        if sink is not None and (U is None or sink.sink_rate(U) > self.ramp.sink_rate_limit):
+            return self._bounded_solve(qp, constraint, sink, start, built, diagnostics)
+        return self._soft_result(qp, answer, constraint, sink, start, built, diagnostics)
+
+    def _soft_result(self, qp: LandingQp, answer, constraint: RampRow | None, sink: SinkRow | None, start: float,
+                     built: float, diagnostics: bool) -> tuple[MpcResult, RampPlan]:
+        """The step's result and plan from a guarded or bounded QP's answer."""
+        nu = self._nu
         step_time = time.perf_counter() - start
         info = answer.info
         solved = info.status_val == OSQP_SOLVED
         U = answer.x[:nu] if solved else None
         command = None if U is None else np.minimum(np.maximum(U[:2], self._command_lower), self._command_upper)
-        clearance = math.nan if U is None else float(constraint.row @ U + constraint.offset)
-        slack = max(0.0, constraint.demanded - clearance) if solved else math.nan
-        plan = RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)
+        if constraint is None:
+            plan = RampPlan(False, math.nan, math.nan, math.nan, math.nan)
+        else:
+            clearance = math.nan if U is None else float(constraint.row @ U + constraint.offset)
+            slack = max(0.0, constraint.demanded - clearance) if solved else math.nan
+            plan = RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, slack)
+        if sink is not None and U is not None:
+            plan.sink_rate_planned = sink.sink_rate(U)
+            plan.sink_slack = max(0.0, plan.sink_rate_planned - self.ramp.sink_rate_limit)
         result = MpcResult(command=command, status=int(info.status_val), status_text=str(info.status),
                            iterations=int(info.iter), solve_time=float(info.solve_time), step_time=step_time,
                            build_time=built - start, cost=math.nan if U is None or not diagnostics else qp.cost(U),
@@ -182,3 +244,33 @@ class RampGuardedMpc(MpcController):
                            prediction=None if U is None or not diagnostics else self.predictor.prediction(qp, U),
                            ramp=plan)
         return result, plan
+
+    def _bounded_solve(self, qp: LandingQp, constraint: RampRow | None, sink: SinkRow, start: float, built: float,
+                       diagnostics: bool) -> tuple[MpcResult, RampPlan]:
+        """The QP with the touchdown's sink bound (and the ramp's row, when posed) as soft rows of their own."""
+        nu = self._nu
+        if self._bounded is None:
+            # variables [U, s_ramp, s_sink]; rows: the box, the slacks' signs, the ramp, the sink (dense over U)
+            P0 = sparse.block_diag([sparse.triu(np.ones((nu, nu))), sparse.identity(2)], format="csc")
+            A0 = sparse.vstack([sparse.hstack([sparse.identity(nu), sparse.csc_matrix((nu, 2))]),
+                                sparse.hstack([sparse.csc_matrix((2, nu)), sparse.identity(2)]),
+                                sparse.hstack([sparse.csc_matrix(np.ones((2, nu))), sparse.identity(2)])],
+                               format="csc")
+            self._bounded = osqp.OSQP()
+            c = self.config
+            self._bounded.setup(P0, np.zeros(nu + 2), A0, np.concatenate([self.predictor.lower, np.zeros(4)]),
+                                np.concatenate([self.predictor.upper, np.full(4, np.inf)]), eps_abs=c.eps_abs,
+                                eps_rel=c.eps_rel, max_iter=c.max_iter, polishing=c.polishing,
+                                scaling=c.scaling_iterations, warm_starting=True, verbose=False)
+            # per input column the box, then the ramp's and the sink's entries
+            self._bounded_A = A0.data.copy()
+            self._bounded_rows = A0.indptr[:nu] + 1
+        values = self._bounded_A
+        values[self._bounded_rows] = 0.0 if constraint is None else constraint.row
+        values[self._bounded_rows + 1] = sink.row
+        lower = np.concatenate([self.predictor.lower, [0.0, 0.0, -np.inf if constraint is None else constraint.lower,
+                                                       sink.lower]])
+        w = 2.0 * self.ramp.slack_weight
+        self._bounded.update(q=np.concatenate([qp.q, [self.ramp.penalty, self.ramp.penalty]]), l=lower,
+                             Px=np.concatenate([self._qp.upper_values(qp.P), [w, w]]), Ax=values)
+        return self._soft_result(qp, self._bounded.solve(), constraint, sink, start, built, diagnostics)

@@ -86,7 +86,8 @@ CONTROLLER_SETTINGS = (
     Setting("mpc_throttle_min", float, 0.7, 0.0, 1.0, doc="throttle floor in the final phase"),
     Setting("ramp_guard", bool, True,
             doc="a kind that reads the ramp (the MPC) keeps the hook above it at the predicted crossing, by the "
-                "ship's minimum clearance plus ramp_k_sigma of the ramp forecast's std (ships only)"),
+                "ship's minimum clearance plus ramp_k_sigma of the ramp forecast's std, and its planned sink rate "
+                "relative to the deck at touchdown within the ship's sink_rate_limit (ships only)"),
     Setting("ramp_k_sigma", float, 2.0, 0.0, 10.0, doc="the ramp guard's margin in standard deviations of the "
                                                        "ramp's forecast height"),
     Setting("deck", str, "oracle", choices=DECK_MODES,

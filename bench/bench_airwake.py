@@ -50,6 +50,7 @@ def alone(scenario) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from acls_control.campaign.run import case_ids, select
     from acls_control.campaign.sampling import case_scenario
     from acls_control.campaign.spec import CampaignError, load_spec
     from acls_control.runner import fly
@@ -64,21 +65,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="also fly each air component alone and print its vertical error")
     args = parser.parse_args(argv)
     try:
-        spec = load_spec(args.spec)
+        spec, chosen = select(load_spec(args.spec), args.cell, [args.controller])
     except CampaignError as error:
         print(f"bench_airwake: {error}", file=sys.stderr)
         return 2
-    if args.controller not in spec.controller_names:
-        print(f"bench_airwake: no controller {args.controller!r} in {spec.name}; "
-              f"allowed: {', '.join(spec.controller_names)}", file=sys.stderr)
-        return 2
-    wanted = args.cell or [""]
-    chosen = [c.index for c in spec.cells if any(all(p in c.label for p in w.split(",")) for w in wanted)]
-    if not chosen:
-        print(f"bench_airwake: no cell of {spec.name} matches {', '.join(wanted)}", file=sys.stderr)
-        return 2
-    per_cell = {c: [k for k in range(spec.total_cases) if spec.cell_of(k) == c][:args.cases] for c in chosen}
-    cases = [k for c in chosen for k in per_cell[c]]
+    cells = range(spec.n_cells) if chosen is None else chosen
+    cases = [k for c in cells for k in case_ids(spec, [c])[:args.cases]]
     if case_scenario(spec, cases[0], args.controller).air is None:
         print(f"bench_airwake: {spec.name}'s cases have no air section", file=sys.stderr)
         return 2

@@ -14,19 +14,24 @@ from acls_sim.uav import UavModel
 RAMP = 65.0         # m aft of the touchdown point: the carrier's
 
 
+def mpc_input_at(flight, k: int) -> MpcInput:
+    """What the flight's MPC saw at step k, from its recorded series."""
+    s = flight.series
+    return MpcInput(perturbation=np.array([s[n][k] for n in ("delta_speed", "delta_alpha", "delta_theta",
+                                                              "pitch_rate")]),
+                    uav_x=float(s["x"][k]), altitude=float(s["altitude"][k]), deck_x=float(s["deck_x"][k]),
+                    heave_state=np.array([s["deck_heave"][k], s["deck_heave_rate"][k]]),
+                    ship_speed=flight.scenario.carrier.ship_speed, heave_input=0.0,
+                    last_command=np.array([s["throttle"][k - 1], s["elevator"][k - 1]]), time=float(s["time"][k]))
+
+
 @pytest.fixture(scope="module")
 def step(paper_flights):
     """The paper's LQTI+MPC landing at the step where the ramp, 65 m aft, is 1.6 s ahead: its MPC input."""
     flight = paper_flights["lqti+mpc"]
     s = flight.series
     k = int(np.flatnonzero(s["x"] - s["deck_x"] <= RAMP + 58.0)[0])
-    inputs = MpcInput(perturbation=np.array([s[n][k] for n in ("delta_speed", "delta_alpha", "delta_theta",
-                                                                "pitch_rate")]),
-                      uav_x=float(s["x"][k]), altitude=float(s["altitude"][k]), deck_x=float(s["deck_x"][k]),
-                      heave_state=np.array([s["deck_heave"][k], s["deck_heave_rate"][k]]),
-                      ship_speed=flight.scenario.carrier.ship_speed, heave_input=0.0,
-                      last_command=np.array([s["throttle"][k - 1], s["elevator"][k - 1]]), time=float(s["time"][k]))
-    return flight.scenario, inputs
+    return flight.scenario, mpc_input_at(flight, k)
 
 
 def ramp_forecast(t0: float, height: float, std: float) -> DeckForecast:
@@ -79,13 +84,7 @@ def final_step(paper_flights):
     flight = paper_flights["lqti+mpc"]
     s = flight.series
     k = int(np.flatnonzero(s["x"] - s["deck_x"] <= 25.0)[0])
-    inputs = MpcInput(perturbation=np.array([s[n][k] for n in ("delta_speed", "delta_alpha", "delta_theta",
-                                                                "pitch_rate")]),
-                      uav_x=float(s["x"][k]), altitude=float(s["altitude"][k]), deck_x=float(s["deck_x"][k]),
-                      heave_state=np.array([s["deck_heave"][k], s["deck_heave_rate"][k]]),
-                      ship_speed=flight.scenario.carrier.ship_speed, heave_input=0.0,
-                      last_command=np.array([s["throttle"][k - 1], s["elevator"][k - 1]]), time=float(s["time"][k]))
-    return flight.scenario, inputs
+    return flight.scenario, mpc_input_at(flight, k)
 
 
 def test_the_touchdown_sink_bound_lowers_a_plan_that_would_land_harder_than_the_limit(final_step):

@@ -189,16 +189,20 @@ class RampGuardedMpc(MpcController):
         # limit), is the guarded problem's optimum too (the slacks 0): the guarded QP, whose dense row costs OSQP
         # about 7x the iterations, is solved only for a plan that would pass low (or land hard).
         plain = self._qp.solve(qp.P, qp.q)
-        if plain.x is not None and (sink is None or sink.sink_rate(plain.x) <= self.ramp.sink_rate_limit):
+        if plain.x is not None:
             clearance = math.nan if constraint is None else float(constraint.row @ plain.x + constraint.offset)
-            if constraint is None or clearance >= constraint.demanded:
-                result = self.result_of(qp, plain, start, built, diagnostics)
-                plan = (RampPlan(False, math.nan, math.nan, math.nan, math.nan) if constraint is None else
-                        RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, 0.0))
-                if sink is not None:
-                    plan.sink_rate_planned, plan.sink_slack = sink.sink_rate(plain.x), 0.0
-                result.ramp = plan
-                return result, plan
+            ramp_met = constraint is None or clearance >= constraint.demanded
+            if sink is None or sink.sink_rate(plain.x) <= self.ramp.sink_rate_limit:
+                if ramp_met:
+                    result = self.result_of(qp, plain, start, built, diagnostics)
+                    plan = (RampPlan(False, math.nan, math.nan, math.nan, math.nan) if constraint is None else
+                            RampPlan(True, constraint.crossing_time, constraint.demanded, clearance, 0.0))
+                    if sink is not None:
+                        plan.sink_rate_planned, plan.sink_slack = sink.sink_rate(plain.x), 0.0
+                    result.ramp = plan
+                    return result, plan
+            elif ramp_met:          # only the touchdown would be too hard: straight to the QP with both rows
+                return self._bounded_solve(qp, constraint, sink, start, built, diagnostics)
         if constraint is None:
             assert sink is not None, "only the sink bound is left to be met"
             return self._bounded_solve(qp, None, sink, start, built, diagnostics)

@@ -17,6 +17,9 @@ ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGNS = ROOT / "campaigns"
 
 
+OUTAGE = {"target": "mpc", "kind": "silent", "start": 23.0, "duration": 0.5}
+
+
 def spec_dict(**changes) -> dict:
     data = {"name": "unit", "base": "paper", "seed": 11, "cases": 4,
             "cells": {"controller.glide_slope_deg": [3.0, 3.5]},
@@ -47,6 +50,15 @@ def spec_dict(**changes) -> dict:
     ({"scoring": {"target_wire": 5}}, "scoring.target_wire"),
     ({"base": "no_such_scenario"}, "base"),
     ({"sea_state": "SS4"}, "sea_state"),
+    # a list entry's field: the entry must exist, its draws must be what the field allows
+    ({"set": {"faults": [OUTAGE]}, "dispersions": {"faults[1].start": {"dist": "uniform", "low": 20.0, "high": 21.0}}},
+     "dispersions.faults[1].start"),
+    ({"set": {"faults": [OUTAGE]}, "dispersions": {"faults[0].kind": {"dist": "choice", "values": ["silent", "fire"]}}},
+     "dispersions.faults[0].kind (value 'fire')"),
+    ({"set": {"faults": [OUTAGE]}, "dispersions": {"faults[0].kind": {"dist": "uniform", "low": 0.0, "high": 1.0}}},
+     "dispersions.faults[0].kind.dist"),
+    ({"set": {"faults": [{**OUTAGE, "end": 21.0}]}}, "faults[0].duration"),
+    ({"set": {"faults": [OUTAGE]}, "cells": {"faults[0].duration": [0.5, -0.1]}}, "cells.faults[0].duration = -0.1"),
 ])
 def test_a_bad_spec_is_refused_naming_the_field(change, field):
     with pytest.raises(CampaignError) as error:
@@ -80,6 +92,28 @@ def test_shipped_specs_load():
     spec = load_spec(CAMPAIGNS / "paper_dispersion.yaml")
     assert spec.n_cells == 2 and spec.controller_names == ["lqti", "lqti+mpc"]
     assert case_scenario(spec, 3, "lqti+mpc").controller.kind == "lqti+mpc"
+
+
+def test_a_fault_dispersion_flies_each_case_with_its_drawn_fault_and_its_rows_carry_it():
+    """campaigns/mpc_outage.yaml: the drawn start and duration are the case's fault (end = start + duration) and
+    its row's columns; the shipped supervisor waves off an MPC silent for 10 steps, the no-fault arm lands."""
+    from acls_control.campaign.cases import fly_case, row_columns
+    spec = load_spec(CAMPAIGNS / "mpc_outage.yaml")
+    columns = {c.name: c for c in row_columns(spec)}
+    assert columns["faults[0].start"].unit == "s" and columns["faults[0].kind"].kind == "string"
+    case = next(k for k in range(spec.total_cases)
+                if dict(spec.cells[spec.cell_of(k)].values) == {"faults[0].kind": "silent",
+                                                                 "wave_off.max_mpc_failures": 10})
+    params = case_parameters(spec, case)
+    (fault,) = case_scenario(spec, case, "lqti+mpc").faults
+    assert (fault.target, fault.kind, fault.start) == ("mpc", "silent", params["faults[0].start"])
+    assert fault.end == pytest.approx(params["faults[0].start"] + params["faults[0].duration"], abs=1e-12)
+    assert 21.6 <= fault.start <= 26.3 and 0.2 <= fault.end - fault.start <= 1.0
+    assert case_scenario(spec, case, "lqti+mpc-no-fault").faults == ()
+    faulted, clean = fly_case(spec, case)
+    assert faulted["faults[0].start"] == clean["faults[0].start"] == fault.start
+    assert faulted["outcome"] == "wave_off" and "for 10 steps in a row" in faulted["reason"], faulted["reason"]
+    assert clean["outcome"] == "touchdown", clean["reason"]
 
 
 def test_the_sea_states_spec_loads_once_the_scenario_has_a_sea():

@@ -257,3 +257,22 @@ def test_the_report_lists_every_failure_with_its_rerun_command(serial, tmp_path,
         assert cells[:2] == [g["cell"], g["controller"]]
         landed = g["verdicts"]["trap"]["count"] + g["verdicts"]["landed"]["count"]
         assert float(cells[2]) == pytest.approx(100.0 * landed / g["landings"], abs=0.05)
+
+
+def test_a_fault_dispersion_campaign_reruns_its_case_with_the_drawn_fault(tmp_path, capsys):
+    """The shipped MPC-outage spec, one cell: the stored row carries the drawn fault, and `rerun --case K` flies
+    that fault again to the same row."""
+    from acls_control.campaign.__main__ import main
+
+    out = tmp_path / "outage"
+    cell = "kind=silent, max_mpc_failures=60"
+    assert main(["run", str(ROOT / "campaigns" / "mpc_outage.yaml"), "--out", str(out), "--cases", "1",
+                 "--cell", cell, "--workers", "1", "--no-progress"]) == 0
+    (faulted, clean) = sorted(ResultStore(out).read().to_pylist(), key=lambda r: r["controller_index"])
+    assert faulted["cell"] == cell and 21.6 <= faulted["faults[0].start"] <= 26.3
+    assert faulted["outcome"] == clean["outcome"] == "touchdown"
+    # the outage flown by the LQTI: the same case lands, differently
+    assert faulted["vertical_error"] != clean["vertical_error"]
+    capsys.readouterr()
+    assert main(["rerun", str(out), "--case", str(faulted["case_id"])]) == 0
+    assert capsys.readouterr().out.count("matches the stored row") == 2

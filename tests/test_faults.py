@@ -472,7 +472,7 @@ def test_with_debug_nothing_is_lost_by_liveliness_and_the_launcher_ends_a_run_a_
     assert result["step"] == int(match[1]) - 1 >= 99
     # declared after the grace; then the nodes stop, each within its stop grace (flush and the recorder's
     # quiet rule included); LOSS_GRACE + 10 s, the bound before, was once passed on a loaded machine (12.2 s)
-    assert LOSS_GRACE <= ended < LOSS_GRACE + STOP_GRACE + 2.0, ended
+    assert LOSS_GRACE <= ended < LOSS_GRACE + STOP_GRACE + 2.0, f"{ended:.1f} s\n{report}"
     assert not losses(Path(printed["run_dir"])), "a loss by liveliness with an unlimited lease"
     log = (Path(printed["run_dir"]) / "logs" / "supervisor_node.log").read_text()
     assert re.search(r"step \d+: waiting \d+ s for lqti \(lock-step waits for live nodes.*lease unlimited\)", log), log

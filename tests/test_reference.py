@@ -19,7 +19,7 @@ from acls_control.campaign.cases import row_columns
 from acls_control.campaign.scoring import SCORING_SETTINGS
 from acls_control.campaign.spec import load_spec
 from acls_control.campaign.store import rows_table, schema
-from acls_sim.scenario import SECTIONS
+from acls_sim.scenario import SECTIONS, setting_at
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "campaigns").glob("*.yaml"))
@@ -65,7 +65,10 @@ def test_every_column_is_documented_and_says_its_unit_in_the_parquet_schema(spec
     assert fields["max_abs_elevator"].metadata[b"unit"] == b"rad"
     assert fields["mpc_step_time_p99"].metadata[b"unit"] == b"s"
     assert fields["touchdown_time"].metadata[b"unit"] == b"s"
-    assert fields["uav.altitude"].metadata[b"unit"] == b"m"        # a dispersed path: the scenario field's unit
+    # a cell or dispersed path: the scenario field's unit (a list entry's too: faults[0].start in s)
+    units = {name: fields[name].metadata[b"unit"].decode() for name in fields if "." in name}
+    assert units == {path: setting_at(path).unit for path in units}
+    assert units.get("uav.altitude", "m") == "m" and units.get("faults[0].start", "s") == "s"
     # the metadata survives a table built from rows (what a part is written from)
     assert rows_table(spec, [])["max_abs_elevator"].type == pa.float64()
     assert rows_table(spec, []).schema.field("max_abs_elevator").metadata[b"unit"] == b"rad"

@@ -1,8 +1,8 @@
 """Injected faults: the scenario's `faults:` section and the schedule that applies it, at exact sim steps.
 
-A fault is `{target, kind, start, end}` (plus the kind's own value): from sim
-time `start` to `end` (inclusive, s) the target's output is replaced as the
-kind says. The targets are the nodes' outputs (the guidance's numbers, the
+A fault is `{target, kind, start, end}` (or `duration` instead of end; plus the
+kind's own value): from sim time `start` to `end` (inclusive, s) the target's
+output is replaced as the kind says. The targets are the nodes' outputs (the guidance's numbers, the
 LQTI's and the MPC's commands) and the sim's deck measurement samples; the
 owner of the output applies the fault to what it computed, the same way in the
 runner and in the node graph (`FaultSchedule.apply`), and every consumer knows
@@ -35,7 +35,8 @@ FAULT_SETTINGS = (
     Setting("target", str, doc="whose output is faulted: guidance, a controller kind, deck_measurement"),
     Setting("kind", str, doc="what happens to it (the kinds the target accepts)"),
     Setting("start", float, minimum=0.0, maximum=1000.0, unit="s", doc="first sim time faulted"),
-    Setting("end", float, minimum=0.0, maximum=1000.0, unit="s", doc="last sim time faulted (>= start)"),
+    Setting("end", float, None, 0.0, 1000.0, unit="s", doc="last sim time faulted (>= start); or give duration"),
+    Setting("duration", float, None, 0.0, 1000.0, unit="s", doc="instead of end: end = start + duration"),
     Setting("value", float, 0.0, -1e6, 1e6, doc="bias: added to every number of the output (SI units)"),
     Setting("sigma", float, 0.0, 0.0, 1e6, doc="noise: std of the white noise added to every number"),
     Setting("steps", int, 1, 1, 10000, doc="delay: the output of this many steps before is sent"),
@@ -66,7 +67,15 @@ def check_faults(entries: Any, prefix: str = "faults") -> tuple[FaultSpec, ...]:
         name = f"{prefix}[{i}]"
         if not isinstance(entry, Mapping):
             raise SpecError(name, f"expected a mapping {{target, kind, start, end}}, got {type(entry).__name__}")
-        spec = FaultSpec(**check_section(FAULT_SETTINGS, entry, prefix=name + "."))
+        values = check_section(FAULT_SETTINGS, entry, prefix=name + ".")
+        duration = values.pop("duration")
+        if (values["end"] is None) == (duration is None):
+            raise (SpecError(f"{name}.end", "missing; allowed: end (s, >= start) or duration (s)")
+                   if duration is None else
+                   SpecError(f"{name}.duration", f"got {duration!r} and end {values['end']!r}; allowed: one of them"))
+        if duration is not None:
+            values["end"] = values["start"] + duration
+        spec = FaultSpec(**values)
         targets = fault_targets()
         if spec.target not in targets:
             raise SpecError(f"{name}.target", f"got {spec.target!r}; allowed: one of "

@@ -10,6 +10,7 @@ is reported by name with what is allowed, before anything starts.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -29,10 +30,10 @@ from acls_graph.spec import (
     shown,
 )
 
-from .air_spec import AirSpec, check_air
+from .air_spec import AIR_SETTINGS, AirSpec, check_air
 from .deck import Carrier, DeckState, HeaveModel
 from .deck_geometry import DECK_SETTINGS, HOOK_OFFSET, PAPER_DECK, SPOT_DECK, DeckGeometry, deck_geometry
-from .faults import FaultSpec, check_faults, faults_to_dict
+from .faults import FAULT_SETTINGS, FaultSpec, check_faults, faults_to_dict
 from .scenario_rules import rule_message, rule_problems
 from .sea_deck import DeckMeasurement, SeaDeck
 from .sea_spec import (
@@ -398,9 +399,12 @@ def _scenario(data: Any, source: str) -> Scenario:
 
 
 def setting_at(path: str) -> Setting | None:
-    """The declaration of a dotted scenario path such as 'sea.seed' (None for no such field)."""
+    """The declaration of a dotted scenario path such as 'sea.seed' or 'faults[0].start' (None for no such
+    field)."""
     section, _, name = path.partition(".")
-    return next((s for s in SECTIONS.get(section, ()) if s.name == name), None)
+    settings = (FAULT_SETTINGS if re.fullmatch(r"faults\[\d+\]", section) else
+                AIR_SETTINGS if section == "air" else SECTIONS.get(section, ()))
+    return next((s for s in settings if s.name == name), None)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -21,8 +21,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from acls_graph.spec import Setting
-from acls_sim.scenario import SECTIONS
+from acls_sim.scenario import setting_at
 
 from .sampling import case_parameters, case_scenario
 from .scoring import BOOL, FLOAT, INT, METRICS, STR, Column, missing_metrics, score_flight
@@ -60,14 +59,8 @@ def parameter_kind(values: Sequence[Any]) -> str:
     return STR
 
 
-def scenario_setting(path: str) -> Setting | None:
-    """The scenario field's declaration for a dotted path ('uav.altitude'), None if it has none."""
-    section, _, name = path.partition(".")
-    return next((s for s in SECTIONS.get(section, ()) if s.name == name), None)
-
-
 def _parameter_column(path: str, kind: str, how: str) -> Column:
-    setting = scenario_setting(path)
+    setting = setting_at(path)
     if setting is None:
         return Column(path, kind, "", how)
     return Column(path, kind, setting.unit, f"{how}: {setting.doc}" if setting.doc else how)

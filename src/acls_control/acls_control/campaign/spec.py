@@ -23,9 +23,13 @@ cell or dispersed without a change here. Before anything runs, each value a case
 at the edges (a cell's values, a dispersion's mean, bounds or choices, a controller's
 overrides) is put through the scenario's validation, so a bad spec is refused with the
 campaign field and the scenario's own message. A path may appear in only one of set, cells,
-dispersions, controllers and scoring. `scoring:` names deck fields (and the hook offset) that
-replace the case scenario's own, its ship's by default: each is written into the case's
-`deck:` section (`uav.hook_offset`), so the flight is judged on the deck it is scored on.
+dispersions, controllers and scoring, except that a controller may replace a `set` value for
+itself (an arm flown without the set's faults, say). A list entry is addressed by its index,
+`faults[0].start`: `set: {faults: [...]}` gives the entries, and cells and dispersions may then
+vary any of their fields (a fault's `duration` instead of its `end`). `scoring:` names deck
+fields (and the hook offset) that replace the case scenario's own, its ship's by default: each
+is written into the case's `deck:` section (`uav.hook_offset`), so the flight is judged on the
+deck it is scored on.
 
 Cases are numbered so that case k is draw k // n_cells of cell k % n_cells: a case keeps its
 number, and its draws, whatever the number of cases per cell.
@@ -35,6 +39,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -179,9 +184,18 @@ class CampaignSpec:
 
 
 def set_path(data: dict, path: str, value: Any) -> None:
-    """data[a][b]... = value for path 'a.b...', making the mappings on the way."""
+    """data[a][b]... = value for path 'a.b...', making the mappings on the way; a key 'faults[2]' is entry 2 of
+    the list `faults` (which must have it: `set: {faults: [...]}` gives the entries their paths address)."""
     keys = path.split(".")
     for key in keys[:-1]:
+        indexed = re.fullmatch(r"(\w+)\[(\d+)\]", key)
+        if indexed is not None:
+            entries, index = data.get(indexed[1]) or [], int(indexed[2])
+            if not isinstance(entries, list) or index >= len(entries) or not isinstance(entries[index], dict):
+                raise SpecError(path, f"no entry {key} (the case's scenario has {len(entries)} "
+                                      f"{indexed[1]}); give the entries in set: {{{indexed[1]}: [...]}}")
+            data = entries[index]
+            continue
         data = data.setdefault(key, {})
         if not isinstance(data, dict):
             raise SpecError(path, f"{key} is not a section")
@@ -265,11 +279,13 @@ def _check_scenarios(spec: CampaignSpec) -> None:
     found = Collector()
     scoring = {scoring_path(name): value for name, value in spec.scoring}
 
-    def probe(what: str, values: Mapping[str, Any], scored: bool = True) -> bool:
+    def probe(what: str, *layers: Mapping[str, Any], scored: bool = True) -> bool:
         data = copy.deepcopy(dict(spec.base))
         try:
-            for path, value in {**dict(spec.fixed), **values, **(scoring if scored else {})}.items():
-                set_path(data, path, value)
+            # in the order a case is made (sampling.case_dict): a controller's override of a `set` value wins
+            for layer in (dict(spec.fixed), *layers, scoring if scored else {}):
+                for path, value in layer.items():
+                    set_path(data, path, value)
             scenario_from_dict(data, source="scenario")
         except (ScenarioError, SpecError) as error:
             found.errors.append(SpecError(what, f"the scenario refuses it: "
@@ -299,7 +315,7 @@ def _check_scenarios(spec: CampaignSpec) -> None:
     for name, overrides in spec.controllers:
         for cell in spec.cells:
             if not probe(f"controllers.{name} in cell {cell.label} with the dispersions' first edges",
-                         {**typical, **dict(cell.values), **dict(overrides)}):
+                         {**typical, **dict(cell.values)}, dict(overrides)):
                 break               # one cell says it; the others would repeat it
     found.raise_any()
 
@@ -376,7 +392,7 @@ def _spec(data: Any, base_dir: Path, base_scenario: Mapping | None) -> CampaignS
                                                              f"{seen[scoring_path(name)]}; a field has one source"))
     for name, overrides in controllers:
         for path, _ in overrides:
-            if path in seen:
+            if path in seen and seen[path] != "set":
                 found.errors.append(SpecError(f"controllers.{name}.{path}", f"already given in {seen[path]}"))
     found.raise_any()
     assert base is not None and scoring is not None     # raise_any raised if either check failed

@@ -11,6 +11,10 @@ The wall time of 1000 lqti+mpc landings in SS5 on the predicted deck, for exampl
 
     python bench/bench_campaign.py --spec campaigns/sea_states.yaml --cell sea_state=SS5 \\
         --controller lqti+mpc --cases 500 --workers 2        # 2 headings x 500 cases
+
+With --graph single-process (or per-node) every worker count also flies the same cases through the node
+graph (`campaign run --graph`, no bags kept), printed beside the runner, with the ratio of their worker
+seconds per landing; the rows must be identical there too.
 """
 from __future__ import annotations
 
@@ -28,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv: list[str] | None = None) -> int:
+    from acls_control.campaign.graph_cases import GraphFlying
     from acls_control.campaign.run import run_campaign
     from acls_control.campaign.spec import CampaignError, load_spec
     from acls_control.campaign.store import ResultStore, table_differences
@@ -40,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controller", action="append", help="controller (repeatable; default: all)")
     parser.add_argument("--scheduler", help="a Dask scheduler instead of the embedded pool (one run)")
     parser.add_argument("--batch-size", type=int, help="cases per batch (default: sized to about 3 s)")
+    parser.add_argument("--graph", choices=("single-process", "per-node"),
+                        help="also fly each worker count through the node graph")
     args = parser.parse_args(argv)
     try:
         spec = load_spec(args.spec)
@@ -52,26 +59,37 @@ def main(argv: list[str] | None = None) -> int:
                   "campaigns/paper_dispersion.yaml)", file=sys.stderr)
         return 2
     counts = [None] if args.scheduler else [int(w) for w in args.workers.split(",")]
-    runs, tables = [], []
+    runs, tables, modes = [], [], []
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
         for i, workers in enumerate(counts):
-            run = run_campaign(spec, Path(tmp) / f"run{i}", workers=workers, scheduler=args.scheduler,
-                               batch_size=args.batch_size, cells=args.cell, controllers=args.controller,
-                               spec_file=str(args.spec))
-            table = ResultStore(run.out).read()
-            runs.append(run)
-            tables.append(table)
+            for mode in ("runner",) + (() if args.graph is None else (f"graph {args.graph}",)):
+                out = Path(tmp) / f"run{i}-{mode.replace(' ', '-')}"
+                graph = (None if mode == "runner" else
+                         GraphFlying(str(out / "graph"), args.graph == "single-process", keep_bags="none"))
+                run = run_campaign(spec, out, workers=workers, scheduler=args.scheduler,
+                                   batch_size=args.batch_size, cells=args.cell, controllers=args.controller,
+                                   spec_file=str(args.spec), graph=graph)
+                runs.append(run)
+                tables.append(ResultStore(run.out).read())
+                modes.append(mode)
     first = runs[0]
     print(f"campaign {first.spec.name} ({args.spec}): {first.cases} cases x {len(first.spec.controllers)} "
           f"controller(s) = {first.tally.landings} landings; outcomes {dict(sorted(first.tally.outcomes.items()))}")
-    print(f"{'engine':<14}{'workers':>8}{'wall s':>9}{'landings/s':>12}{'worker s/landing':>18}{'efficiency':>12}")
-    base = runs[0].landings_per_second / runs[0].engine["workers"]
-    for run, table in zip(runs, tables, strict=True):
+    print(f"{'flown by':<26}{'engine':<14}{'workers':>8}{'wall s':>9}{'landings/s':>12}{'worker s/landing':>18}"
+          f"{'efficiency':>12}")
+    base = {mode: run.landings_per_second / run.engine["workers"]
+            for mode, run in reversed(list(zip(modes, runs, strict=True)))}       # each mode's first run
+    per_landing = {}
+    for mode, run, table in zip(modes, runs, tables, strict=True):
         times = [t for t in table.column("wall_time").to_pylist() if t == t]
         per = sum(times) / len(times) if times else float("nan")
-        efficiency = run.landings_per_second / (run.engine["workers"] * base)
-        print(f"{run.engine['engine']:<14}{run.engine['workers']:>8}{run.wall_time:>9.2f}"
+        per_landing.setdefault(mode, per)
+        efficiency = run.landings_per_second / (run.engine["workers"] * base[mode])
+        print(f"{mode:<26}{run.engine['engine']:<14}{run.engine['workers']:>8}{run.wall_time:>9.2f}"
               f"{run.landings_per_second:>12.2f}{per:>18.4f}{efficiency:>12.2f}")
+    for mode in per_landing:
+        if mode != "runner":
+            print(f"{mode} / runner, worker s per landing: {per_landing[mode] / per_landing['runner']:.1f}x")
     same = all(table_differences(t, tables[0]) == [] for t in tables[1:])
     print(f"rows identical across the runs: {same}")
     return 0 if same else 1

@@ -17,7 +17,8 @@
 - The recorder dies mid-run: the flight still lands, the launcher says how to recover the file, and
   `recover` gives a complete file with the early steps.
 - SIGINT, SIGTERM or SIGHUP to the launcher: exit code 128 + the signal, no node left running, the recording
-  finished and readable; the launcher killed outright (SIGKILL): every node gone within 3 s all the same.
+  finished and readable; the launcher killed outright (SIGKILL): every node gone within 3 s all the same; a
+  node past its work (flushed, the file finished) ends within its bound even stuck in C.
 - A bad params file or scenario is refused before anything starts, naming the file, the field and what is
   allowed.
 - Two recorded runs of the paper scenario record the same messages.
@@ -661,6 +662,18 @@ def test_a_sigint_inside_a_callback_lets_it_finish_ends_the_spin_and_is_raised_a
     assert not done and spun < 2.0, spun        # ended by the signal, with its slice, not by the 5 s timeout
     assert finished and all(total == sum(range(100_000)) for total in finished)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler     # the previous handler is back
+
+
+def test_a_node_past_its_work_ends_within_its_bound_even_stuck_in_c_holding_the_gil():
+    """signals.end_within: what a leaving node's process arms once its work is done or bounded (the flush, the
+    recorder's file). A catastrophic regular expression keeps the main thread in C with the GIL held, where no
+    Python-level timer or handler could run: the kernel's alarm ends the process all the same."""
+    code = ("from acls_graph.node import signals; import re; signals.end_within(1.0); "
+            "re.match(r'(a*)*b', 'a' * 64)")
+    begun = time.monotonic()
+    process = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), timeout=30)
+    assert process.returncode == -signal.SIGALRM
+    assert 0.9 <= time.monotonic() - begun < 10.0
 
 
 @pytest.mark.slow

@@ -24,6 +24,8 @@ reaches case K end its process (os._exit(70)); the campaign records the case as 
 
 
 def _parser() -> argparse.ArgumentParser:
+    from .graph_cases import KEEP_BAGS
+
     parser = argparse.ArgumentParser(prog="python -m acls_control.campaign", description=__doc__.splitlines()[0],
                                      epilog=EPILOG)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -39,6 +41,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true", help="require DIR to hold the campaign already")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--report", action="store_true", help="write the report when done")
+    run.add_argument("--graph", action="store_true",
+                     help="fly every landing through the node graph, recorded (DIR/graph/), rows as the runner's")
+    run.add_argument("--single-process", action="store_true", help="with --graph: each graph in one process")
+    run.add_argument("--keep-bags", choices=KEEP_BAGS, default="failures",
+                     help="with --graph: which recordings to keep (default failures: every landing that did not "
+                          "trap or land; a crashed landing's always)")
     report = sub.add_parser("report", help="tables, figures and the HTML page of DIR")
     report.add_argument("dir", type=Path)
     report.add_argument("--out", type=Path, help="report folder (default DIR/report, rewritten each time)")
@@ -58,6 +66,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(args) -> int:
+    from .graph_cases import GraphFlying
     from .report import build_report
     from .run import run_campaign
     from .spec import CampaignError, load_spec
@@ -72,9 +81,13 @@ def _run(args) -> int:
     spec = load_spec(args.spec)
     if args.cases is not None:
         spec = spec.with_cases(args.cases)
+    if (args.single_process or args.keep_bags != "failures") and not args.graph:
+        raise CampaignError("--single-process and --keep-bags: allowed only with --graph")
+    graph = (GraphFlying(str(Path(args.out).resolve() / "graph"), args.single_process, args.keep_bags)
+             if args.graph else None)
     result = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size,
                           cells=args.cell, controllers=args.controller, progress=not args.no_progress,
-                          spec_file=str(args.spec), require_existing=args.resume)
+                          spec_file=str(args.spec), require_existing=args.resume, graph=graph)
     t = result.tally
     head = (f"{result.spec.name}: {result.cases} cases x {len(result.spec.controllers)} controllers into {args.out}; "
             f"{result.skipped} cases already there; ")

@@ -45,8 +45,9 @@ IDENTITY = (
 MEASURED = (
     Column("wall_time", FLOAT, "s", "wall time of the landing (build, fly, score)"),
     Column("worker", STR, "", "host:pid of the process that flew it"),
+    Column("run_dir", STR, "", "graph campaigns: the run directory of the landing's kept recording (else null)"),
 )
-MEASURED_NAMES = ("wall_time", "worker", "mpc_step_time_p99", "mpc_step_time_max")
+MEASURED_NAMES = ("wall_time", "worker", "run_dir", "mpc_step_time_p99", "mpc_step_time_max")
 
 
 def parameter_kind(values: Sequence[Any]) -> str:
@@ -89,7 +90,7 @@ def _parameter_value(value: Any, kind: str) -> Any:
     return value if kind != STR or isinstance(value, str) else repr(value)
 
 
-def _identity(spec: CampaignSpec, case_id: int, index: int, params: dict[str, Any]) -> dict[str, Any]:
+def case_identity(spec: CampaignSpec, case_id: int, index: int, params: dict[str, Any]) -> dict[str, Any]:
     cell = spec.cells[spec.cell_of(case_id)]
     row = {"case_id": case_id, "cell": cell.label, "cell_index": cell.index, "draw": spec.draw_of(case_id),
            "controller": spec.controllers[index][0], "controller_index": index}
@@ -110,7 +111,7 @@ def fly_case(spec: CampaignSpec, case_id: int) -> list[dict[str, Any]]:
     params = case_parameters(spec, case_id)
     for index, (controller, _) in enumerate(spec.controllers):
         start = time.perf_counter()
-        row = _identity(spec, case_id, index, params)
+        row = case_identity(spec, case_id, index, params)
         try:
             flight = fly(case_scenario(spec, case_id, controller, params))
             row.update(score_flight(flight), outcome=flight.outcome, reason=flight.reason,
@@ -118,7 +119,7 @@ def fly_case(spec: CampaignSpec, case_id: int) -> list[dict[str, Any]]:
         except Exception as error:          # any failure of one case is that case's result
             row.update(missing_metrics(), outcome="error", reason=f"{type(error).__name__}: {error}",
                        reason_kind=type(error).__name__)
-        row.update(wall_time=time.perf_counter() - start, worker=worker_name())
+        row.update(wall_time=time.perf_counter() - start, worker=worker_name(), run_dir=None)
         rows.append(row)
     return rows
 
@@ -126,8 +127,9 @@ def fly_case(spec: CampaignSpec, case_id: int) -> list[dict[str, Any]]:
 def crashed_rows(spec: CampaignSpec, case_id: int, message: str) -> list[dict[str, Any]]:
     """The rows of a case whose worker died while flying it (written by the driver)."""
     params = case_parameters(spec, case_id)
-    return [{**_identity(spec, case_id, index, params), **missing_metrics(), "outcome": "crashed",
-             "reason": message, "reason_kind": "worker died", "wall_time": float("nan"), "worker": None}
+    return [{**case_identity(spec, case_id, index, params), **missing_metrics(), "outcome": "crashed",
+             "reason": message, "reason_kind": "worker died", "wall_time": float("nan"), "worker": None,
+             "run_dir": None}
             for index in range(len(spec.controllers))]
 
 

@@ -70,9 +70,10 @@ class ProcessPool:
     kind = "process pool"
     crash_errors: tuple[type[BaseException], ...] = (BrokenProcessPool,)
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None, flyer: Callable = fly_batch):
         import multiprocessing
 
+        self.flyer = flyer
         self.workers = workers or os.cpu_count() or 1
         set_blas_threads()
         self._context = multiprocessing.get_context("forkserver")
@@ -84,7 +85,7 @@ class ProcessPool:
                                    initargs=(os.getpid(),))
 
     def submit(self, spec: CampaignSpec, case_ids: Sequence[int]) -> Future:
-        return self._executor.submit(fly_batch, spec, tuple(case_ids))
+        return self._executor.submit(self.flyer, spec, tuple(case_ids))
 
     def renew(self) -> None:
         self._executor.shutdown(wait=True, cancel_futures=True)
@@ -102,9 +103,10 @@ class DaskPool:
 
     kind = "dask"
 
-    def __init__(self, address: str, timeout: float = 30.0):
+    def __init__(self, address: str, timeout: float = 30.0, flyer: Callable = fly_batch):
         from distributed import Client, KilledWorker
 
+        self.flyer = flyer
         self.address = address
         self.client = Client(address, timeout=timeout, set_as_default=False)
         self.crash_errors = (KilledWorker,)
@@ -114,7 +116,7 @@ class DaskPool:
         self._hosts = sorted({w.split("://")[-1].rsplit(":", 1)[0] for w in threads})
 
     def submit(self, spec: CampaignSpec, case_ids: Sequence[int]) -> Future:
-        return self._executor.submit(fly_batch, spec, tuple(case_ids))
+        return self._executor.submit(self.flyer, spec, tuple(case_ids))
 
     def renew(self) -> None:
         pass                     # the nanny restarts a dead worker; the cluster carries on

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import fcntl
+import functools
 import os
 import shutil
 import sys
@@ -24,7 +25,9 @@ from pathlib import Path
 
 from acls_graph.preflight import directory_problem
 
+from .cases import fly_batch
 from .engine import DaskPool, ProcessPool, Tally, fly_cases
+from .graph_cases import GraphFlying, fly_batch_graph
 from .spec import CampaignError, CampaignSpec
 from .store import ResultStore, provenance, write_atomic
 
@@ -139,11 +142,13 @@ def prepare(spec: CampaignSpec, out: Path, cell_indices: Sequence[int] | None, s
 def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None, scheduler: str | None = None,
                  batch_size: int | None = None, cells: Sequence[str] | None = None,
                  controllers: Sequence[str] | None = None, progress: bool = False, spec_file: str | None = None,
-                 require_existing: bool = False, target_batch_seconds: float = 3.0) -> CampaignRun:
+                 require_existing: bool = False, target_batch_seconds: float = 3.0,
+                 graph: GraphFlying | None = None) -> CampaignRun:
     """Fly the campaign's remaining cases into `out` (see the module docstring); CampaignError on bad input.
 
     The embedded pool's workers import the calling script again, as multiprocessing does: a script that
-    calls this needs the `if __name__ == "__main__":` guard."""
+    calls this needs the `if __name__ == "__main__":` guard. With `graph`, each landing flies through the node
+    graph (`graph_cases`), its run directory under `graph.runs_dir`."""
     out = Path(out)
     spec, cell_indices = select(spec, cells, controllers)
     problem = directory_problem(out, "--out")
@@ -160,7 +165,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
         with locked(out):
             held.append(True)
             return _run(spec, out, cell_indices, workers, scheduler, batch_size, progress, spec_file,
-                        require_existing, target_batch_seconds, tally)
+                        require_existing, target_batch_seconds, tally, graph)
     except BaseException:
         if held and tally.landings == 0:        # nothing flown: leave no trace of this run
             if created:
@@ -173,7 +178,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
 
 
 def _run(spec, out, cell_indices, workers, scheduler, batch_size, progress, spec_file, require_existing,
-         target_batch_seconds, tally: Tally) -> CampaignRun:
+         target_batch_seconds, tally: Tally, graph: GraphFlying | None) -> CampaignRun:
     store, meta = prepare(spec, out, cell_indices, spec_file, require_existing)
     wanted = case_ids(spec, cell_indices)
     done = store.done_cases()
@@ -184,7 +189,8 @@ def _run(spec, out, cell_indices, workers, scheduler, batch_size, progress, spec
         meta["runs"][-1].update(engine="none", workers=0, cases=0, skipped=len(wanted))
         store.write_meta(meta)
         return CampaignRun(out, spec, len(wanted), len(wanted), Tally(), 0.0, {"engine": "none", "workers": 0})
-    pool = DaskPool(scheduler) if scheduler else ProcessPool(workers)
+    flyer = fly_batch if graph is None else functools.partial(fly_batch_graph, graph)
+    pool = DaskPool(scheduler, flyer=flyer) if scheduler else ProcessPool(workers, flyer=flyer)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -198,7 +204,8 @@ def _run(spec, out, cell_indices, workers, scheduler, batch_size, progress, spec
             bar.set_postfix(tally.postfix(), refresh=False)
 
     try:
-        meta["runs"][-1].update(pool.describe(), cases=len(todo), skipped=len(wanted) - len(todo))
+        meta["runs"][-1].update(pool.describe(), cases=len(todo), skipped=len(wanted) - len(todo),
+                                graph=None if graph is None else graph.to_dict())
         store.write_meta(meta)
         fly_cases(spec, todo, pool, store, batch_size, target_batch_seconds, on_rows=on_rows)
     finally:

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 from acls_graph.causes import lost, missing
+from acls_graph.node.runtime import FLUSH_TIMEOUT, TEARDOWN_GRACE
 from acls_graph.topics import (
     CLOCK,
     COMMAND,
@@ -46,7 +47,8 @@ from .options import LandingRun, LaunchOptions
 MODE = "one process per node"
 STARTUP_GRACE = 5.0       # s of wall time a node's death before the first step may precede the first /clock tick
 RECORDER_GRACE = 15.0     # s the recorder gets to finish its file by itself once the result is in
-STOP_GRACE = 12.0         # s every node gets to stop on SIGINT (its flush included) before it is killed
+# s every node gets to stop on SIGINT before it is killed: a node ends itself within its flush and teardown bound
+STOP_GRACE = FLUSH_TIMEOUT + TEARDOWN_GRACE + 1.0
 LOSS_GRACE = 2.0          # s beyond the liveliness lease the graph gets to go on after a node process exited
 # one publisher each in a graph: a node of another graph on one of them is seen
 GRAPH_TOPICS = (CLOCK, SCENARIO, UAV_STATE, DECK_STATE, GUIDANCE, LQTI_COMMAND, MPC_COMMAND, DECK_PREDICTION, COMMAND)
@@ -85,11 +87,12 @@ def tail(path: Path, lines: int = 20) -> str:
 
 
 def stop(processes: dict[str, subprocess.Popen], grace: float = STOP_GRACE) -> None:
-    """SIGINT every node (the recorder last), then wait; kill what does not stop."""
-    order = sorted(processes, key=lambda name: name == RECORDER.name)
+    """SIGINT every node (the sim first: it then takes its supervisor leaving as the stop; the recorder last),
+    then wait; kill what does not stop."""
+    order = [name for name in sorted(processes, key=lambda name: (name == RECORDER.name, name != SIM.name))
+             if processes[name].poll() is None]
     for name in order:
-        if processes[name].poll() is None:
-            processes[name].send_signal(signal.SIGINT)
+        processes[name].send_signal(signal.SIGINT)
     deadline = time.monotonic() + grace
     for name in order:
         try:
@@ -103,6 +106,10 @@ def stop(processes: dict[str, subprocess.Popen], grace: float = STOP_GRACE) -> N
             except subprocess.TimeoutExpired:
                 processes[name].kill()
                 processes[name].wait()
+    for name in order:
+        if processes[name].returncode == -signal.SIGALRM:     # signals.end_within: its work was done
+            print(f"note: {name}'s teardown outlasted its bound after its work was done; its alarm ended it",
+                  file=sys.stderr)
 
 
 class _Watch:

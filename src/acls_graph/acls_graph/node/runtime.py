@@ -23,6 +23,7 @@ from .parameters import ParameterError
 from .qos import LivelinessWatch, subscription
 
 FLUSH_TIMEOUT = 8.0     # s a leaving node waits for its readers' acknowledgements (re-sends come with heartbeats, 3 s)
+TEARDOWN_GRACE = 3.0    # s a node's process gets to end once its work is done (its flush, the recorder's file)
 
 
 def step_duration_ns(time_step: float) -> int:
@@ -184,6 +185,7 @@ def run_node(node_class, args=None) -> int:
                 leave(node, flush_first=False)
                 signals.exit_if_orphaned()
             elif rclpy.ok() and code == 0:
+                signals.end_within(FLUSH_TIMEOUT + TEARDOWN_GRACE)      # under the launcher's STOP_GRACE
                 leave(node)
             else:
                 node.destroy_node()

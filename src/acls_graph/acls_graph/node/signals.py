@@ -27,8 +27,10 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import ctypes.util
+import math
 import os
 import signal
+import threading
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 LAUNCHER_PID = "ACLS_LAUNCHER_PID"     # environment variable: the pid of the launcher that started this node
@@ -73,6 +75,9 @@ def install(*signums: int) -> None:
 def deferred(*signums: int):
     """Note `signums` (default the stop signals) while the block runs; at its end restore the previous handlers
     and raise Stopped for the first that came."""
+    if threading.current_thread() is not threading.main_thread():
+        yield           # signals reach the main thread only (a landing flown in a Dask worker's thread)
+        return
     signums = signums or STOP_SIGNALS
     previous = {signum: signal.signal(signum, lambda number, frame: _noted.append(number)) for signum in signums}
     try:
@@ -115,6 +120,16 @@ def exit_if_orphaned() -> None:
             with contextlib.suppress(Exception):
                 stream.flush()
         os._exit(128 + int(signal.SIGTERM))
+
+
+def end_within(seconds: float) -> None:
+    """From now on this process ends within `seconds` (rounded up) whatever it is doing: the kernel's SIGALRM,
+    whose default action ends the process. For the last stretch of a node's life, once what matters is done or
+    bounded (a node's flush, the recorder's file): the middleware's teardown and the interpreter's can hang or
+    crawl after a peer was killed or on a loaded machine, and a signal delivered by the kernel needs neither the
+    GIL nor a Python thread to end it. Exit status -14 (SIGALRM) tells such an end in the launcher's view."""
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    signal.alarm(max(1, math.ceil(seconds)))
 
 
 def orphaned() -> bool:

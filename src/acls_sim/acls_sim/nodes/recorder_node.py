@@ -33,7 +33,7 @@ from acls_graph import topics as graph
 from acls_graph.node import signals
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, topic_qos
-from acls_graph.node.runtime import spin_until, take_all_raw
+from acls_graph.node.runtime import TEARDOWN_GRACE, spin_until, take_all_raw
 from acls_graph.recording import RunWriter, write_bag_metadata
 from acls_graph.recording.run_end import QUIET, RunEnd, end_filter, parameters_node, run_record, scenario_time_step
 from acls_graph.spec import Setting
@@ -190,7 +190,11 @@ def main(args=None):
             raise
     finally:
         if node is not None:
-            node.destroy_node()
+            try:
+                node.finish()
+            finally:
+                signals.end_within(TEARDOWN_GRACE)      # the file is finished: the rest may not hang the launch
+                node.destroy_node()
         signals.exit_if_orphaned()      # the file is finished: nothing else is worth waiting for
         rclpy.try_shutdown()
     return 0

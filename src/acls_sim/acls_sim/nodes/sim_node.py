@@ -23,6 +23,7 @@ from std_msgs.msg import Header
 
 from acls_graph import controllers
 from acls_graph.causes import lost, missing
+from acls_graph.node import signals
 from acls_graph.node.domain import node_frame
 from acls_graph.node.parameters import (
     LIVELINESS_LEASE,
@@ -121,8 +122,10 @@ class SimNode(Node):
                 self._tick_timer = self.create_timer(self._period, self._tick, clock=self._wall)
 
     def _supervisor_lost(self, how: str) -> None:
-        """Without its supervisor the graph cannot go on: the run ends as aborted, naming it and the step."""
-        if self.finished:
+        """Without its supervisor the graph cannot go on: the run ends as aborted, naming it and the step. Not
+        once this process was told to stop: a graph being stopped is interrupted, and its supervisor leaving
+        then is the stop, not a loss (the launcher signals the sim first)."""
+        if self.finished or signals.noted():
             return
         self.finished = True
         reason = missing("supervisor", lost(self.plant.step, how))

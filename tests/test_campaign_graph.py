@@ -4,6 +4,10 @@ own scoring), with a graph per landing on a leased domain of its own, two at onc
 kept as --keep-bags says, each with its scenario and its launch log."""
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,6 +15,7 @@ import pytest
 from acls_control.campaign.__main__ import main
 from acls_control.campaign.store import ResultStore, differences, table_differences
 from acls_graph.recording import read_run
+from harness import alive, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -47,19 +52,99 @@ def test_a_graph_campaign_of_single_process_graphs_on_two_workers_gives_the_runn
                                                                  for r in landings if r["run_dir"]]
 
 
-def test_a_graph_campaign_of_one_process_per_node_gives_the_runners_row_and_keeps_every_bag(runner_rows, tmp_path):
-    out = tmp_path / "graph"
-    rows = campaign(out, "--cell", "kind=frozen, max_mpc_failures=10", "--controller", "lqti+mpc",
-                    "--workers", "1", "--graph", "--keep-bags", "all")
-    (row,) = rows.to_pylist()
+def test_graph_only_options_are_refused_without_graph(tmp_path, capsys):
+    assert main(["run", OUTAGE, "--out", str(tmp_path / "c"), "--single-process"]) == 2
+    assert "--single-process and --keep-bags: allowed only with --graph" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+
+
+def _descendant(root: int, name: str) -> int | None:
+    """The pid of a process whose command line names `name` and which descends from `root` (the driver, its
+    fork server, a pool worker, the node), if there is one now."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if name not in (entry / "cmdline").read_bytes().decode(errors="replace"):
+                continue
+            pid = int(entry.name)
+            while pid > 1:
+                pid = int((Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                if pid == root:
+                    return int(entry.name)
+        except (OSError, ValueError, IndexError):
+            continue
+    return None
+
+
+@pytest.mark.slow
+def test_a_node_that_dies_in_a_graph_campaign_is_a_crashed_row_with_what_it_wrote_kept(tmp_path):
+    """The LQTI node SIGKILLed as its graph starts: the landing is a `crashed` row naming the node, its folder
+    (scenario, launch log, the node logs) kept although --keep-bags none, the campaign exit status 3."""
+    out = tmp_path / "c"
+    driver = subprocess.Popen([sys.executable, "-m", "acls_control.campaign", "run", OUTAGE, "--out", str(out),
+                               "--cases", "1", "--cell", "kind=frozen, max_mpc_failures=10", "--controller",
+                               "lqti+mpc", "--workers", "1", "--graph", "--keep-bags", "none", "--no-progress"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        found: list[int] = []
+        wait_until(lambda: found.append(_descendant(driver.pid, "lqti_node") or 0) or found[-1] > 0, 120.0,
+                   "the campaign's lqti_node process")
+        os.kill(found[-1], signal.SIGKILL)
+        _, err = driver.communicate(timeout=180)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+    assert driver.returncode == 3, err
+    (row,) = ResultStore(out).read().to_pylist()
+    assert row["outcome"] == "crashed" and "lqti_node exited with code -9" in row["reason"], row["reason"]
+    kept = Path(row["run_dir"])
+    assert (kept / "logs" / "lqti_node.log").is_file() or (kept / "launch.log").is_file(), sorted(kept.rglob("*"))
+
+
+def _descendants(root: int) -> list[int]:
+    """Every process descending from `root` now."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                parents[int(entry.name)] = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+    found, frontier = [], [root]
+    while frontier:
+        children = [pid for pid, parent in parents.items() if parent in frontier]
+        found += children
+        frontier = children
+    return found
+
+
+@pytest.mark.slow
+def test_a_graph_campaign_whose_driver_is_sigkilled_leaves_no_process_and_resumes_to_the_runners_rows(
+        runner_rows, tmp_path):
+    """The driver SIGKILLed while a worker's graph (one process per node) flies: the worker, its launcher and
+    every node go with it; the same command then flies the campaign to the runner campaign's row, its bag
+    kept as --keep-bags all says, with each node's log."""
+    out = tmp_path / "c"
+    command = [sys.executable, "-m", "acls_control.campaign", "run", OUTAGE, "--out", str(out), "--cases", "1",
+               "--cell", "kind=frozen, max_mpc_failures=10", "--controller", "lqti+mpc", "--workers", "1",
+               "--graph", "--keep-bags", "all", "--no-progress"]
+    driver = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_until(lambda: _descendant(driver.pid, "sim_node") is not None, 120.0, "the campaign's sim_node")
+        family = _descendants(driver.pid)
+        driver.kill()
+        driver.wait()
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+    wait_until(lambda: not [p for p in family if alive(p)], 10.0,
+               lambda: f"processes left by the killed driver: {[p for p in family if alive(p)]}")
+    resumed = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    (row,) = ResultStore(out).read().to_pylist()
     (stored,) = [r for r in runner_rows.to_pylist() if (r["case_id"], r["controller"]) == (row["case_id"],
                                                                                             row["controller"])]
     assert differences(stored, row) == []
     assert row["outcome"] == "touchdown" and read_run(Path(row["run_dir"]) / "run.mcap").complete
     assert (Path(row["run_dir"]) / "logs" / "sim_node.log").is_file()      # one process per node: their logs
-
-
-def test_graph_only_options_are_refused_without_graph(tmp_path, capsys):
-    assert main(["run", OUTAGE, "--out", str(tmp_path / "c"), "--single-process"]) == 2
-    assert "--single-process and --keep-bags: allowed only with --graph" in capsys.readouterr().err
-    assert not (tmp_path / "c").exists()

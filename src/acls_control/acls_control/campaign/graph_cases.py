@@ -12,8 +12,8 @@ graph campaign's rows equal a runner campaign's on the same cases, floats bit fo
 long as the graph lands like the runner. What the worker measured (wall time, MPC step
 times, the kept run directory) is not compared.
 
-A launch that fails, or a node process that exits during the run (the launcher's
-"<node> lost (process exited ...)"), is a `crashed` row whose recording is always kept;
+A launch that fails, or a node process that exits during the run (whatever the graph's guards
+made of its loss), is a `crashed` row whose recording is always kept;
 other bags are kept as --keep-bags says (failures: every landing that did not trap or land).
 """
 from __future__ import annotations
@@ -39,7 +39,6 @@ from .spec import CampaignSpec
 
 KEEP_BAGS = ("failures", "all", "none")
 GOOD_VERDICTS = ("trap", "landed")
-PROCESS_EXITED = re.compile(r"\w+ lost \(process exited with code")
 
 
 @dataclass(frozen=True)
@@ -156,8 +155,9 @@ def fly_case_graph(spec: CampaignSpec, case_id: int, how: GraphFlying) -> list[d
                                   runs_dir=folder, record=True, report=False, timeout=how.timeout)
             run_dir = run.run_dir
             reason = run.run_result.reason
-            if PROCESS_EXITED.match(reason):
-                raise LaunchError(reason)
+            if run.exited:          # the graph's guards may have flown on without it: still a crash
+                raise LaunchError(", ".join(f"{node} exited with code {code} during the run"
+                                            for node, code in sorted(run.exited.items())) + f" ({reason})")
             flight = flight_from_recording(run.mcap, scenario)
             row.update(score_flight(flight), outcome=flight.outcome, reason=reason, reason_kind=reason_kind(reason))
         except LaunchError as error:

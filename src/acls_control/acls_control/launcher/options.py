@@ -102,6 +102,7 @@ class LandingRun:
     domain_leased: bool = False     # taken free for the run (no domain given); else the user's choice
     run_id: str = ""                # the run's id (its lock-step messages' frame: acls_graph.node.domain)
     foreign: dict[str, int] = field(default_factory=dict)   # topic -> messages of another graph ignored
+    exited: dict[str, int] = field(default_factory=dict)    # node -> exit code of a node process that died in flight
 
     @property
     def result(self) -> dict:

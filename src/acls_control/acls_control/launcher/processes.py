@@ -342,7 +342,8 @@ def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = Fals
                     pass          # stopped with SIGINT below; it finishes its file on the way out
         return LandingRun(plan.scenario, result_from_message(result.result()), plan.run_dir, plan.mcap,
                           end - flight_start, MODE, logs, startup_time=flight_start - start,
-                          foreign=foreign_counts(monitor, logs))
+                          foreign=foreign_counts(monitor, logs),
+                          exited={name: code for name, (_, code, _) in watch.exits.items()})
     finally:
         stop(processes)
         monitor.destroy_node()

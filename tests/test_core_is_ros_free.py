@@ -10,10 +10,11 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parent.parent / "src"
 PACKAGES = ("acls_sim", "acls_control", "acls_graph")
 # The ROS layer, by path inside src/<package>/: the node wrappers, the rclpy node framework, the launcher; and the
-# command-line entry points that start ROS: the replay node, and a campaign case rerun through the node graph
-# (`campaign rerun --graph`; the campaign itself flies the ROS-free runner).
+# command-line entry points that start ROS: the replay node, a campaign case rerun through the node graph
+# (`campaign rerun --graph`) and a campaign's landings flown through it (`campaign run --graph`: its worker entry
+# point starts graphs, lazily; a campaign otherwise flies the ROS-free runner).
 ROS_LAYER = ("acls_sim/nodes/", "acls_control/nodes/", "acls_graph/node/", "acls_control/launcher/")
-ROS_ENTRY_POINTS = ("acls_sim/replay.py", "acls_control/campaign/rerun.py")
+ROS_ENTRY_POINTS = ("acls_sim/replay.py", "acls_control/campaign/rerun.py", "acls_control/campaign/graph_cases.py")
 ROS = ("rclpy", "rosgraph_msgs", "std_msgs", "builtin_interfaces", "rcl_interfaces", "acls_msgs", "rosidl",
        "mcap_ros2")
 ROS_LAYER_MODULES = tuple(p.rstrip("/").replace("/", ".") for p in ROS_LAYER)

@@ -120,7 +120,10 @@ def page() -> str:
         "",
         "A scenario file (the shipped ones: `src/acls_sim/scenarios/*.yaml`) has a `name` (default: the",
         "file's stem), the sections below (each may be left out, then every field takes its default) and an",
-        "optional `faults:` list. `scripts/fly.sh --scenario NAME|FILE` flies one.",
+        "optional `faults:` list. `scripts/fly.sh --scenario NAME|FILE` flies one. With `base: NAME|FILE`",
+        "(a shipped scenario, or a file relative to this one) the file is its base's sections with its own",
+        "fields on top: a mapping merged key by key, anything else (a value, the `faults:` list) replaced;",
+        "the base's name is not inherited (`ss5_carrier_airwake.yaml` is `ss5_carrier` and an `air:`).",
         "",
     ]
     for section, settings in SECTIONS.items():

@@ -118,3 +118,55 @@ def test_a_section_class_that_differs_from_its_settings_is_refused_when_it_is_ma
     for cls, key in ((UavInitial, "uav"), (ControllerOptions, "controller"), (WaveOffOptions, "wave_off")):
         fields = {f.name: f.default for f in dataclasses.fields(cls)}
         assert fields == {s.name: (dataclasses.MISSING if s.required else s.default) for s in SECTIONS[key]}
+
+
+# ------------------------------------------------------------------------------------------------ base:
+
+def test_a_shipped_airwake_scenario_is_its_base_with_its_air_section_on_top():
+    from dataclasses import replace
+
+    from acls_sim.scenario import shipped_scenario
+    for name, base in (("ss5_carrier_airwake", "ss5_carrier"), ("paper_airwake", "paper")):
+        derived = shipped_scenario(name)
+        assert derived.air is not None and shipped_scenario(base).air is None
+        assert derived == replace(shipped_scenario(base), name=name, air=derived.air)
+
+
+def test_a_file_on_a_base_merges_mappings_replaces_lists_and_is_named_after_itself(tmp_path):
+    (tmp_path / "faulted.yaml").write_text(
+        "base: paper\nuav: {altitude: 70.0}\nfaults: [{target: mpc, kind: silent, start: 22.0, duration: 0.5}]\n")
+    (tmp_path / "derived.yaml").write_text("base: faulted.yaml\nfaults: [{target: lqti, kind: nan, start: 1.0, "
+                                           "end: 2.0}]\nwave_off: {window_enabled: true}\n")
+    paper = load_scenario(scenarios_dir() / "paper.yaml")
+    derived = load_scenario(tmp_path / "derived.yaml")
+    assert derived.name == "derived"
+    assert derived.uav.altitude == 70.0 and derived.uav.x == paper.uav.x           # merged field by field
+    assert [(f.target, f.kind) for f in derived.faults] == [("lqti", "nan")]      # a list replaced whole
+    assert derived.wave_off.window_enabled and derived.carrier == paper.carrier
+    assert load_scenario(tmp_path / "faulted.yaml").faults[0].end == pytest.approx(22.5)
+
+
+@pytest.mark.parametrize("files, expected", [
+    ({"a.yaml": "base: no_such\n"}, "a.yaml: base: no shipped scenario 'no_such'; shipped: "),
+    ({"a.yaml": "base: b.yaml\n", "b.yaml": "base: a.yaml\n"}, "a.yaml: base: a cycle: a.yaml -> b.yaml -> a.yaml"),
+    ({"a.yaml": "base: [paper]\n"}, "a.yaml: base: got ['paper']; allowed: a shipped scenario's name"),
+    ({"a.yaml": "base: b.yaml\n"}, "b.yaml"),
+    ({"a.yaml": "base: b.yaml\n", "b.yaml": "base: paper\nuav: {altitude: -5.0}\n"}, "uav.altitude: got -5.0"),
+], ids=["unknown-shipped", "cycle", "not-a-name", "missing-file", "bad-field-in-base"])
+def test_a_bad_base_is_refused_naming_it(tmp_path, files, expected):
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(tmp_path / "a.yaml")
+    assert expected in str(error.value), error.value
+
+
+def test_validate_resolves_a_scenarios_base_and_names_a_bad_field(tmp_path, capsys):
+    from acls_control.validate import main
+    good, bad = tmp_path / "good.yaml", tmp_path / "bad.yaml"
+    good.write_text("base: ss5_carrier\nair: {wind_over_deck: 12.86}\n")
+    bad.write_text("base: good.yaml\nair: {wind_over_deck: 99.0}\n")
+    assert main([str(good)]) == 0
+    assert f"{good}: ok (scenario 'good')" in capsys.readouterr().out
+    assert main([str(bad)]) == 1
+    assert "air.wind_over_deck: got 99.0" in capsys.readouterr().out

@@ -3,11 +3,12 @@
 Each file is read by the one loader (`acls_graph.loader`) and checked as the
 launcher and the campaign tool would check it: every field's range and every
 rule across fields (`acls_sim.scenario_rules`; a campaign's base scenario, set
-values, cells, dispersions and controllers through the scenario's own checks).
-Every error of a file is listed, one line each, `FILE: FIELD: what is wrong;
-allowed: ...`. A file is a campaign spec when its top level has `controllers`
-or `base`, else a scenario. Exit status 0 when every file is valid, 1 when any
-is not (2: no file given).
+values, cells, dispersions and controllers through the scenario's own checks; a
+scenario's own `base:` resolved as the launcher resolves it). Every error of a
+file is listed, one line each, `FILE: FIELD: what is wrong; allowed: ...`. A file
+is a campaign spec when its top level has a key only a spec has (`controllers`,
+`cases`, `cells`, ...), else a scenario. Exit status 0 when every file is valid,
+1 when any is not (2: no file given).
 """
 from __future__ import annotations
 
@@ -17,11 +18,11 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from acls_graph.loader import LoadError, load_yaml
-from acls_sim.scenario import ScenarioError, scenario_from_dict
+from acls_sim.scenario import ScenarioError, load_scenario
 
 from .campaign.spec import CampaignError, spec_from_dict
 
-CAMPAIGN_KEYS = ("controllers", "base")
+CAMPAIGN_KEYS = ("controllers", "cases", "cells", "dispersions", "set", "scoring", "seed")   # a scenario has none
 
 
 def check_file(path: Path) -> tuple[str, list[str]]:
@@ -35,7 +36,7 @@ def check_file(path: Path) -> tuple[str, list[str]]:
         if campaign:
             spec = spec_from_dict(data, source=str(path), base_dir=path.resolve().parent)
             return f"campaign {spec.name!r}, {spec.total_cases} cases x {len(spec.controllers)} controllers", []
-        scenario = scenario_from_dict(data, source=str(path))
+        scenario = load_scenario(path)
         return f"scenario {scenario.name!r}", []
     except (ScenarioError, CampaignError) as error:
         what = "campaign" if campaign else "scenario"

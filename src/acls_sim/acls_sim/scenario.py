@@ -34,6 +34,7 @@ from .air_spec import AIR_SETTINGS, AirSpec, check_air
 from .deck import Carrier, DeckState, HeaveModel
 from .deck_geometry import DECK_SETTINGS, HOOK_OFFSET, PAPER_DECK, SPOT_DECK, DeckGeometry, deck_geometry
 from .faults import FAULT_SETTINGS, FaultSpec, check_faults, faults_to_dict
+from .scenario_base import resolved
 from .scenario_rules import rule_message, rule_problems
 from .sea_deck import DeckMeasurement, SeaDeck
 from .sea_spec import (
@@ -408,8 +409,23 @@ def setting_at(path: str) -> Setting | None:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario YAML file."""
-    return scenario_from_dict(load_yaml(path, ScenarioError, "scenario file"), source=str(path))
+    """Read and validate a scenario YAML file (its `base:` resolved: acls_sim.scenario_base)."""
+    path = Path(path)
+
+    def read(file: Path) -> Any:
+        return load_yaml(file, ScenarioError, "scenario file")
+
+    def fail(message: str) -> ScenarioError:
+        return ScenarioError(f"{path}: {message}")
+
+    def shipped(name: str) -> Path:
+        base = scenarios_dir() / f"{name}.yaml"
+        if not base.is_file():
+            raise fail(f"base: no shipped scenario {name!r}; shipped: "
+                       + ", ".join(sorted(p.stem for p in scenarios_dir().glob("*.yaml"))))
+        return base
+
+    return scenario_from_dict(resolved(read(path), path, read, shipped, fail), source=str(path))
 
 
 def scenarios_dir() -> Path:

@@ -35,6 +35,7 @@ import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +44,7 @@ from acls_graph.controllers import Phases, phases
 from acls_graph.record import record
 from acls_sim.deck_geometry import DeckGeometry, RampWatch
 from acls_sim.outcome import RunResult, Touchdown, detect_touchdown, no_landing, run_result
+from acls_sim.scenario import setting_at
 from acls_sim.verdict import judge
 
 
@@ -57,18 +59,28 @@ class Mode(enum.IntEnum):
         return self.name.lower()
 
 
+def declared(path: str) -> Any:
+    """The default the scenario declares for a field ('wave_off.max_mpc_failures'): its one declaration."""
+    setting = setting_at(path)
+    assert setting is not None, f"{path}: no such scenario field"
+    return setting.default
+
+
 @dataclass(frozen=True)
 class SupervisorConfig:
-    controller: str = "lqti+mpc"           # the phases' kinds: "lqti", "lqti+mpc", ... (acls_graph.controllers)
-    final_phase_time_to_go: float = 6.0    # s
-    window_enabled: bool = False           # wave off outside the vertical window
-    window_start_time_to_go: float = 12.5  # s, the window is checked from here ...
-    window_end_time_to_go: float = 1.5     # s, ... down to here (inside it the landing is committed)
-    vertical_window: float = 5.0           # m, allowed |glide-slope deviation| inside the window
-    stale_wave_off_time: float = 2.0       # s of sim time without a valid command before waving off
-    max_mpc_failures: int = 10             # consecutive unsolved MPC steps before waving off
-    wave_off_duration: float = 5.0         # s flown after the wave-off before the run ends
-    wave_off_pitch: float = math.radians(10.0)   # rad, pitch attitude held in the climb-out
+    """The scenario's controller and wave_off fields the supervisor reads (`configuration.supervisor_config`);
+    each default, unit and range is the scenario's declaration (docs/reference.md)."""
+
+    controller: str = declared("controller.kind")             # the phases' kinds (acls_graph.controllers)
+    final_phase_time_to_go: float = declared("controller.final_phase_time_to_go")             # s
+    window_enabled: bool = declared("wave_off.window_enabled")
+    window_start_time_to_go: float = declared("wave_off.window_start_time_to_go")   # s, checked from here ...
+    window_end_time_to_go: float = declared("wave_off.window_end_time_to_go")       # s, ... down to here
+    vertical_window: float = declared("wave_off.vertical_window")                   # m, |glide-slope deviation|
+    stale_wave_off_time: float = declared("wave_off.stale_wave_off_time")           # s of sim time
+    max_mpc_failures: int = declared("wave_off.max_mpc_failures")                   # unsolved MPC steps in a row
+    wave_off_duration: float = declared("wave_off.wave_off_duration")               # s flown in the climb-out
+    wave_off_pitch: float = math.radians(declared("wave_off.wave_off_pitch_deg"))   # rad, held in the climb-out
     deck: DeckGeometry = DeckGeometry()    # the ship's deck the landing is judged on (Scenario.deck_geometry)
 
     @functools.cached_property

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import re
 import shutil
 import sys
 import time
@@ -33,7 +32,7 @@ import numpy as np
 from acls_sim.outcome import Touchdown
 
 from .cases import case_identity, reason_kind, worker_name
-from .sampling import case_parameters, case_scenario
+from .sampling import case_parameters, case_scenario, file_safe, write_scenario
 from .scoring import missing_metrics, score_flight
 from .spec import CampaignSpec
 
@@ -133,8 +132,6 @@ def _kept(how: GraphFlying, row: dict[str, Any]) -> bool:
 
 def fly_case_graph(spec: CampaignSpec, case_id: int, how: GraphFlying) -> list[dict[str, Any]]:
     """The case flown through the node graph by every controller of the spec: one row each, as `fly_case`."""
-    import yaml
-
     from ..launcher import LaunchError, run_landing
 
     rows = []
@@ -142,14 +139,12 @@ def fly_case_graph(spec: CampaignSpec, case_id: int, how: GraphFlying) -> list[d
     for index, (controller, _) in enumerate(spec.controllers):
         start = time.perf_counter()
         row = case_identity(spec, case_id, index, params)
-        folder = Path(how.runs_dir) / f"case-{case_id}-{re.sub(r'[^A-Za-z0-9_.+-]', '-', controller)}"
+        folder = Path(how.runs_dir) / f"case-{case_id}-{file_safe(controller)}"
         run_dir = None
         try:
             scenario = case_scenario(spec, case_id, controller, params)
             shutil.rmtree(folder, ignore_errors=True)       # a case flown again after a resume starts afresh
-            folder.mkdir(parents=True)
-            path = folder / "scenario.yaml"
-            path.write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
+            path = write_scenario(scenario, folder / "scenario.yaml")
             with _output_to(folder / "launch.log"):
                 run = run_landing(str(path), controller="scenario", single_process=how.single_process,
                                   runs_dir=folder, record=True, report=False, timeout=how.timeout)

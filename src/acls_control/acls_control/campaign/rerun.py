@@ -14,16 +14,13 @@ its touchdown is compared with the stored row.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from .cases import MEASURED_NAMES, fly_case
-from .sampling import case_parameters, case_scenario
+from .sampling import case_parameters, case_scenario, file_safe, write_scenario
 from .spec import CampaignError, CampaignSpec
 from .store import ResultStore, differences, rows_table
 
@@ -81,14 +78,9 @@ def rerun_case(directory: str | Path, case_id: int, controllers: Sequence[str] |
 def case_scenario_file(directory: str | Path, case_id: int, controller: str) -> Path:
     """The case's scenario written as a scenario file (its validated file form) for the node graph."""
     spec = ResultStore(directory).spec()
-    scenario = case_scenario(spec, case_id, controller)
-    safe = re.sub(r"[^A-Za-z0-9_.+-]", "-", controller)
-    folder = Path(directory) / "rerun" / f"case-{case_id}-{safe}"
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "scenario.yaml"
-    path.write_text(f"# case {case_id} ({controller}) of campaign {spec.name}, rebuilt from campaign.json\n"
-                    + yaml.safe_dump(scenario.to_dict(), sort_keys=False))
-    return path
+    return write_scenario(case_scenario(spec, case_id, controller),
+                          Path(directory) / "rerun" / f"case-{case_id}-{file_safe(controller)}" / "scenario.yaml",
+                          f"# case {case_id} ({controller}) of campaign {spec.name}, rebuilt from campaign.json\n")
 
 
 def rerun_graph(directory: str | Path, case_id: int, controller: str, single_process: bool = False,

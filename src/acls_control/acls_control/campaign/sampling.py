@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import re
 import zlib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -77,10 +78,24 @@ def case_dict(spec: CampaignSpec, case_id: int, controller: str, params: dict[st
     for values in (spec.fixed, params.items(), overrides, scoring):
         for path, value in values:
             set_path(data, path, value)
-    data["name"] = re.sub(r"[^A-Za-z0-9_.+-]", "-", f"{spec.name}-case{case_id}-{controller}")
+    data["name"] = file_safe(f"{spec.name}-case{case_id}-{controller}")
     return data
 
 
 def case_scenario(spec: CampaignSpec, case_id: int, controller: str, params: dict[str, Any] | None = None) -> Scenario:
     """The case's validated scenario; ScenarioError names the case and the field a drawn value broke."""
     return scenario_from_dict(case_dict(spec, case_id, controller, params), source=f"case {case_id} ({controller})")
+
+
+def file_safe(text: str) -> str:
+    """`text` with each character a scenario or file name should not hold replaced by '-'."""
+    return re.sub(r"[^A-Za-z0-9_.+-]", "-", text)
+
+
+def write_scenario(scenario: Scenario, path: Path, header: str = "") -> Path:
+    """The scenario written as a scenario file (its validated file form), for the node graph to fly."""
+    import yaml
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(header + yaml.safe_dump(scenario.to_dict(), sort_keys=False))
+    return path

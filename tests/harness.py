@@ -219,6 +219,29 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
+def clock_reaches(domain_id: int, step: int, time_step: float = 0.02, timeout: float = 40.0,
+                  check: Callable[[], None] = lambda: None) -> int:
+    """Follow /clock on a domain until it reaches `step` or `timeout` passes (`check` called between spins, to
+    fail early); the latest step seen (-1: none)."""
+    from rclpy.qos import qos_profile_sensor_data  # best effort: never slows the run's /clock writer
+    from rosgraph_msgs.msg import Clock
+
+    from acls_graph.node.runtime import stamp_ns, step_duration_ns
+    from acls_graph.topics import CLOCK
+
+    step_ns = step_duration_ns(time_step)
+    latest = [-1]
+    with ros_graph(domain_id) as g:
+        g.node("clock_probe").create_subscription(
+            Clock, CLOCK.name, lambda m: latest.__setitem__(0, max(latest[0], stamp_ns(m.clock) // step_ns)),
+            qos_profile_sensor_data)
+        deadline = time.monotonic() + timeout
+        while latest[0] < step and time.monotonic() < deadline:
+            check()
+            g.executor.spin_once(timeout_sec=0.02)
+    return latest[0]
+
+
 class Launch:
     """`python -m acls_control.launcher --json --runs-dir ...` as a subprocess on a domain of its own."""
 
@@ -268,35 +291,26 @@ class Launch:
 
     def wait_for_step(self, step: int, time_step: float = 0.02, timeout: float = 40.0) -> None:
         """Follow /clock on the run's domain until it has reached `step`: the run is under way."""
-        from acls_graph.node.runtime import stamp_ns, step_duration_ns
-        from acls_graph.topics import CLOCK
-
-        latest = [-1]
-        with ros_graph(self.domain_id) as g:
-            from rclpy.qos import qos_profile_sensor_data  # best effort: never slows the run's /clock writer
-            from rosgraph_msgs.msg import Clock
-
-            g.node("clock_probe").create_subscription(
-                Clock, CLOCK.name, lambda m: latest.__setitem__(0, max(latest[0], stamp_ns(m.clock))),
-                qos_profile_sensor_data)
-            deadline = time.monotonic() + timeout
-            while latest[0] < step * step_duration_ns(time_step):
-                self.check_running()
-                assert time.monotonic() < deadline, f"the run did not reach step {step} within {timeout} s"
-                g.executor.spin_once(timeout_sec=0.02)
+        seen = clock_reaches(self.domain_id, step, time_step, timeout, self.check_running)
         self.remember_nodes()
+        if seen < step:
+            self.fail_with_stacks(f"the run did not reach step {step} within {timeout} s (the probe saw /clock at "
+                                  f"step {seen})")
+
+    def fail_with_stacks(self, why: str) -> None:
+        """Fail the test with the run's report, the launcher's threads' stacks (SIGUSR1) in its stderr."""
+        with contextlib.suppress(ProcessLookupError):
+            self.proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        self.kill()
+        self.stdout, self.stderr = self.proc.communicate()
+        pytest.fail(f"{why}\n{self.report()}")
 
     def communicate(self, timeout: float = PROCESS_WAIT) -> int:
         try:
             out, err = self.proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            with contextlib.suppress(ProcessLookupError):
-                self.proc.send_signal(signal.SIGUSR1)       # the launcher prints its threads' stacks first
-            time.sleep(1.0)
-            self.kill()
-            out, err = self.proc.communicate()
-            self.stdout, self.stderr = out, err
-            pytest.fail(f"the launcher did not end by itself within {timeout} s (hang)\n{self.report()}")
+            self.fail_with_stacks(f"the launcher did not end by itself within {timeout} s (hang)")
         self.stdout, self.stderr = out, err
         return self.proc.returncode
 
@@ -341,3 +355,46 @@ def launched(runs: Path, *args: str, timeout: float = 60.0, sigint_ignored: bool
             yield run
         finally:
             run.kill()
+
+
+# ------------------------------------------------------------------------------------ a real Dask cluster (CLI)
+
+@contextlib.contextmanager
+def dask_cluster(scratch: Path, workers: int = 2, scheduler_env: dict | None = None,
+                 worker_env: dict | None = None):
+    """A Dask scheduler and `workers` worker processes (one thread each) started with the `dask` CLI on this
+    machine, as a user starts them; yields the scheduler's address once every worker has joined, and ends
+    both process groups afterwards. Their output goes to scratch/cluster.log."""
+    import shutil
+    import socket
+
+    from distributed import Client
+
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    scratch.mkdir(parents=True, exist_ok=True)
+    temp = {"DASK_TEMPORARY_DIRECTORY": str(scratch / "dask-scratch")}      # not the machine's /tmp
+    logs = open(scratch / "cluster.log", "w")
+    start = {"stdout": logs, "stderr": subprocess.STDOUT, "start_new_session": True}
+    processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                   "--dashboard-address", ":0"],
+                                  env={**(scheduler_env or os.environ), **temp}, **start)]
+    try:
+        processes.append(subprocess.Popen([dask, "worker", address, "--nworkers", str(workers), "--nthreads", "1",
+                                           "--no-dashboard", "--host", "127.0.0.1"],
+                                          env={**(worker_env or os.environ), **temp}, **start))
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(workers, timeout=60)
+            yield address
+            client.shutdown()
+    finally:
+        for p in processes:         # our own process groups: the CLI processes and the workers they started
+            try:
+                p.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+        logs.close()

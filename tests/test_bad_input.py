@@ -280,8 +280,10 @@ def test_a_second_run_on_a_locked_directory_is_refused_and_a_failed_resume_leave
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         assert_clear(run("acls_control.campaign", "run", str(spec), "--out", str(out), "--cases", "3"), 2,
                      "in use by another campaign run")
+    # nothing listens there: the scheduler is given up after Dask's connect timeout (set short through its
+    # environment variable, as a user would)
     proc = run("acls_control.campaign", "run", str(spec), "--out", str(out), "--cases", "3", "--scheduler",
-               "tcp://127.0.0.1:9")
+               "tcp://127.0.0.1:9", env=dict(os.environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s"))
     assert proc.returncode != 0 and "Traceback" not in proc.stderr, proc.stderr
     assert (out / "campaign.json").read_bytes() == before
     a_file = write(tmp_path / "a_file", "x")

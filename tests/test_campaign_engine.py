@@ -21,6 +21,7 @@ from acls_control.campaign.run import run_campaign
 from acls_control.campaign.sampling import case_parameters, case_scenario
 from acls_control.campaign.spec import CampaignError, spec_from_dict
 from acls_control.campaign.store import ResultStore, table_differences
+from harness import dask_cluster
 
 ROOT = Path(__file__).resolve().parent.parent
 PYTHONPATH = os.pathsep.join(str(ROOT / "src" / p) for p in ("acls_graph", "acls_sim", "acls_control"))
@@ -77,54 +78,24 @@ def test_one_and_two_workers_give_the_same_rows_and_errors_are_rows(spec, serial
         assert r["uav.altitude"] == case_parameters(spec, r["case_id"])["uav.altitude"]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_a_real_dask_cluster_gives_the_same_rows_from_two_worker_processes(spec, serial, tmp_path):
-    from distributed import Client
-
-    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
     poison = spec.total_cases + 1                # beyond the first campaign; reached by the second
-    logs = open(tmp_path / "cluster.log", "w")
-    start = {"stdout": logs, "stderr": subprocess.STDOUT, "start_new_session": True}
-    scratch = {"DASK_TEMPORARY_DIRECTORY": str(tmp_path / "dask-scratch")}      # not the machine's /tmp
     # A task is bad at the first worker it kills (the default retries it on 3 more), to keep the test short.
-    processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                   "--dashboard-address", ":0"],
-                                  env=child_env(DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0", **scratch), **start)]
-    try:
-        processes.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
-                                           "--no-dashboard", "--host", "127.0.0.1"],
-                                          env=child_env(**{CRASH_SWITCH: str(poison)}, **scratch), **start))
-        with Client(address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-            run = run_campaign(spec, tmp_path / "dask", scheduler=address, batch_size=2)
-            table = ResultStore(run.out).read()
-            assert table_differences(table, serial[1]) == []
-            workers = set(table.column("worker").to_pylist())
-            assert len(workers) == 2 and f"{socket.gethostname()}:{os.getpid()}" not in workers
-            assert run.engine["engine"] == "dask" and run.engine["workers"] == 2
-            # A case that kills its Dask worker (KilledWorker) is isolated and recorded; the rest is the same.
-            more = run_campaign(spec.with_cases(spec.cases + 1), tmp_path / "dask-crash", scheduler=address,
-                                batch_size=2)
-            rows = ResultStore(more.out).read()
-            outcomes = dict(zip(rows.column("case_id").to_pylist(), rows.column("outcome").to_pylist(), strict=True))
-            assert sorted(outcomes) == list(range(spec.total_cases + 2)) and outcomes[poison] == "crashed"
-            assert table_differences(rows.slice(0, spec.total_cases), serial[1]) == []
-            client.shutdown()
-    finally:
-        for p in processes:         # our own process groups: the CLI processes and the workers they started
-            try:
-                p.wait(timeout=1.0)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
-        logs.close()
+    with dask_cluster(tmp_path, 2, scheduler_env=child_env(DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0"),
+                      worker_env=child_env(**{CRASH_SWITCH: str(poison)})) as address:
+        run = run_campaign(spec, tmp_path / "dask", scheduler=address, batch_size=2)
+        table = ResultStore(run.out).read()
+        assert table_differences(table, serial[1]) == []
+        workers = set(table.column("worker").to_pylist())
+        assert len(workers) == 2 and f"{socket.gethostname()}:{os.getpid()}" not in workers
+        assert run.engine["engine"] == "dask" and run.engine["workers"] == 2
+        # A case that kills its Dask worker (KilledWorker) is isolated and recorded; the rest is the same.
+        more = run_campaign(spec.with_cases(spec.cases + 1), tmp_path / "dask-crash", scheduler=address,
+                            batch_size=2)
+        rows = ResultStore(more.out).read()
+        outcomes = dict(zip(rows.column("case_id").to_pylist(), rows.column("outcome").to_pylist(), strict=True))
+        assert sorted(outcomes) == list(range(spec.total_cases + 2)) and outcomes[poison] == "crashed"
+        assert table_differences(rows.slice(0, spec.total_cases), serial[1]) == []
 
 
 def test_a_case_that_kills_its_worker_is_recorded_as_crashed_and_the_campaign_goes_on(serial, tmp_path):

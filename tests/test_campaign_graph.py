@@ -4,6 +4,7 @@ own scoring), with a graph per landing on a leased domain of its own, two at onc
 kept as --keep-bags says, each with its scenario and its launch log."""
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -15,7 +16,7 @@ import pytest
 from acls_control.campaign.__main__ import main
 from acls_control.campaign.store import ResultStore, differences, table_differences
 from acls_graph.recording import read_run
-from harness import alive, wait_until
+from harness import alive, clock_reaches, dask_cluster, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -52,6 +53,17 @@ def test_a_graph_campaign_of_single_process_graphs_on_two_workers_gives_the_runn
                                                                  for r in landings if r["run_dir"]]
 
 
+@pytest.mark.slow
+def test_a_graph_campaign_on_a_real_dask_cluster_gives_the_runners_rows(runner_rows, tmp_path):
+    """The same cases on two Dask workers started with the `dask` CLI, each flying single-process graphs on
+    leased domains of its own: the runner campaign's rows, both workers used."""
+    with dask_cluster(tmp_path, 2, worker_env=dict(os.environ, OPENBLAS_NUM_THREADS="1")) as address:
+        rows = campaign(tmp_path / "dask", *CELLS, "--scheduler", address, "--batch-size", "1", "--graph",
+                        "--single-process")
+    assert table_differences(runner_rows, rows) == []
+    assert len(set(rows.column("worker").to_pylist())) == 2
+
+
 def test_graph_only_options_are_refused_without_graph(tmp_path, capsys):
     assert main(["run", OUTAGE, "--out", str(tmp_path / "c"), "--single-process"]) == 2
     assert "--single-process and --keep-bags: allowed only with --graph" in capsys.readouterr().err
@@ -77,9 +89,16 @@ def _descendant(root: int, name: str) -> int | None:
     return None
 
 
+def _domain_of(pid: int) -> int:
+    environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    (domain,) = [int(e.split(b"=", 1)[1]) for e in environ if e.startswith(b"ROS_DOMAIN_ID=")]
+    return domain
+
+
 @pytest.mark.slow
 def test_a_node_that_dies_in_a_graph_campaign_is_a_crashed_row_with_what_it_wrote_kept(tmp_path):
-    """The LQTI node SIGKILLed as its graph starts: the landing is a `crashed` row naming the node, its folder
+    """The LQTI node SIGKILLed in flight (its graph past step 100, followed on the worker's leased domain): the
+    landing is a `crashed` row naming the node, whatever the graph's guards made of the loss, its folder
     (scenario, launch log, the node logs) kept although --keep-bags none, the campaign exit status 3."""
     out = tmp_path / "c"
     driver = subprocess.Popen([sys.executable, "-m", "acls_control.campaign", "run", OUTAGE, "--out", str(out),
@@ -90,6 +109,7 @@ def test_a_node_that_dies_in_a_graph_campaign_is_a_crashed_row_with_what_it_wrot
         found: list[int] = []
         wait_until(lambda: found.append(_descendant(driver.pid, "lqti_node") or 0) or found[-1] > 0, 120.0,
                    "the campaign's lqti_node process")
+        assert clock_reaches(_domain_of(found[-1]), 100) >= 100, "the campaign's graph never reached step 100"
         os.kill(found[-1], signal.SIGKILL)
         _, err = driver.communicate(timeout=180)
     finally:
@@ -97,7 +117,8 @@ def test_a_node_that_dies_in_a_graph_campaign_is_a_crashed_row_with_what_it_wrot
             driver.kill()
     assert driver.returncode == 3, err
     (row,) = ResultStore(out).read().to_pylist()
-    assert row["outcome"] == "crashed" and "lqti_node exited with code -9" in row["reason"], row["reason"]
+    assert row["outcome"] == "crashed" and "lqti_node exited with code -9 during the run" in row["reason"], row
+    assert math.isnan(row["touchdown_time"]), row    # no half-flown landing scored as if it were one
     kept = Path(row["run_dir"])
     assert (kept / "logs" / "lqti_node.log").is_file() or (kept / "launch.log").is_file(), sorted(kept.rglob("*"))
 

@@ -122,7 +122,8 @@ def test_a_second_graph_on_a_chosen_domain_is_refused_before_step_0_and_the_firs
         assert code == 1, second.report()
         assert f"another graph is on DDS domain {first.domain_id}" in second.stderr, second.report()
         # what it saw: the first graph's publishers (named once discovery has their nodes' names too)
-        assert re.search(r"(/\w+_node|/recorder|a node \(name not known yet\)) publishing /acls/", second.stderr)
+        assert re.search(r"(/\w+_node|/recorder|a node \(name not known yet\)) publishing /(acls/|clock)",
+                         second.stderr)
         assert "refused before step 0" in second.stderr
         assert "Traceback" not in second.stderr and "{" not in second.stdout
         wait_until(lambda: first.proc.poll() is not None, 120.0, "the first run's end")

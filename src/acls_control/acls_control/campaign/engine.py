@@ -103,12 +103,15 @@ class DaskPool:
 
     kind = "dask"
 
-    def __init__(self, address: str, timeout: float = 30.0, flyer: Callable = fly_batch):
+    def __init__(self, address: str, timeout: float | None = None, flyer: Callable = fly_batch):
+        """`timeout`: s to reach the scheduler (None: Dask's own setting, distributed.comm.timeouts.connect,
+        30 s unless the user's Dask configuration or DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT says otherwise)."""
         from distributed import Client, KilledWorker
 
         self.flyer = flyer
         self.address = address
-        self.client = Client(address, timeout=timeout, set_as_default=False)
+        reach = {} if timeout is None else {"timeout": timeout}
+        self.client = Client(address, set_as_default=False, **reach)
         self.crash_errors = (KilledWorker,)
         self._executor = self.client.get_executor(pure=False)    # a resubmitted batch is a new task
         threads = self.client.nthreads()

@@ -55,6 +55,7 @@ GRAPH_TOPICS = (CLOCK, SCENARIO, UAV_STATE, DECK_STATE, GUIDANCE, LQTI_COMMAND, 
 NOTE_AFTER = 5.0          # s a wait of the launcher's lasts before it says so on the console (then every NOTE_EVERY)
 NOTE_EVERY = 10.0
 DISCOVERY_WAIT = 1.5      # s an explicit domain is watched for another graph before any node is started
+NAMING_WAIT = 10.0        # s at most to name another acls graph known (by its DomainFlight) to fly there
 
 
 def executable(spec: NodeSpec) -> str:
@@ -190,18 +191,22 @@ class ForeignCheck:
     def __init__(self, monitor, domain_id: int | None):
         self.monitor, self.domain_id, self.reported = monitor, domain_id, False
 
-    def before_start(self) -> None:
-        """Before any node of ours exists: whatever publishes on the graph's topics is another graph's. DDS
-        discovery of what is already there takes well under DISCOVERY_WAIT on one machine."""
+    def before_start(self, another_here: bool = False) -> None:
+        """Before any node of ours exists: whatever publishes on the graph's topics is another graph's.
+        `another_here`: an acls graph of this machine holds the domain's DomainFlight, so the run is refused
+        whatever discovery finds; it is watched for longer only to name that graph. Otherwise the watch is for
+        graphs from elsewhere, whose discovery takes well under DISCOVERY_WAIT on one network."""
         from acls_graph.node.domain import foreign_publishers
 
-        deadline = time.monotonic() + DISCOVERY_WAIT
+        deadline = time.monotonic() + (NAMING_WAIT if another_here else DISCOVERY_WAIT)
         while time.monotonic() < deadline:
             seen = foreign_publishers(self.monitor, GRAPH_TOPICS)
             if seen:
                 time.sleep(0.5)      # the rest of that graph's endpoints and its nodes' names, for the error
                 self.refuse(foreign_publishers(self.monitor, GRAPH_TOPICS) or seen)
             time.sleep(0.05)
+        if another_here:
+            self.refuse(["an acls graph of this machine (not discovered yet)"])
 
     def during(self, under_way: bool) -> None:
         """Our graph has one publisher on each of GRAPH_TOPICS: a second one is another graph's."""
@@ -239,10 +244,11 @@ def foreign_counts(monitor, logs: dict[str, Path]) -> dict[str, int]:
     return counts
 
 
-def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = False) -> LandingRun:
-    """Start every node of the plan as its own process, wait for the result, stop them all. `lease` (a
-    DomainLease of options.domain_id) is held by every node process too, until it exits; a domain not `leased`
-    free for the run is first watched for another graph."""
+def fly(plan: GraphPlan, options: LaunchOptions, holds=(), leased: bool = False,
+        another_here: bool = False) -> LandingRun:
+    """Start every node of the plan as its own process, wait for the result, stop them all. `holds` (the
+    domain's DomainLease and DomainFlight) are held by every node process too, until it exits; a domain not
+    `leased` free for the run is first watched for another graph (`another_here`: its DomainFlight is held)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.task import Future
@@ -269,8 +275,8 @@ def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = Fals
     monitor = rclpy.create_node("launch_landing", context=context)
     monitor.__dict__["run_frame"] = run_frame(plan.run_id)      # a result of another graph is not ours
     check = ForeignCheck(monitor, options.domain_id)
-    if not leased:
-        check.before_start()
+    if not leased or another_here:
+        check.before_start(another_here)
     result: Future = Future()
     subscription(monitor, TOUCHDOWN, lambda m: result.done() or result.set_result(m))
     result_pub = publisher(monitor, TOUCHDOWN)      # only for a run the graph cannot end by itself
@@ -295,7 +301,7 @@ def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = Fals
                 processes[spec.name] = subprocess.Popen(
                     [executable(spec), *ros_args(spec, plan.overrides[spec.name], options.config_dir)], env=env,
                     stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                    pass_fds=() if lease is None else (lease.fileno(),))
+                    pass_fds=tuple(hold.fileno() for hold in holds))
         watch = _Watch(processes, logs, plan.mcap)
         grace = loss_grace(plan)
         starting, stepping = Waiting(), Waiting(after=0.0)    # stepping: once no step came for NOTE_AFTER

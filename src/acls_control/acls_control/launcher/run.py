@@ -19,7 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from acls_graph.live.server import DEFAULT_HOST as LIVE_HOST
-from acls_graph.node.domain import DomainBusy, DomainLease
+from acls_graph.node.domain import DomainBusy, DomainFlight, DomainLease
 from acls_graph.preflight import directory_problem, ensure_ros_log_dir, port_problem
 from acls_graph.spec import SpecError
 from acls_sim.scenario import Scenario, resolve_scenario
@@ -139,13 +139,18 @@ def launch(options: LaunchOptions) -> LandingRun:
     print(f"domain: {domain_id} " + ("(free, leased for this run; --domain-id or ROS_DOMAIN_ID chooses one)" if leased
                                      else "(as given; another graph on it is refused before step 0)"), flush=True)
     try:
-        run = fly(plan, replace(options, domain_id=domain_id), lease, leased)
+        flight = DomainFlight(domain_id)
+    except DomainBusy:
+        flight = None       # another acls graph of this machine flies there: refused, once discovery names it
+    holds = tuple(h for h in (lease, flight) if h is not None)
+    try:
+        run = fly(plan, replace(options, domain_id=domain_id), holds, leased, another_here=flight is None)
     except BaseException:
         discard_if_empty(plan.run_dir)
         raise
     finally:
-        if lease is not None:
-            lease.release()
+        for hold in holds:
+            hold.release()
     run = replace(run, domain_id=domain_id, domain_leased=leased, run_id=plan.run_id)
     if discard_if_empty(run.run_dir):
         run = replace(run, run_dir=None)

@@ -20,9 +20,11 @@ MODE = "one process"
 RECORDER_GRACE = 10.0     # s the recorder gets to receive the run's end once the result is in
 
 
-def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = False) -> LandingRun:
-    """Construct every node of the plan in this process, spin them to the result, destroy them (`lease`: the
-    domain's, held by the caller; a domain not `leased` free for the run is first watched for another graph)."""
+def fly(plan: GraphPlan, options: LaunchOptions, holds=(), leased: bool = False,
+        another_here: bool = False) -> LandingRun:
+    """Construct every node of the plan in this process, spin them to the result, destroy them (`holds`: the
+    domain's locks, held by the caller; a domain not `leased` free for the run is first watched for another
+    graph, `another_here` one known by its DomainFlight)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -37,10 +39,10 @@ def fly(plan: GraphPlan, options: LaunchOptions, lease=None, leased: bool = Fals
     executor = None
     launched = time.perf_counter()
     try:
-        if not leased:
+        if not leased or another_here:
             look = rclpy.create_node("launch_landing", context=context)
             try:
-                ForeignCheck(look, options.domain_id).before_start()
+                ForeignCheck(look, options.domain_id).before_start(another_here)
             finally:
                 look.destroy_node()
         for spec in plan.specs:

@@ -16,7 +16,11 @@ supervisor's command for its step, a launcher the other run's touchdown. So:
   node given a run id takes no lock-step message or result of another frame
   (`acls_graph.node.qos.subscription` drops and counts them).
 - With an explicit domain the user's choice stands, and the launcher refuses
-  the run before step 0 when `foreign_publishers` sees another graph there.
+  the run before step 0 when another graph is there. A launcher marks the
+  domain it flies on (`DomainFlight`, a second lock file per id, whether or not
+  it leased the domain), so another acls launch on this machine is known at
+  once; DDS discovery (`foreign_publishers`) names it, and finds graphs from
+  elsewhere, which no lock can see.
 """
 from __future__ import annotations
 
@@ -36,12 +40,14 @@ class DomainLease:
     machine; `release()` or use as a context manager. `DomainLease(7)` leases that id or raises DomainBusy."""
 
     _next: int | None = None    # where this process's next lease starts looking
+    SUFFIX = ".lock"
+    HELD = "leased by another acls process"
 
     def __init__(self, domain_id: int | None = None, ids: range = DOMAIN_IDS):
         self._fd: int | None = None
         if domain_id is not None:
             if not self._take(domain_id):
-                raise DomainBusy(domain_id)
+                raise DomainBusy(domain_id, self.HELD)
             return
         # Start at a pid-dependent id so that concurrent launches rarely contend for the same lock first, and
         # go on from this process's last lease: a graph never starts on the domain the one before it used,
@@ -56,7 +62,7 @@ class DomainLease:
 
     def _take(self, domain_id: int) -> bool:
         _lock_dir()
-        path = LOCK_DIR / f"{domain_id}.lock"
+        path = LOCK_DIR / f"{domain_id}{self.SUFFIX}"
         try:        # read-only is enough for flock, and works on a lock file another user created
             fd = os.open(path, os.O_RDONLY | os.O_CREAT, 0o666)
         except PermissionError:
@@ -87,9 +93,17 @@ class DomainLease:
         self.release()
 
 
+class DomainFlight(DomainLease):
+    """A graph flies on this domain: held by its launcher (and its node processes) for the run, whoever leased
+    the domain. `DomainFlight(7)` raises DomainBusy while another acls graph of this machine flies on 7."""
+
+    SUFFIX = ".flight.lock"
+    HELD = "flown on by another acls graph"
+
+
 class DomainBusy(RuntimeError):
-    def __init__(self, domain_id: int):
-        super().__init__(f"DDS domain {domain_id} is leased by another acls process on this machine")
+    def __init__(self, domain_id: int, held: str = DomainLease.HELD):
+        super().__init__(f"DDS domain {domain_id} is {held} on this machine")
         self.domain_id = domain_id
 
 

@@ -1,14 +1,17 @@
 """What the air costs: a landing's runner time with every air component on, in steady wind alone and in still air.
 
     scripts/run.sh python bench/bench_airwake.py [--spec campaigns/airwake.yaml] [--cases 6] [--controller lqti+mpc]
-                                                 [--cell sea_state=SS5 ...] [--each-component]
+                                                 [--cell sea_state=SS5 ...] [--each-component] [--feed-forward]
 
 Flies each selected case of the spec three ways, alternating (so that a machine's drift falls on all alike): as
 the spec has it (the carrier airwake: free air, burble, periodic, random wake, Dryden), in the same mean wind with
 every component off, and in still air (no `air:` section, as every scenario without one). Prints each case's
 vertical error and hook clearance the three ways, the median runner time per landing of each and the ratios to
 still air. With --each-component, it also flies each of the spec's components alone (the same mean wind, the
-others off) and prints the |vertical error| p50 / p95 of each: which of them the landing pays for.
+others off) and prints the |vertical error| p50 / p95 of each: which of them the landing pays for. With
+--feed-forward, each case is also flown in the airwake by the MPC feeding the steady burble forward
+(controller.mpc_burble_feed_forward), and the |vertical error| p50 / p95 is printed with it and without (and, with
+--each-component, the burble alone both ways).
 """
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 WAYS = ("airwake", "steady wind", "still air")
+FED_FORWARD = "airwake, burble fed forward"
 COMPONENTS = ("free_air", "burble", "periodic", "random_wake", "dryden")
 
 
@@ -40,6 +44,19 @@ def variants(scenario) -> dict:
     """The case as the spec has it, in its mean wind alone, and in still air."""
     return {"airwake": scenario, "steady wind": dataclasses.replace(scenario, air=steady(scenario.air)),
             "still air": dataclasses.replace(scenario, air=None)}
+
+
+def fed_forward(scenario):
+    """The case with the MPC feeding the steady burble forward."""
+    return dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller,
+                                                                        mpc_burble_feed_forward=True))
+
+
+def percentiles(errors: list[float]) -> str:
+    """|vertical error| p50 / p95 over the touchdowns (NaN: no touchdown)."""
+    landed = np.array(errors)[~np.isnan(errors)]
+    shown = f"{np.median(landed):.3f} / {np.percentile(landed, 95):.3f} m" if landed.size else "-"
+    return f"{shown} over {landed.size} of {len(errors)} touchdowns"
 
 
 def alone(scenario) -> dict:
@@ -63,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="cell selector, e.g. sea_state=SS5 (repeatable; default every cell)")
     parser.add_argument("--each-component", action="store_true",
                         help="also fly each air component alone and print its vertical error")
+    parser.add_argument("--feed-forward", action="store_true",
+                        help="also fly the airwake (and, with --each-component, the burble alone) by the MPC "
+                             "feeding the burble forward")
     args = parser.parse_args(argv)
     try:
         spec, chosen = select(load_spec(args.spec), args.cell, [args.controller])
@@ -74,18 +94,33 @@ def main(argv: list[str] | None = None) -> int:
     if case_scenario(spec, cases[0], args.controller).air is None:
         print(f"bench_airwake: {spec.name}'s cases have no air section", file=sys.stderr)
         return 2
-    seconds: dict[str, list[float]] = {way: [] for way in WAYS}
+    if args.feed_forward and not case_scenario(spec, cases[0], args.controller).air.burble:
+        print(f"bench_airwake: {spec.name}'s cases have no burble to feed forward", file=sys.stderr)
+        return 2
+    ways = (*WAYS, FED_FORWARD) if args.feed_forward else WAYS
+    seconds: dict[str, list[float]] = {way: [] for way in ways}
     each: dict[str, list[float]] = {}
+    airwake_errors: dict[str, list[float]] = {"airwake": [], FED_FORWARD: []}
     print(f"{len(cases)} cases of {spec.name}, {args.controller}: {', '.join(WAYS)}")
     print(f"{'case':>5} {'cell':<38} {'|dz| m (' + ' / '.join(WAYS) + ')':>44} {'clearance m':>20}")
     for k in cases:
         results = {}
-        for way, scenario in variants(case_scenario(spec, k, args.controller)).items():
+        flown = variants(case_scenario(spec, k, args.controller))
+        if args.feed_forward:
+            flown[FED_FORWARD] = fed_forward(flown["airwake"])
+        for way, scenario in flown.items():
             start = time.perf_counter()
             results[way] = fly(scenario).result
             seconds[way].append(time.perf_counter() - start)
+        if args.feed_forward:
+            for way in airwake_errors:
+                error = results[way].vertical_error
+                airwake_errors[way].append(math.nan if error is None else abs(error))
         if args.each_component:
-            for name, scenario in alone(case_scenario(spec, k, args.controller)).items():
+            singles = alone(case_scenario(spec, k, args.controller))
+            if args.feed_forward and "burble" in singles:
+                singles["burble (fed forward)"] = fed_forward(singles["burble"])
+            for name, scenario in singles.items():
                 error = fly(scenario).result.vertical_error
                 each.setdefault(name, []).append(math.nan if error is None else abs(error))
 
@@ -95,14 +130,15 @@ def main(argv: list[str] | None = None) -> int:
         errors = " / ".join(shown(results[w].vertical_error, "{:+.3f}") for w in WAYS)
         clearances = " / ".join(shown(results[w].ramp_clearance, "{:.2f}") for w in WAYS)
         print(f"{k:>5} {spec.cells[spec.cell_of(k)].label:<38} {errors:>44} {clearances:>20}")
-    medians = {way: float(np.median(seconds[way])) for way in WAYS}
+    medians = {way: float(np.median(seconds[way])) for way in ways}
     still = medians["still air"]
-    print("runner time per landing, median: " + ", ".join(f"{w} {medians[w]:.3f} s" for w in WAYS))
-    print("ratio to still air: " + ", ".join(f"{w} {medians[w] / still:.2f}" for w in WAYS[:2]))
+    print("runner time per landing, median: " + ", ".join(f"{w} {medians[w]:.3f} s" for w in ways))
+    print("ratio to still air: " + ", ".join(f"{w} {medians[w] / still:.2f}" for w in ways if w != "still air"))
+    if args.feed_forward:
+        for way, errors in airwake_errors.items():
+            print(f"{way}: |vertical error| p50 / p95 {percentiles(errors)}")
     for name, errors in each.items():
-        landed = np.array(errors)[~np.isnan(errors)]
-        shown = f"{np.median(landed):.3f} / {np.percentile(landed, 95):.3f} m" if landed.size else "-"
-        print(f"{name} alone: |vertical error| p50 / p95 {shown} over {landed.size} of {len(errors)} touchdowns")
+        print(f"{name} alone: |vertical error| p50 / p95 {percentiles(errors)}")
     return 0
 
 

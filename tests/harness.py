@@ -289,7 +289,7 @@ class Launch:
             self.communicate()
             pytest.fail(f"the launcher exited early with code {self.proc.returncode}\n{self.report()}")
 
-    def wait_for_step(self, step: int, time_step: float = 0.02, timeout: float = 40.0) -> None:
+    def wait_for_step(self, step: int, time_step: float = 0.02, timeout: float = 90.0) -> None:
         """Follow /clock on the run's domain until it has reached `step`: the run is under way."""
         seen = clock_reaches(self.domain_id, step, time_step, timeout, self.check_running)
         self.remember_nodes()

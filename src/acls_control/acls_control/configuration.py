@@ -5,6 +5,7 @@ import math
 
 from acls_sim.scenario import Scenario
 
+from .burble_knowledge import BurbleKnowledge
 from .lqti import LqtiConfig
 from .mpc import MpcConfig
 from .ramp_constraint import RampConstraintConfig
@@ -19,12 +20,22 @@ def measured_mean_wind(scenario: Scenario) -> float:
     return scenario.air.settings(scenario.carrier.ship_speed, scenario.sea).mean_wind
 
 
+def burble_knowledge(scenario: Scenario) -> BurbleKnowledge | None:
+    """The burble the MPC feeds forward (controller.mpc_burble_feed_forward): from the measured wind over deck and
+    its direction, and the touchdown point's place on the ship; None when it is off."""
+    if not scenario.controller.mpc_burble_feed_forward:
+        return None
+    assert scenario.air is not None, "the scenario's rules refuse a burble feed-forward without the air"
+    air = scenario.air.settings(scenario.carrier.ship_speed, scenario.sea)
+    return BurbleKnowledge(air.wind_over_deck, air.direction, air.lever_arm)
+
+
 def mpc_config(scenario: Scenario, **overrides) -> MpcConfig:
     c = scenario.controller
     return MpcConfig(
         horizon=c.mpc_horizon, prediction_step=c.mpc_prediction_step, terminal_weight=c.mpc_terminal_weight,
         throttle_min=c.mpc_throttle_min, shrinking_horizon=c.mpc_shrinking_horizon, glide_slope=c.glide_slope,
-        mean_wind=measured_mean_wind(scenario), **overrides,
+        mean_wind=measured_mean_wind(scenario), burble=burble_knowledge(scenario), **overrides,
     )
 
 

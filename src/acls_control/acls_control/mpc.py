@@ -17,6 +17,10 @@ applies K and c to the stacked responses (condensed form: every output at
 the nodes is its free response plus a lower block-Toeplitz map of the
 stacked inputs U).
 
+With `burble` known (the steady burble feed-forward), the plant's gust input
+B_g [u_g, alpha_g] of the burble along the free response's range is added to
+the prediction (it does not depend on U, so the QP stays the same size).
+
 The deck height z_deck at the node times comes from the heave model (the
 paper's assumption, the "oracle" mode) unless the input carries a
 `DeckForecast`, which is then read at the nodes' sim times, down to the
@@ -50,6 +54,7 @@ from acls_graph.record import record
 from acls_sim.deck import Carrier, DeckState, HeaveModel
 from acls_sim.uav import UavModel, UavState, absolute_speed, flight_path_angle
 
+from .burble_knowledge import BurbleKnowledge
 from .deck_forecast import DeckForecast
 from .prediction_grid import DECK, INTEGRAL, node_grids
 from .qp_solver import BoxQp, QpAnswer
@@ -72,6 +77,7 @@ class MpcConfig:
     shrinking_horizon: bool = True       # end the horizon at the predicted touchdown once it is inside Te
     glide_slope: float = math.radians(3.0)
     mean_wind: float = 0.0               # m/s along +x, the measured mean wind (a headwind closes the range slower)
+    burble: BurbleKnowledge | None = None     # the steady burble fed forward along the plan; None: not known
     eps_abs: float = 1e-6
     eps_rel: float = 1e-6
     max_iter: int = 4000
@@ -196,7 +202,8 @@ class LandingPredictor:
         self.config = config
         self.M = M = config.intervals
         self._trim_inputs = model.trim.inputs
-        self._grid, self._fixed_grid = node_grids(model, heave, M, config.prediction_step)
+        self._grid, self._fixed_grid = node_grids(model, heave, M, config.prediction_step,
+                                                  gusts=config.burble is not None)
         weights = np.full(M, config.deviation_weight)
         weights[-1] = config.terminal_weight
         sqrt_weights = np.sqrt(weights)
@@ -264,6 +271,13 @@ class LandingPredictor:
         free = nodes.free @ s0 + nodes.exogenous @ (x.heave_input, 1.0)
         K, c = self.kinematics(x)
         range_altitude = ((x.uav_x - x.deck_x, x.altitude) + free[:, INTEGRAL] @ K.T + nodes.times[:, None] * c)
+        if config.burble is not None:
+            # The burble met over each interval, read at its midpoint on the free response's range (so the QP
+            # stays linear in U), held over the interval as the plant would feel it.
+            r = range_altitude[:, 0]
+            gust = config.burble.gust(0.5 * (r[:-1] + r[1:]), self.model.trim.speed)
+            assert nodes.gust_integral is not None, "a burble-knowing predictor's grid has the gust columns"
+            range_altitude = range_altitude + (nodes.gust_integral @ gust.ravel()) @ K.T
         if x.deck_forecast is None:
             deck = free[:, DECK]
         else:

@@ -86,6 +86,9 @@ CONTROLLER_SETTINGS = (
     Setting("mpc_terminal_weight", float, 10.0, 0.0, 1e6, doc="p_d"),
     Setting("mpc_shrinking_horizon", bool, True, doc="end the horizon at the predicted touchdown"),
     Setting("mpc_throttle_min", float, 0.7, 0.0, 1.0, doc="throttle floor in the final phase"),
+    Setting("mpc_burble_feed_forward", bool, False,
+            doc="the MPC predicts the steady burble (MIL-F-8785C 3.7.4.2) along its plan from the measured wind "
+                "over deck (needs air.burble on); never the other gusts"),
     Setting("ramp_guard", bool, True,
             doc="a kind that reads the ramp (the MPC) keeps the hook above it at the predicted crossing, by the "
                 "ship's minimum clearance plus ramp_k_sigma of the ramp forecast's std, and its planned sink rate "
@@ -190,6 +193,7 @@ class ControllerOptions:
     mpc_terminal_weight: float = DEFAULT
     mpc_shrinking_horizon: bool = DEFAULT
     mpc_throttle_min: float = DEFAULT
+    mpc_burble_feed_forward: bool = DEFAULT
     ramp_guard: bool = DEFAULT
     ramp_k_sigma: float = DEFAULT
     deck: str = DEFAULT

@@ -70,6 +70,13 @@ def _final_phase_in_window(s) -> str | None:
     return None
 
 
+def _burble_known(s) -> str | None:
+    if s.controller.mpc_burble_feed_forward and (s.air is None or not s.air.burble):
+        where = "the scenario has no air section" if s.air is None else "air.burble is off"
+        return f"mpc_burble_feed_forward is on but {where} (there is no burble to feed forward)"
+    return None
+
+
 def capture_geometry(s) -> tuple[float, float, float]:
     """(range m, height above the glide path m, line-of-sight angle rad) of the start."""
     deck = s.initial_deck()
@@ -110,6 +117,8 @@ RULES = (
          "window_start_time_to_go above window_end_time_to_go (the window starts first)", _window_order),
     Rule(("controller.final_phase_time_to_go", "wave_off.window_start_time_to_go", "wave_off.window_end_time_to_go"),
          "with wave_off.window_enabled, the final phase starting inside the window", _final_phase_in_window),
+    Rule(("controller.mpc_burble_feed_forward", "air.burble"),
+         "mpc_burble_feed_forward only with air.burble on", _burble_known),
     Rule(("uav.altitude", "uav.x", "carrier.x", "carrier.heave", "controller.glide_slope_deg"),
          "a start inside the capture region", _capture),
 )

@@ -1,13 +1,20 @@
 """The node graph flies the air behind the carrier exactly as the ROS-free runner does: the sim's plant meets the
-same gusts (the air section rides in the scenario message), guidance and MPC the same measured mean wind."""
+same gusts (the air section rides in the scenario message), guidance and MPC the same measured mean wind; the
+sim publishes the air at the UAV with each state (/acls/air), recorded."""
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from acls_control.launcher import run_landing
+from acls_control.report import build_report
 from acls_control.runner import fly
+from acls_graph import topics
+from acls_graph.recording import read_run
+from acls_sim.air import COMPONENTS
+from acls_sim.plant import Plant
 from acls_sim.scenario import resolve_scenario
 from harness import DomainLease
 
@@ -31,3 +38,21 @@ def test_the_shipped_ss5_carrier_airwake_lands_through_the_graph_exactly_as_the_
                           domain_id=domain_id)
     assert run.result == fly(scenario).result.to_dict()
     assert run.result["outcome"] == "touchdown"
+    # the air the sim published with each state is the ROS-free plant's, flown with the recorded inputs
+    recording = read_run(run.mcap)
+    states = [m for _, m in recording.messages[topics.UAV_STATE.name]]
+    airs = [m for _, m in recording.messages[topics.AIR.name]]
+    assert [a.step for a in airs] == [s.step for s in states] == list(range(len(states)))
+    plant = Plant(scenario)
+    for state, air in zip(states, airs, strict=True):
+        if state.step > 0:
+            plant.advance(np.array([state.throttle, state.elevator]))
+        gust = plant.gust
+        assert (air.u, air.w, air.range) == (gust.u, gust.w, gust.range), state.step
+        assert tuple(getattr(air, f"u_{c}") for c in COMPONENTS) == gust.u_parts
+        assert tuple(getattr(air, f"w_{c}") for c in COMPONENTS) == gust.w_parts
+        assert (air.wind_over_deck, air.mean_wind) == (scenario.air.wind_over_deck, plant.disturbance.mean_wind)
+    assert any(a.u_burble != 0.0 for a in airs) and any(a.w_random_wake != 0.0 for a in airs)
+    report = build_report([run.mcap], tmp_path / "report")          # the run report draws it against range
+    assert "air_1.png" in report.figures and (tmp_path / "report" / "air_1.png").stat().st_size > 10_000
+    assert "The air at the UAV" in report.index.read_text()

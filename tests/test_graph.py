@@ -12,6 +12,7 @@ import pytest
 from acls_control.launcher import run_landing
 from acls_graph import controllers
 from acls_graph.topics import (
+    AIR,
     DECK_MEASUREMENT,
     DECK_PREDICTION,
     DECK_STATE,
@@ -89,10 +90,11 @@ def test_launcher_one_process_per_node_records_a_run_rosbags_reads(tmp_path, pap
             elif connection.topic == MPC_DIAGNOSTICS.name and counts[connection.topic] == 1:
                 diagnostics = reader.deserialize(raw, connection.msgtype)
                 assert diagnostics.solved and len(diagnostics.predicted_altitude) == 11
-    # the paper's heave is not measured: no deck measurement or prediction; every other topic carried messages
+    # the paper's heave is not measured (no deck measurement or prediction) and its air is still (no air);
+    # every other topic carried messages
     idle = {t.name for t in controllers.run_topics()} - {t.name for t in RUN_TOPICS}
     assert idle and {name for name, n in counts.items() if n == 0} == {DECK_MEASUREMENT.name, DECK_PREDICTION.name,
-                                                                        *idle}, counts
+                                                                        AIR.name, *idle}, counts
     assert counts[UAV_STATE.name] == printed["result"]["step"] + 2          # steps 0..touchdown step + 1
     assert len(results) == 1
     result = results[0]

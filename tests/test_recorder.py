@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import pytest
 import yaml
 from acls_msgs.msg import (
+    AirState,
     ControlCommand,
     DeckMeasurement,
     DeckPrediction,
@@ -92,6 +93,9 @@ def run_messages() -> list[tuple[str, object]]:
         uav.header.stamp, uav.header.frame_id = t, "world"
         deck = DeckState(step=k, x=-10.0 * k, heave=0.1 * k, ship_speed=10.0)
         deck.header.stamp, deck.header.frame_id = t, "world"
+        air = AirState(step=k, wind_over_deck=15.43, mean_wind=5.0, range=-400.0 + 60.0 * k, u=0.1 * k,
+                       u_burble=0.1 * k)
+        air.header.stamp, air.header.frame_id = t, "world"
         measured = DeckMeasurement(step=k, x=deck.x, ship_speed=10.0, sample_time=[0.02 * k - 0.05],
                                    height=[0.1 * k], vertical_rate=[0.1], pitch=[0.0])
         measured.header.stamp, measured.header.frame_id = t, "world"
@@ -112,7 +116,7 @@ def run_messages() -> list[tuple[str, object]]:
         command.header.stamp = t
         status = SupervisorStatus(step=k, mode=int(Mode.FINAL), mode_name="final", active_controller="mpc")
         status.header.stamp = t
-        msgs += [(topics.UAV_STATE.name, uav), (topics.DECK_STATE.name, deck),
+        msgs += [(topics.UAV_STATE.name, uav), (topics.DECK_STATE.name, deck), (topics.AIR.name, air),
                  (topics.DECK_MEASUREMENT.name, measured), (topics.DECK_PREDICTION.name, predicted),
                  (topics.GUIDANCE.name, guidance),
                  (topics.LQTI_COMMAND.name, lqti), (topics.MPC_COMMAND.name, mpc),

@@ -9,7 +9,8 @@ tests/test_live_view.py checks that the shipped file is this script's output and
 
 Panels: UAV altitude and deck height; glide-slope deviation; throttle and elevator commands (the flown
 one and each controller's) with their limits; the supervisor's mode; the MPC's latest predicted
-trajectory and the latest deck forecast (live view series, against sim time); the touchdown result.
+trajectory and the latest deck forecast (live view series, against sim time); the air at the UAV (the gust
+u_g, w_g and the burble's part, empty in still air); the touchdown result.
 """
 from __future__ import annotations
 
@@ -86,12 +87,15 @@ def layout() -> dict:
         "Plot!acls_deck_forecast": _forecast(f"Deck forecast, latest (m, +/- {DECK_BAND_SIGMAS:g} sigma; live view)",
                                              DECK_FORECAST.name,
                                              {"height": "deck height", "upper": "upper", "lower": "lower"}),
+        "Plot!acls_air": _plot("The air at the UAV (m/s; u + tailwind, w + down; empty in still air)", [
+            _path(f"{graph.AIR.name}.u", "u_g (along the path)"), _path(f"{graph.AIR.name}.w", "w_g (vertical)"),
+            _path(f"{graph.AIR.name}.u_burble", "burble u"), _path(f"{graph.AIR.name}.w_burble", "burble w")]),
         "RawMessages!acls_touchdown": {"topicPath": graph.TOUCHDOWN.name, "diffTopicPath": "", "diffMethod": "custom",
                                        "diffEnabled": False, "showFullMessageForDiff": False, "expansion": "all",
                                        "foxglovePanelTitle": "Touchdown result"},
     }
     left = ["Plot!acls_heights", "Plot!acls_deviation", "Plot!acls_throttle", "Plot!acls_elevator"]
-    right = ["StateTransitions!acls_mode", "Plot!acls_mpc_prediction", "Plot!acls_deck_forecast",
+    right = ["StateTransitions!acls_mode", "Plot!acls_mpc_prediction", "Plot!acls_deck_forecast", "Plot!acls_air",
              "RawMessages!acls_touchdown"]
     return {"configById": panels, "globalVariables": {}, "userNodes": {}, "linkedGlobalVariables": [],
             "playbackConfig": {"speed": 1, "messageOrder": "receiveTime"},

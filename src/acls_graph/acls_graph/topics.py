@@ -92,6 +92,7 @@ PARAMETERS = Topic("/acls/parameters", "std_msgs/msg/String", LATCHED_MANY_QOS, 
                    stamped=False)    # YAML {node: ..., parameters: {...}}
 UAV_STATE = Topic("/acls/uav_state", "acls_msgs/msg/UavState", LOCK_STEP_QOS, Role.LOCK_STEP)
 DECK_STATE = Topic("/acls/deck_state", "acls_msgs/msg/DeckState", LOCK_STEP_QOS, Role.LOCK_STEP)
+AIR = Topic("/acls/air", "acls_msgs/msg/AirState", LOCK_STEP_QOS, Role.LOCK_STEP)    # with an air section only
 GUIDANCE = Topic("/acls/guidance", "acls_msgs/msg/GlideSlopeGuidance", LOCK_STEP_QOS, Role.LOCK_STEP)
 
 
@@ -112,7 +113,7 @@ DECK_MEASUREMENT = Topic("/acls/deck/measurement", "acls_msgs/msg/DeckMeasuremen
 DECK_PREDICTION = Topic("/acls/deck/prediction", "acls_msgs/msg/DeckPrediction", LOCK_STEP_QOS, Role.LOCK_STEP)
 TOUCHDOWN = Topic("/acls/touchdown", "acls_msgs/msg/TouchdownResult", LATCHED_QOS, Role.ONE_SHOT)
 
-RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, DECK_MEASUREMENT, DECK_PREDICTION, GUIDANCE,
+RUN_TOPICS = (CLOCK, SCENARIO, PARAMETERS, UAV_STATE, DECK_STATE, AIR, DECK_MEASUREMENT, DECK_PREDICTION, GUIDANCE,
               LQTI_COMMAND, MPC_COMMAND, MPC_DIAGNOSTICS, COMMAND, SUPERVISOR_STATUS, TOUCHDOWN)
 BY_NAME = {t.name: t for t in RUN_TOPICS}
 # the controllers' answers to the states: a run's recording ends them at the result's step

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from .air import air_figures
 from .deck import deck_figures
 from .figures import draw_figures
 from .load import RunData, label_runs, load_run
@@ -42,6 +43,7 @@ def build_report(paths: Sequence[str | Path], out_dir: str | Path | None = None)
     figures, notes = draw_figures(runs, out)
     figures += deck_figures(runs, out)
     figures += ramp_figures(runs, out)
+    figures += air_figures(runs, out)
     rows = [table_row(run) for run in runs]
     (out / "touchdown.json").write_text(touchdown_json(rows))
     index = out / "index.html"

@@ -2,7 +2,7 @@
 
 Every number comes from the file: the TouchdownResult the supervisor published
 (as a `RunResult`, None where the run has no such value), the states, guidance,
-supervisor status and MPC diagnostics as recorded, and on a predicted deck the
+supervisor status and MPC diagnostics as recorded, the air at the UAV with an air section, and on a predicted deck the
 deck measurement's samples and the predictor's forecasts (as the `DeckForecast`
 the MPC read). A truncated file (the recorder was killed) gives what is
 readable, `complete` False.
@@ -20,6 +20,7 @@ from acls_graph.controllers import label as controller_label
 from acls_graph.loader import LoadError, parse_yaml
 from acls_graph.recording import read_run
 from acls_graph.topics import (
+    AIR,
     DECK_MEASUREMENT,
     DECK_PREDICTION,
     DECK_STATE,
@@ -31,6 +32,7 @@ from acls_graph.topics import (
     TOUCHDOWN,
     UAV_STATE,
 )
+from acls_sim.air import COMPONENTS as AIR_COMPONENTS
 from acls_sim.outcome import RunResult, result_from_message
 
 _NS = 1e9
@@ -47,6 +49,8 @@ DIAGNOSTICS_FIELDS = {"solve_time": "solve_time", "step_time": "step_time", "ite
                       # the ramp guard's plan (NaN in recordings made before it was flown)
                       "ramp_active": "ramp_guard_active", "ramp_planned": "ramp_clearance_planned",
                       "ramp_demanded": "ramp_clearance_demanded", "ramp_slack": "ramp_slack"}
+AIR_FIELDS = {"range": "range", "u": "u", "w": "w", "mean_wind": "mean_wind",
+              **{f"{axis}_{part}": f"{axis}_{part}" for part in AIR_COMPONENTS for axis in "uw"}}
 DECK_PREDICTION_FIELDS = {"mean_height": "mean_height", "converged": "converged",
                           "rejected_samples": "rejected_samples"}
 
@@ -70,6 +74,7 @@ class RunData:
     counts: dict = field(default_factory=dict)
     uav: dict = field(default_factory=dict)            # column name -> np.ndarray, plus "t" (s)
     deck: dict = field(default_factory=dict)
+    air: dict = field(default_factory=dict)            # the air at the UAV (an air section only)
     guidance: dict = field(default_factory=dict)
     status: dict = field(default_factory=dict)
     diag: dict = field(default_factory=dict)
@@ -81,6 +86,10 @@ class RunData:
     @property
     def has_mpc(self) -> bool:
         return len(self.diag.get("t", ())) > 0
+
+    @property
+    def has_air(self) -> bool:
+        return len(self.air.get("t", ())) > 0
 
     @property
     def has_deck_prediction(self) -> bool:
@@ -171,6 +180,7 @@ def load_run(path: str | Path) -> RunData:
     data.parameters = _parameters(run)
     data.uav = _columns(msgs.get(UAV_STATE.name, []), UAV_FIELDS)
     data.deck = _columns(msgs.get(DECK_STATE.name, []), DECK_FIELDS)
+    data.air = _columns(msgs.get(AIR.name, []), AIR_FIELDS)
     data.guidance = _columns(msgs.get(GUIDANCE.name, []), GUIDANCE_FIELDS)
     data.status = _columns(msgs.get(SUPERVISOR_STATUS.name, []), STATUS_FIELDS)
     diagnostics = msgs.get(MPC_DIAGNOSTICS.name, [])

@@ -1,7 +1,7 @@
 """When a recorded run is complete: the end step from the result, and every lock-step topic at it or gone.
 
 The run's result (acls_msgs/TouchdownResult) names its last decided step k. The run
-then ends with the states after step k (clock, UAV and deck state, deck measurement)
+then ends with the states after step k (clock, UAV and deck state, the air, deck measurement)
 and, unless it was aborted, the supervisor's final status answering them; the
 controllers' answers end at step k. A topic that ends early (a node silenced, lost, or
 never asked, like an MPC that never reached its final phase) is complete once its
@@ -27,7 +27,7 @@ QUIET = 5.0         # s of wall time without an end topic's message after the re
 # every topic with a message per step: the run is completely recorded once each is at the end (or gone)
 END_TOPICS = tuple(t.name for t in controllers.run_topics() if t.role in (graph.Role.CLOCK, graph.Role.LOCK_STEP))
 # published with each state (the end step's state included), not in answer to one
-STATE_TOPICS = frozenset((graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name,
+STATE_TOPICS = frozenset((graph.CLOCK.name, graph.UAV_STATE.name, graph.DECK_STATE.name, graph.AIR.name,
                           graph.DECK_MEASUREMENT.name))
 
 

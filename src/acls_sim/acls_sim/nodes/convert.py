@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import yaml
-from acls_msgs.msg import DeckMeasurement, TouchdownResult
+from acls_msgs.msg import AirState, DeckMeasurement, TouchdownResult
 from acls_msgs.msg import DeckState as DeckStateMsg
 from acls_msgs.msg import UavState as UavStateMsg
 from std_msgs.msg import Header, String
@@ -16,6 +16,7 @@ from std_msgs.msg import Header, String
 from acls_graph.loader import LoadError, parse_yaml
 from acls_graph.node.domain import WORLD
 from acls_graph.topics import SCENARIO
+from acls_sim.air import COMPONENTS, Gust
 from acls_sim.deck import Carrier, DeckState
 from acls_sim.outcome import OUTCOMES, RunResult
 from acls_sim.scenario import Scenario, ScenarioError, scenario_from_dict
@@ -38,6 +39,18 @@ def uav_state_msg(step: int, stamp, model: UavModel, uav: UavState, applied: np.
     msg.x = float(uav.x)
     msg.altitude = float(uav.altitude)
     msg.throttle, msg.elevator = float(applied[0]), float(applied[1])
+    return msg
+
+
+def air_state_msg(step: int, stamp, wind_over_deck: float, mean_wind: float, gust: Gust,
+                  frame: str = WORLD) -> AirState:
+    msg = AirState(step=step, wind_over_deck=float(wind_over_deck), mean_wind=float(mean_wind),
+                   range=float(gust.range), u=float(gust.u), w=float(gust.w))
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    for name, u, w in zip(COMPONENTS, gust.u_parts, gust.w_parts, strict=True):
+        setattr(msg, f"u_{name}", float(u))
+        setattr(msg, f"w_{name}", float(w))
     return msg
 
 

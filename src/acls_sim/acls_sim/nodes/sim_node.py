@@ -1,4 +1,4 @@
-"""sim_node: owns time. Steps the plant and publishes /clock, the UAV state and the deck state.
+"""sim_node: owns time. Steps the plant and publishes /clock, the UAV state, the deck state (and the air at the UAV).
 
 Lock-step mode (default): step k+1 is flown only when the supervisor's command
 answering step k has arrived, so the graph is deterministic and runs as fast
@@ -36,7 +36,7 @@ from acls_graph.node.parameters import (
 from acls_graph.node.qos import LivelinessWatch, publisher, subscription
 from acls_graph.node.runtime import guarded_subscription, run_node, stamp, step_duration_ns
 from acls_graph.spec import Setting
-from acls_graph.topics import CLOCK, COMMAND, DECK_MEASUREMENT, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
+from acls_graph.topics import AIR, CLOCK, COMMAND, DECK_MEASUREMENT, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
 from acls_sim.faults import FaultSchedule, faulted_samples
 from acls_sim.outcome import run_result
 from acls_sim.plant import Plant
@@ -44,7 +44,7 @@ from acls_sim.scenario import ScenarioError, resolve_scenario
 from acls_sim.sea_deck import measurement_window
 from acls_sim.validation import command_problem
 
-from .convert import deck_measurement_msg, deck_state_msg, result_msg, scenario_msg, uav_state_msg
+from .convert import air_state_msg, deck_measurement_msg, deck_state_msg, result_msg, scenario_msg, uav_state_msg
 
 SETTINGS = (
     Setting("scenario", str, "paper", doc="shipped scenario name or path of a scenario YAML file"),
@@ -90,6 +90,10 @@ class SimNode(Node):
         self.clock_pub = publisher(self, CLOCK)
         self.uav_pub = publisher(self, UAV_STATE)
         self.deck_pub = publisher(self, DECK_STATE)
+        self.air_pub, self.winds = None, (0.0, 0.0)     # the air at the UAV, with an air section
+        if scenario.air is not None and self.plant.disturbance is not None:
+            self.air_pub, self.winds = publisher(self, AIR), (scenario.air.wind_over_deck,
+                                                              self.plant.disturbance.mean_wind)
         # the deck as the ship measures it (a sea only): every step, the samples that arrived during it
         self.measurement = scenario.deck_measurement_model()
         self.measurement_pub = publisher(self, DECK_MEASUREMENT) if self.measurement is not None else None
@@ -141,6 +145,8 @@ class SimNode(Node):
         self.uav_pub.publish(uav_state_msg(self.plant.step, t, self.plant.model, self.plant.uav, self.plant.applied,
                                            self.frame))
         self.deck_pub.publish(deck_state_msg(self.plant.step, t, self.plant.carrier, self.plant.deck, self.frame))
+        if self.air_pub is not None:
+            self.air_pub.publish(air_state_msg(self.plant.step, t, *self.winds, self.plant.gust, self.frame))
         if self.measurement_pub is not None:
             prior = self.scenario.deck_measurement.prior_history
             window = measurement_window(self.plant.step, self.plant.time_step, prior)

@@ -816,8 +816,9 @@ def test_two_recorded_runs_record_the_same_messages(tmp_path, domain_id):
     idle = {t.name for k in controllers.kinds().values() if k.name not in ("lqti", "mpc") for t in k.topics}
     for topic in sorted(first):
         a, b = first[topic], second[topic]
-        # an oracle deck (the paper's) is neither measured nor predicted
-        assert bool(a) != (topic in idle | {topics.DECK_MEASUREMENT.name, topics.DECK_PREDICTION.name}), topic
+        # an oracle deck (the paper's) is neither measured nor predicted, and its air is still
+        assert bool(a) != (topic in idle | {topics.DECK_MEASUREMENT.name, topics.DECK_PREDICTION.name,
+                                            topics.AIR.name}), topic
         assert len(a) == len(b), topic
         if topic == topics.MPC_DIAGNOSTICS.name:
             assert [t for t, _ in a] == [t for t, _ in b], topic
@@ -825,3 +826,23 @@ def test_two_recorded_runs_record_the_same_messages(tmp_path, domain_id):
         else:
             for i, (x, y) in enumerate(zip(a, b, strict=True)):
                 assert x == y, f"{topic}: message {i} differs (log times {x[0]}, {y[0]})"
+
+
+@pytest.mark.slow
+def test_a_sim_whose_graph_never_comes_says_what_it_waits_for(tmp_path):
+    """Alone on its domain (no supervisor, nobody reading its state) the sim never starts, and every 5 s of
+    waiting it logs which of its start conditions is missing: a graph that never starts names why."""
+    log = tmp_path / "sim.log"
+    with DomainLease() as domain_id, log.open("w") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "acls_sim.nodes.sim_node"], stdout=out,
+                                stderr=subprocess.STDOUT, env={**os.environ, "ROS_DOMAIN_ID": str(domain_id)})
+        try:
+            wait_until(lambda: "waiting 10 s to start" in log.read_text(), 40.0,
+                       lambda: f"no second waiting note from the sim: {log.read_text()}")
+        finally:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+    notes = [line for line in log.read_text().splitlines() if "to start:" in line]
+    assert [re.search(r"waiting (\d+) s", line).group(1) for line in notes][:2] == ["5", "10"], notes
+    assert all("[sim_node]" in line and "command publishers 0 of 1, supervisor liveliness not matched, "
+               "UAV-state subscribers 0 of 1" in line for line in notes), notes

@@ -34,7 +34,7 @@ def test_a_run_is_complete_when_every_lock_step_topic_is_at_its_end_or_gone():
     end = RunEnd()
     for topic in published:
         last = end_step + 1 if topic in (topics.CLOCK.name, topics.UAV_STATE.name, topics.DECK_STATE.name,
-                                         topics.SUPERVISOR_STATUS.name) else end_step
+                                         topics.AIR.name, topics.SUPERVISOR_STATUS.name) else end_step
         for k in range(last + 1):
             if topic != topics.LQTI_COMMAND.name or k < 60:        # LQTI stops at 59
                 end.saw(topic, ns[k])

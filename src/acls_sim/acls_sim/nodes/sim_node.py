@@ -60,6 +60,7 @@ SETTINGS = (
 # 0.4 ms, so the 5 ms of before kept a sim waiting at its handshake at 7 % of a core; this is under 0.5 %, and
 # the start comes at most this much later after discovery (which takes far longer)
 START_POLL = 0.1
+WAITING_NOTE = 5.0     # s between the log lines of a start that is still waiting (discovery takes about 1 s)
 
 
 class SimNode(Node):
@@ -111,19 +112,29 @@ class SimNode(Node):
         self._wall = wall
         # real time too starts once the graph is connected: else its first seconds pass unanswered
         self._period = scenario.simulation.time_step / params["real_time_factor"]
+        self._waited = 0
         self._start_timer = self.create_timer(START_POLL, self._try_start, clock=wall)
         self.get_logger().info(
             f"scenario {scenario.name!r}, controller {scenario.controller.kind}, "
             f"{'lock-step' if self.lock_step else 'real-time'}")
 
     def _try_start(self) -> None:
-        """First state once the supervisor (its liveliness too) and the state's subscribers are matched."""
-        if (self.command_sub.get_publisher_count() >= 1 and self.supervisor.matched()
-                and self.uav_pub.get_subscription_count() >= self.min_subscribers):
-            self._start_timer.cancel()
-            self._publish_state()
-            if not self.lock_step:
-                self._tick_timer = self.create_timer(self._period, self._tick, clock=self._wall)
+        """First state once the supervisor (its liveliness too) and the state's subscribers are matched; every
+        WAITING_NOTE s of waiting, a log line says which of them is still missing."""
+        commands, subscribers = self.command_sub.get_publisher_count(), self.uav_pub.get_subscription_count()
+        alive = self.supervisor.matched()
+        if not (commands >= 1 and alive and subscribers >= self.min_subscribers):
+            self._waited += 1
+            if self._waited % round(WAITING_NOTE / START_POLL) == 0:
+                self.get_logger().info(
+                    f"waiting {self._waited * START_POLL:.0f} s to start: command publishers {commands} of 1, "
+                    f"supervisor liveliness {'matched' if alive else 'not matched'}, UAV-state subscribers "
+                    f"{subscribers} of {self.min_subscribers}")
+            return
+        self._start_timer.cancel()
+        self._publish_state()
+        if not self.lock_step:
+            self._tick_timer = self.create_timer(self._period, self._tick, clock=self._wall)
 
     def _supervisor_lost(self, how: str) -> None:
         """Without its supervisor the graph cannot go on: the run ends as aborted, naming it and the step. Not

@@ -7,11 +7,12 @@ Flies each selected case of the spec three ways, alternating (so that a machine'
 the spec has it (the carrier airwake: free air, burble, periodic, random wake, Dryden), in the same mean wind with
 every component off, and in still air (no `air:` section, as every scenario without one). Prints each case's
 vertical error and hook clearance the three ways, the median runner time per landing of each and the ratios to
-still air. With --each-component, it also flies each of the spec's components alone (the same mean wind, the
-others off) and prints the |vertical error| p50 / p95 of each: which of them the landing pays for. With
---feed-forward, each case is also flown in the airwake by the MPC feeding the steady burble forward
-(controller.mpc_burble_feed_forward), and the |vertical error| p50 / p95 is printed with it and without (and, with
---each-component, the burble alone both ways).
+still air, then the same per control step: a headwind lengthens the flight itself (the UAV closes the ship
+slower, so more steps fly the same approach), which the per-step figure leaves out. With --each-component, it
+also flies each of the spec's components alone (the same mean wind, the others off) and prints the |vertical
+error| p50 / p95 of each: which of them the landing pays for. With --feed-forward, each case is also flown in
+the airwake by the MPC feeding the steady burble forward (controller.mpc_burble_feed_forward), and the |vertical
+error| p50 / p95 is printed with it and without (and, with --each-component, the burble alone both ways).
 """
 from __future__ import annotations
 
@@ -99,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ways = (*WAYS, FED_FORWARD) if args.feed_forward else WAYS
     seconds: dict[str, list[float]] = {way: [] for way in ways}
+    per_step: dict[str, list[float]] = {way: [] for way in ways}      # s of runner time per control step
     each: dict[str, list[float]] = {}
     airwake_errors: dict[str, list[float]] = {"airwake": [], FED_FORWARD: []}
     print(f"{len(cases)} cases of {spec.name}, {args.controller}: {', '.join(WAYS)}")
@@ -110,8 +112,10 @@ def main(argv: list[str] | None = None) -> int:
             flown[FED_FORWARD] = fed_forward(flown["airwake"])
         for way, scenario in flown.items():
             start = time.perf_counter()
-            results[way] = fly(scenario).result
+            flight = fly(scenario)
             seconds[way].append(time.perf_counter() - start)
+            results[way] = flight.result
+            per_step[way].append(seconds[way][-1] / len(flight.series["time"]))
         if args.feed_forward:
             for way in airwake_errors:
                 error = results[way].vertical_error
@@ -134,6 +138,14 @@ def main(argv: list[str] | None = None) -> int:
     still = medians["still air"]
     print("runner time per landing, median: " + ", ".join(f"{w} {medians[w]:.3f} s" for w in ways))
     print("ratio to still air: " + ", ".join(f"{w} {medians[w] / still:.2f}" for w in ways if w != "still air"))
+    # a headwind lengthens the flight itself (the UAV closes the ship slower): the cost of the air per step
+    steps = {way: float(np.median(per_step[way])) for way in ways}
+    print("runner time per control step, median: " + ", ".join(f"{w} {1e6 * steps[w]:.0f} us" for w in ways))
+    print("ratio to still air per step: " + ", ".join(f"{w} {steps[w] / steps['still air']:.2f}" for w in ways
+                                                      if w != "still air"))
+    # the same flight (the same mean wind, as many steps): what the disturbances themselves cost a landing
+    print("ratio to steady wind per landing: " + ", ".join(f"{w} {medians[w] / medians['steady wind']:.2f}"
+                                                           for w in ways if w not in ("still air", "steady wind")))
     if args.feed_forward:
         for way, errors in airwake_errors.items():
             print(f"{way}: |vertical error| p50 / p95 {percentiles(errors)}")

@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     ways = (*WAYS, FED_FORWARD) if args.feed_forward else WAYS
     seconds: dict[str, list[float]] = {way: [] for way in ways}
     per_step: dict[str, list[float]] = {way: [] for way in ways}      # s of runner time per control step
+    step_counts: dict[str, list[int]] = {way: [] for way in ways}
     each: dict[str, list[float]] = {}
     airwake_errors: dict[str, list[float]] = {"airwake": [], FED_FORWARD: []}
     print(f"{len(cases)} cases of {spec.name}, {args.controller}: {', '.join(WAYS)}")
@@ -115,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
             flight = fly(scenario)
             seconds[way].append(time.perf_counter() - start)
             results[way] = flight.result
-            per_step[way].append(seconds[way][-1] / len(flight.series["time"]))
+            step_counts[way].append(len(flight.series["time"]))
+            per_step[way].append(seconds[way][-1] / step_counts[way][-1])
         if args.feed_forward:
             for way in airwake_errors:
                 error = results[way].vertical_error
@@ -139,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     print("runner time per landing, median: " + ", ".join(f"{w} {medians[w]:.3f} s" for w in ways))
     print("ratio to still air: " + ", ".join(f"{w} {medians[w] / still:.2f}" for w in ways if w != "still air"))
     # a headwind lengthens the flight itself (the UAV closes the ship slower): the cost of the air per step
+    print("control steps per landing, median: " + ", ".join(f"{w} {np.median(step_counts[w]):.0f}" for w in ways))
     steps = {way: float(np.median(per_step[way])) for way in ways}
     print("runner time per control step, median: " + ", ".join(f"{w} {1e6 * steps[w]:.0f} us" for w in ways))
     print("ratio to still air per step: " + ", ".join(f"{w} {steps[w] / steps['still air']:.2f}" for w in ways

@@ -24,6 +24,7 @@ from acls_control.step_answers import StepAnswers, UavAnswer
 from acls_control.supervisor import RunSupervisor, StepInputs, Supervisor, SupervisorConfig
 from acls_graph import controllers
 from acls_graph.causes import injected, not_solved, without
+from acls_graph.spec import SpecError
 from acls_sim.faults import FaultSchedule, check_faults
 from acls_sim.scenario import ScenarioError, scenario_from_dict
 from acls_sim.uav import UavModel
@@ -162,8 +163,19 @@ def test_runner_and_step_answers_word_a_silent_guidance_alike(paper):
 def test_a_core_is_made_with_its_settings_defaults_and_refuses_unknown_ones(paper):
     core = make_core("pd", paper, UavModel())
     assert core.gains == {s.name: s.default for s in controllers.kind("pd").load_settings()}
-    with pytest.raises(ValueError, match="pd: unknown settings kq; allowed: kp, kd"):
+    with pytest.raises(ValueError, match="pd.kq: unknown key; allowed keys: k_q, k_speed, k_theta, kd, kp"):
         make_core("pd", paper, UavModel(), {"kq": 1.0})
+
+
+@pytest.mark.parametrize("params, expected", [
+    ({"lqti": {"r_elevator": -1.0}}, "lqti.r_elevator: got -1.0; allowed: a number in [1e-06, 1e+06]"),
+    ({"lqti": {"q_speed": "ten"}}, "lqti.q_speed: got 'ten'; allowed: a number in [0, 1e+06]"),
+    ({"mpc": {"max_iter": 0}}, "mpc.max_iter: got 0; allowed: an integer in [1, 1000000]"),
+], ids=["out-of-range", "wrong-type", "integer-out-of-range"])
+def test_the_runner_refuses_a_kinds_setting_its_node_would_refuse(paper, params, expected):
+    with pytest.raises(SpecError) as refused:
+        fly(paper, params=params)
+    assert str(refused.value) == expected
 
 
 def test_a_kind_without_a_status_topic_that_gives_no_command_is_rejected_not_waited_for(paper, monkeypatch):

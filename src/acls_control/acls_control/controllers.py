@@ -16,7 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from acls_graph.controllers import ControllerKind, kind
-from acls_graph.spec import Setting
+from acls_graph.spec import Setting, check_section
 from acls_sim.deck import DeckState
 from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState
@@ -74,15 +74,11 @@ def as_sent(k: ControllerKind, answer: Answer) -> Answer:
 
 def make_core(kind_or_name: ControllerKind | str, scenario: Scenario, model: UavModel,
               params: Mapping[str, Any] | None = None) -> ControllerCore:
-    """The kind's core for the run, with `params` (missing ones: the settings' defaults; unknown: an error)."""
+    """The kind's core for the run, with `params` checked against its settings as its node checks its parameters
+    (missing ones: the defaults; an unknown, out-of-range or mistyped one: a SpecError naming `kind.setting` and
+    what is allowed), so the runner refuses what the graph refuses."""
     k = kind(kind_or_name) if isinstance(kind_or_name, str) else kind_or_name
-    settings = k.load_settings()
-    values = {s.name: s.default for s in settings}
-    unknown = set(params or {}) - set(values)
-    if unknown:
-        raise ValueError(f"{k.name}: unknown settings {', '.join(sorted(unknown))}; allowed: {', '.join(values)}")
-    values.update(params or {})
-    return k.load_core()(scenario, model, values)
+    return k.load_core()(scenario, model, check_section(k.load_settings(), params, prefix=f"{k.name}."))
 
 
 # ------------------------------------------------------------------ lqti

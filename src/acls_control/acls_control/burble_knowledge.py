@@ -5,8 +5,7 @@ of the wind over deck read at the range X to the ship's centre of pitch. The shi
 anemometer gives the wind over deck, so a controller can know the burble along its
 predicted path without ever seeing a gust; this is what a burble feed-forward is
 (the MPC's `controller.mpc_burble_feed_forward`). The curves are the sim's own
-(`acls_sim.airwake_data`), read with np.interp, the Curve's own rule (linear
-between vertices, held at the ends), for a whole horizon at once.
+(`acls_sim.airwake_data`), read for a whole horizon at once (`Curve.over`).
 """
 from __future__ import annotations
 
@@ -16,9 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from acls_sim import airwake_data as spec
-
-_U = (np.array(spec.BURBLE_U.x), np.array(spec.BURBLE_U.y))
-_W = (np.array(spec.BURBLE_W.x), np.array(spec.BURBLE_W.y))
 
 
 @dataclass(frozen=True)
@@ -36,6 +32,6 @@ class BurbleKnowledge:
         x = self.lever_arm - np.asarray(horizontal_range, dtype=float)
         wod = self.wind_over_deck
         gust = np.empty((x.size, 2))
-        gust[:, 0] = math.cos(self.direction) * wod * np.interp(x, *_U)
-        gust[:, 1] = wod * np.interp(x, *_W) / trim_speed
+        gust[:, 0] = math.cos(self.direction) * wod * spec.BURBLE_U.over(x)
+        gust[:, 1] = wod * spec.BURBLE_W.over(x) / trim_speed
         return gust

@@ -84,13 +84,10 @@ class NodeGrid:
         np.cumsum(later[:, :, m:], axis=0, out=exogenous[1:])
         markov = np.zeros((M + 1, 4, m))
         markov[:M] = later[:, INTEGRAL, :m]
-        forced = markov.take(self._toeplitz)
-        if m == 2:
-            return NodeResponse(tau * np.arange(M + 1), free, exogenous, forced)
-        per_interval = forced.reshape(M + 1, 4, M, m)          # [node, row, interval, (u, g)]
-        return NodeResponse(tau * np.arange(M + 1), free, exogenous,
-                            per_interval[..., :2].reshape(M + 1, 4, 2 * M),
-                            per_interval[..., 2:].reshape(M + 1, 4, 2 * M))
+        per_interval = markov.take(self._toeplitz).reshape(M + 1, 4, M, m)     # [node, row, interval, (u, g)]
+        gusts = per_interval[..., 2:].reshape(M + 1, 4, 2 * M) if m > 2 else None
+        return NodeResponse(tau * np.arange(M + 1), free, exogenous, per_interval[..., :2].reshape(M + 1, 4, 2 * M),
+                            gusts)
 
 
 def node_grids(model: UavModel, heave: HeaveModel, intervals: int,
@@ -102,8 +99,9 @@ def node_grids(model: UavModel, heave: HeaveModel, intervals: int,
         grid = NodeGrid(prediction_system(model, heave, gusts), intervals)
         fixed = grid.response(prediction_step)
         for array in (grid.system, fixed.times, fixed.free, fixed.exogenous, fixed.forced_integral,
-                      *(() if fixed.gust_integral is None else (fixed.gust_integral,))):
-            array.setflags(write=False)
+                      fixed.gust_integral):
+            if array is not None:
+                array.setflags(write=False)
         _GRIDS[key] = grid, fixed
     return _GRIDS[key]
 

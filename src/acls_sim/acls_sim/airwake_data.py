@@ -31,6 +31,8 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 
+import numpy as np
+
 FOOT = 0.3048                    # m
 KNOT = 1852.0 / 3600.0           # m/s
 
@@ -50,6 +52,7 @@ class Curve:
         self.y = tuple(float(v[1]) for v in vertices_ft)
         pairs = zip(self.x, self.x[1:], self.y, self.y[1:], strict=False)
         self._slope = tuple((y1 - y0) / (x1 - x0) for x0, x1, y0, y1 in pairs)
+        self._arrays = (np.array(self.x), np.array(self.y))
 
     def __call__(self, x: float) -> float:
         i = bisect_right(self.x, x)
@@ -58,6 +61,10 @@ class Curve:
         if i == len(self.x):
             return self.y[-1]
         return self.y[i - 1] + self._slope[i - 1] * (x - self.x[i - 1])
+
+    def over(self, x: np.ndarray) -> np.ndarray:
+        """The curve at many ranges at once (a controller's horizon), by the same rule (np.interp's)."""
+        return np.interp(x, *self._arrays)
 
 
 # 3.7.4.2, Fig. 12: the steady burble as a fraction of the wind over deck (u positive: less headwind;

@@ -12,7 +12,7 @@ its measurement, heave-stabilised glide slope) flown by the ROS-free runner (`ac
   1.5 s to go.
 
 Printed per controller: landings, |vertical error| p50 / p95, sink rate relative to the deck p95 and
-hook-to-ramp clearance p5 (`acls_control.campaign.scoring`, the field's deck geometry), over the cases that
+hook-to-ramp clearance p5 (`acls_tools.campaign.scoring`, the field's deck geometry), over the cases that
 touched down, and the wave-offs. The figures are what this machine gives at the commit; on a shared machine
 the run time is indicative only.
 """
@@ -26,9 +26,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import yaml
 
-from acls_control.campaign.scoring import score_flight
 from acls_control.runner import fly
 from acls_sim.scenario import scenario_from_dict, scenarios_dir
+from acls_tools.campaign.scoring import score_flight
 
 # name -> (controller.kind, the acls settings changed from their defaults)
 CONTROLLERS = {

@@ -68,10 +68,10 @@ def alone(scenario) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from acls_control.campaign.run import case_ids, select
-    from acls_control.campaign.sampling import case_scenario
-    from acls_control.campaign.spec import CampaignError, load_spec
     from acls_control.runner import fly
+    from acls_tools.campaign.run import case_ids, select
+    from acls_tools.campaign.sampling import case_scenario
+    from acls_tools.campaign.spec import CampaignError, load_spec
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", type=Path, default=ROOT / "campaigns" / "airwake.yaml")

@@ -32,10 +32,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv: list[str] | None = None) -> int:
-    from acls_control.campaign.graph_cases import GraphFlying
-    from acls_control.campaign.run import run_campaign
-    from acls_control.campaign.spec import CampaignError, load_spec
-    from acls_control.campaign.store import ResultStore, table_differences
+    from acls_tools.campaign.graph_cases import GraphFlying
+    from acls_tools.campaign.run import run_campaign
+    from acls_tools.campaign.spec import CampaignError, load_spec
+    from acls_tools.campaign.store import ResultStore, table_differences
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", type=Path, default=ROOT / "campaigns" / "sea_states.yaml")

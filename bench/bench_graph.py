@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from acls_control.launcher import run_landing
+from acls_bringup.launcher import run_landing
 from acls_graph.topics import SCENARIO
 
 VIEWER = Path(__file__).resolve().parent.parent / "tests" / "foxglove_client.py"

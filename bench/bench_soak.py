@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from acls_control.launcher import run_landing
+from acls_bringup.launcher import run_landing
 from acls_control.runner import fly
 from acls_sim.scenario import shipped_scenario
 

@@ -3,7 +3,7 @@
 # `lqti+mpc-steady-wind` flies the same cases in the same mean wind without the wake and the turbulence:
 # the pair shows what the airwake's disturbances cost. `lqti+mpc-burble-ff` flies the MPC feeding the steady
 # burble forward (controller.mpc_burble_feed_forward), on and off side by side with `lqti+mpc`.
-#   python -m acls_control.campaign run campaigns/airwake.yaml --out runs/campaign-airwake
+#   python -m acls_tools.campaign run campaigns/airwake.yaml --out runs/campaign-airwake
 name: airwake
 description: "The carrier in its airwake: wind over deck 25/30/35 kt x SS4/SS5, head seas, LQTI, LQTI+MPC (in steady wind alone, and feeding the burble forward) and the ACLS baseline on the predicted deck"
 base: ss5_carrier_airwake     # the carrier in a spectral sea and its airwake, predicted deck, 3.5 deg slope

@@ -1,7 +1,7 @@
 # The frigate (175 m, a landing spot, no wires; scored on its own stern) in sea states SS3-SS6, head and bow seas:
 # the controllers on the predicted deck (what a real system has: the deck predicted from noisy, late
 # measurements, never its true future), on the field's 3.5 deg basic angle (the base scenario's).
-#   python -m acls_control.campaign run campaigns/frigate_sea_states.yaml --out runs/campaign-frigate-sea-states
+#   python -m acls_tools.campaign run campaigns/frigate_sea_states.yaml --out runs/campaign-frigate-sea-states
 name: frigate_sea_states
 description: "The frigate: sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC (with and without its ramp guard) and the ACLS baseline on the predicted deck"
 base: ss5_frigate             # the frigate in a spectral sea, predicted deck, heave-stabilised glide slope

@@ -6,7 +6,7 @@
 # waves off: the shipped 10 steps (0.2 s), or 60 (1.2 s, longer than any outage drawn). `lqti+mpc-no-fault`
 # flies each case's sea without the outage: the pair shows what the outage costs. Rows carry the drawn fault (faults[0].start, faults[0].duration); `rerun --case K`
 # flies one again.
-#   python -m acls_control.campaign run campaigns/mpc_outage.yaml --out runs/campaign-mpc-outage --report
+#   python -m acls_tools.campaign run campaigns/mpc_outage.yaml --out runs/campaign-mpc-outage --report
 name: mpc_outage
 description: "An MPC outage of 0.2-1 s in the final phase (silent, solver failing, command frozen): SS5 carrier, LQTI+MPC on the predicted deck, with and without the outage"
 base: ss5_carrier             # the carrier in SS5 head seas, predicted deck, 3.5 deg slope

@@ -3,7 +3,7 @@
 # Starts 1.1-1.3 km out near the 3 deg slope (the paper starts 28 m above it at 1 km), so that the LQTI has
 # converged before the vertical window opens.
 # Runs on the paper's heave model (no sea section needed): the campaign to try the tools on.
-#   python -m acls_control.campaign run campaigns/paper_dispersion.yaml --out runs/campaign-paper
+#   python -m acls_tools.campaign run campaigns/paper_dispersion.yaml --out runs/campaign-paper
 name: paper_dispersion
 description: "Paper landing: heave state, ship speed, start height, range and speed dispersed; glide slope 3 and 3.5 deg"
 base: paper

@@ -1,7 +1,7 @@
 # The carrier (330 m, four wires; scored on its own ramp) in sea states SS3-SS6, head and bow seas:
 # the controllers on the predicted deck (what a real system has: the deck predicted from noisy, late
 # measurements, never its true future), on the field's 3.5 deg basic angle (the base scenario's).
-#   python -m acls_control.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
+#   python -m acls_tools.campaign run campaigns/sea_states.yaml --out runs/campaign-sea-states
 name: sea_states
 description: "The carrier: sea states SS3-SS6, head (180 deg) and bow (135 deg) seas, LQTI, LQTI+MPC (with and without its ramp guard) and the ACLS baseline on the predicted deck"
 base: ss5_carrier             # the carrier in a spectral sea, predicted deck, heave-stabilised glide slope

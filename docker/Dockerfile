@@ -24,4 +24,4 @@ RUN printf '%s\n' '#!/bin/bash' 'set -e' \
  && chmod +x /acls_entrypoint.sh
 ENV PYTHONUNBUFFERED=1
 ENTRYPOINT ["/acls_entrypoint.sh"]
-CMD ["ros2", "run", "acls_control", "launch_landing"]
+CMD ["ros2", "run", "acls_bringup", "launch_landing"]

@@ -25,7 +25,7 @@ case ":${CMAKE_PREFIX_PATH:-}:" in
   *":$VIRTUAL_ENV:"*) ;;
   *) export CMAKE_PREFIX_PATH="${CMAKE_PREFIX_PATH:+$CMAKE_PREFIX_PATH:}$VIRTUAL_ENV" ;;
 esac
-# the workspace overlay (acls_msgs, acls_sim, acls_control)
+# the workspace overlay (every package of src/)
 COLCON_CURRENT_PREFIX="$_acls_root/ros2_ws/install"
 # shellcheck disable=SC1091
 source "$_acls_root/ros2_ws/install/local_setup.bash"

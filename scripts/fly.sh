@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up (idempotent), then fly the paper landing through the ROS 2 node graph:  scripts/fly.sh [LAUNCHER ARGS...]
-# (python -m acls_control.launcher --help lists the options: scenario, controller, one process, real time, ...)
+# (python -m acls_bringup.launcher --help lists the options: scenario, controller, one process, real time, ...)
 # Relative paths given (--scenario my.yaml, --runs-dir, --config-dir) are the caller's, resolved against the
 # directory it was run from; run directories go to the repository's runs/ unless --runs-dir says otherwise.
 set -euo pipefail
@@ -11,4 +11,4 @@ for arg in "$@"; do
     [[ $arg == --runs-dir || $arg == --runs-dir=* ]] && runs=()
 done
 # the launcher runs in the caller's directory: its relative paths mean what the caller meant
-exec bash "$ROOT/scripts/run.sh" python -m acls_control.launcher "${runs[@]}" "$@"
+exec bash "$ROOT/scripts/run.sh" python -m acls_bringup.launcher "${runs[@]}" "$@"

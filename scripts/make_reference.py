@@ -5,12 +5,12 @@
 
 Nothing on the page is typed here: each table row is one `acls_graph.spec.Setting` of a scenario
 section (`acls_sim.scenario.SECTIONS`, the `faults:` entries) or of the campaign spec (its top level,
-its distributions, its scoring), or one declared result column (`acls_control.campaign.cases`
+its distributions, its scoring), or one declared result column (`acls_tools.campaign.cases`
 and `scoring`), with its type, default, unit, allowed range or choices and doc as declared. The
 prose around the tables says only what the declarations cannot: how the sections fit together.
 docs/parameters.md is every node's ROS parameters, from each node's settings (its module's `SETTINGS` and a
 controller node's kind's; the
-launcher's node table, `acls_control.launcher.graph.NODES`, and the replay node), beside the value
+launcher's node table, `acls_bringup.launcher.graph.NODES`, and the replay node), beside the value
 its shipped params file sets. It imports the nodes, hence rclpy; reference.md needs no ROS.
 tests/test_reference.py checks that the shipped pages are this script's output, so they are
 current whenever the suite passes.
@@ -22,14 +22,14 @@ import sys
 from collections.abc import Iterable
 from pathlib import Path
 
-from acls_control.campaign.cases import IDENTITY, MEASURED, MEASURED_NAMES
-from acls_control.campaign.scoring import METRICS, SCORING_SETTINGS, Column
-from acls_control.campaign.spec import DISTRIBUTION_SETTINGS, TOP_SETTINGS
 from acls_graph import controllers
 from acls_graph.spec import Setting
 from acls_sim.air_spec import AIR_SETTINGS
 from acls_sim.faults import FAULT_SETTINGS
 from acls_sim.scenario import SEA_MOVES_THE_DECK, SECTIONS
+from acls_tools.campaign.cases import IDENTITY, MEASURED, MEASURED_NAMES
+from acls_tools.campaign.scoring import METRICS, SCORING_SETTINGS, Column
+from acls_tools.campaign.spec import DISTRIBUTION_SETTINGS, TOP_SETTINGS
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "reference.md"
@@ -208,22 +208,27 @@ def page() -> str:
     return "\n".join(out)
 
 
-def _params_file_values(package: str, config: str, node: str) -> dict:
+def _params_file(config: str) -> Path:
+    from acls_bringup.launcher.graph import PARAMS_DIR, PARAMS_PACKAGE
+    return ROOT / "src" / PARAMS_PACKAGE / PARAMS_DIR / config
+
+
+def _params_file_values(config: str, node: str) -> dict:
     import yaml
 
-    data = yaml.safe_load((ROOT / "src" / package / "config" / config).read_text()) or {}
+    data = yaml.safe_load(_params_file(config).read_text()) or {}
     return dict((data.get(node) or {}).get("ros__parameters") or {})
 
 
 def parameters_page() -> str:
     """The nodes' parameters: imports every node module (rclpy)."""
-    from acls_control.launcher.graph import NODES
-    from acls_sim.nodes.replay_node import REPLAY_SETTINGS
+    from acls_bringup.launcher.graph import NODES
+    from acls_graph.recording.replay_node import REPLAY_SETTINGS
 
     # a node's settings: its module's and, for a controller node, its kind's (NodeSpec.settings)
     nodes = [(spec.name, spec.package, spec.executable, tuple(spec.settings().values()), spec.config)
              for spec in NODES]
-    nodes.append(("replay", "acls_sim", "replay", REPLAY_SETTINGS, None))
+    nodes.append(("replay", "acls_graph", "replay", REPLAY_SETTINGS, None))
     out = [
         "# Reference: node parameters",
         "",
@@ -235,13 +240,13 @@ def parameters_page() -> str:
         "`--config-dir DIR`). A bad or unknown parameter stops the node, and the launcher before it starts",
         "anything, naming the parameter and what is allowed. Every node also takes `use_sim_time`. The",
         "launcher sets some of them from its own options on top of the params file",
-        "(`acls_control.launcher.graph.node_overrides`: the scenario, the controller, lock-step, the lease, ...).",
+        "(`acls_bringup.launcher.graph.node_overrides`: the scenario, the controller, lock-step, the lease, ...).",
         "Scenario fields (the flight itself) are in [reference.md](reference.md).",
         "",
     ]
     for name, package, executable, settings, config in nodes:
-        shipped = _params_file_values(package, config, name) if config else {}
-        where = f"`src/{package}/config/{config}`" if config else "no params file"
+        shipped = _params_file_values(config, name) if config else {}
+        where = f"`{_params_file(config).relative_to(ROOT)}`" if config else "no params file"
         out += [f"## `{name}`", "", f"Executable `{executable}` of `{package}`; {where}.", ""]
         if not settings:
             out += ["No parameters of its own.", ""]
@@ -254,7 +259,7 @@ def parameters_page() -> str:
             out.append(f"| `{s.name}` | {s.kind.__name__} | {default} | {value} | {_cell(s.unit)} "
                        f"| {_cell(_allowed(s))} | {_cell(s.doc)} |")
         if name == "replay":        # a string array, which a Setting cannot declare (the node declares it itself)
-            from acls_sim.nodes.replay_node import TOPICS_PARAMETER
+            from acls_graph.recording.replay_node import TOPICS_PARAMETER
             out.append(f"| `{TOPICS_PARAMETER}` | string array | `[]` |  |  | recorded topic names | "
                        "topics replayed; empty: all |")
         out.append("")

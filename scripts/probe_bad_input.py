@@ -35,7 +35,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "src/acls_sim/scenarios/paper.yaml"
-CONFIGS = (ROOT / "src/acls_sim/config", ROOT / "src/acls_control/config")
+CONFIG = ROOT / "src/acls_bringup/config"
 ALIAS_BOMB = "a: &a [x,x,x,x,x,x,x,x,x]\n" + "".join(
     f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
 
@@ -76,7 +76,7 @@ def campaign_dir(tmp: Path) -> tuple[Path, Path]:
     spec = write(tmp / "small.yaml", {"name": "small", "base": "paper", "seed": 3, "cases": 2,
                                       "controllers": {"lqti": {"controller.kind": "lqti"}}})
     out = tmp / "campaign"
-    subprocess.run([sys.executable, "-m", "acls_control.campaign", "run", str(spec), "--out", str(out),
+    subprocess.run([sys.executable, "-m", "acls_tools.campaign", "run", str(spec), "--out", str(out),
                     "--workers", "1", "--no-progress"], check=True, capture_output=True, timeout=600)
     return spec, out
 
@@ -138,22 +138,20 @@ def paper_text(tmp: Path, old: str, new: str) -> str:
 
 def cases(tmp: Path) -> list[Case]:
     out: list[Case] = []
-    launcher = ["acls_control.launcher", "--single-process", "--no-record", "--timeout", "60"]
+    launcher = ["acls_bringup.launcher", "--single-process", "--no-record", "--timeout", "60"]
     for name, path, named in scenario_cases(tmp):
         status = 2
-        out.append(Case(f"validate: {name}", ["acls_control.validate", str(path)], 1, (named,)))
+        out.append(Case(f"validate: {name}", ["acls_tools.validate", str(path)], 1, (named,)))
         out.append(Case(f"launcher: {name}", [*launcher, "--runs-dir", str(tmp / "runs"), "--scenario", str(path)],
                         status, (named,)))
     # params files
     config = tmp / "config"
-    for source in CONFIGS:
-        shutil.copytree(source, config, dirs_exist_ok=True)
+    shutil.copytree(CONFIG, config)
     write(config / "sim.yaml", b"sim_node:\n  ros__parameters: {x: \xff}\n")
     out.append(Case("launcher: params file not UTF-8", [*launcher, "--config-dir", str(config), "--runs-dir",
                                                          str(tmp / "runs")], 1, ("sim.yaml", "not UTF-8")))
     bomb_config = tmp / "config_bomb"
-    for source in CONFIGS:
-        shutil.copytree(source, bomb_config, dirs_exist_ok=True)
+    shutil.copytree(CONFIG, bomb_config)
     write(bomb_config / "sim.yaml", ALIAS_BOMB)
     out.append(Case("launcher: params file alias bomb", [*launcher, "--config-dir", str(bomb_config),
                                                           "--runs-dir", str(tmp / "runs")], 1, ("sim.yaml", "alias")))
@@ -161,13 +159,13 @@ def cases(tmp: Path) -> list[Case]:
     a_file = write(tmp / "a_file", "keep me")
     for mode in ([], ["--single-process"]):
         label = "one process" if mode else "one process per node"
-        out.append(Case(f"launcher ({label}): --runs-dir a file", ["acls_control.launcher", *mode, "--runs-dir",
+        out.append(Case(f"launcher ({label}): --runs-dir a file", ["acls_bringup.launcher", *mode, "--runs-dir",
                                                                    str(a_file)], 2, ("runs_dir", str(a_file)),
                         keep=(a_file,)))
-        out.append(Case(f"launcher ({label}): --runs-dir under a file", ["acls_control.launcher", *mode,
+        out.append(Case(f"launcher ({label}): --runs-dir under a file", ["acls_bringup.launcher", *mode,
                                                                          "--runs-dir", str(a_file / "x")], 2,
                         ("a file",), keep=(a_file,)))
-        out.append(Case(f"launcher ({label}): busy --live port", ["acls_control.launcher", *mode, "--runs-dir",
+        out.append(Case(f"launcher ({label}): busy --live port", ["acls_bringup.launcher", *mode, "--runs-dir",
                                                                   str(tmp / "runs"), "--live", "{busy}"], 2,
                         ("in use",)))
     out.append(Case("launcher: bad option value", [*launcher, "--real-time-factor", "1000", "--real-time"], 2,
@@ -192,15 +190,15 @@ def cases(tmp: Path) -> list[Case]:
         ("cases 0", write(tmp / "spec_cases.yaml", {**base_spec, "cases": 0}), "cases"),
     ]
     for name, path, named in specs:
-        out.append(Case(f"validate campaign: {name}", ["acls_control.validate", str(path)], 1, (named,)))
-        out.append(Case(f"campaign run: {name}", ["acls_control.campaign", "run", str(path), "--out",
+        out.append(Case(f"validate campaign: {name}", ["acls_tools.validate", str(path)], 1, (named,)))
+        out.append(Case(f"campaign run: {name}", ["acls_tools.campaign", "run", str(path), "--out",
                                                   str(tmp / f"never-{path.stem}")], 2, (named,)))
-    out.append(Case("campaign run: --out a file", ["acls_control.campaign", "run", str(spec), "--out", str(a_file)],
+    out.append(Case("campaign run: --out a file", ["acls_tools.campaign", "run", str(spec), "--out", str(a_file)],
                     2, ("--out", "a file"), keep=(a_file,)))
-    out.append(Case("campaign run: --out of another campaign", ["acls_control.campaign", "run",
+    out.append(Case("campaign run: --out of another campaign", ["acls_tools.campaign", "run",
                                                                 str(tmp / "spec_cell.yaml"), "--out", str(campaign)],
                     2, ("cells",), keep=(campaign / "campaign.json",)))
-    out.append(Case("campaign run: --workers 0", ["acls_control.campaign", "run", str(spec), "--out",
+    out.append(Case("campaign run: --workers 0", ["acls_tools.campaign", "run", str(spec), "--out",
                                                   str(tmp / "w0"), "--workers", "0"], 2, ("--workers",)))
     # damaged campaign directories
     def cut_part(d: Path) -> None:
@@ -211,41 +209,41 @@ def cases(tmp: Path) -> list[Case]:
     part = sorted((cut / "results").glob("part-*.parquet"))[0]
     for command in (["run", str(spec), "--out", str(cut), "--no-progress"], ["report", str(cut)],
                     ["rerun", str(cut), "--case", "0"]):
-        out.append(Case(f"campaign {command[0]}: a part cut short", ["acls_control.campaign", *command], 2,
+        out.append(Case(f"campaign {command[0]}: a part cut short", ["acls_tools.campaign", *command], 2,
                         (part.name,), keep=(cut / "campaign.json",)))
-    out.append(Case("campaign check: a part cut short", ["acls_control.campaign", "check", str(cut)], 1,
+    out.append(Case("campaign check: a part cut short", ["acls_tools.campaign", "check", str(cut)], 1,
                     (part.name, "--repair"), keep=(part,)))
     for label, text in (("not JSON", "{not json"), ("no spec", '{"format": 1}'), ("a list", "[]")):
         broken = damaged_copy(campaign, tmp / f"json-{label.replace(' ', '_')}",
                               lambda d, t=text: (d / "campaign.json").write_text(t))
         for command in (["run", str(spec), "--out", str(broken)], ["report", str(broken)],
                         ["rerun", str(broken), "--case", "0"], ["check", str(broken)]):
-            out.append(Case(f"campaign {command[0]}: campaign.json {label}", ["acls_control.campaign", *command],
+            out.append(Case(f"campaign {command[0]}: campaign.json {label}", ["acls_tools.campaign", *command],
                             1 if command[0] == "check" else 2, ("campaign.json",), keep=(broken / "campaign.json",)))
     report = write(tmp / "myreport" / "index.html", "mine").parent
-    out.append(Case("campaign report: --out exists", ["acls_control.campaign", "report", str(campaign), "--out",
+    out.append(Case("campaign report: --out exists", ["acls_tools.campaign", "report", str(campaign), "--out",
                                                       str(report)], 2, ("--force",), keep=(report,)))
-    out.append(Case("campaign report: not a campaign", ["acls_control.campaign", "report", str(tmp)], 2,
+    out.append(Case("campaign report: not a campaign", ["acls_tools.campaign", "report", str(tmp)], 2,
                     ("campaign.json",)))
-    out.append(Case("campaign rerun: no such case", ["acls_control.campaign", "rerun", str(campaign), "--case",
+    out.append(Case("campaign rerun: no such case", ["acls_tools.campaign", "rerun", str(campaign), "--case",
                                                      "99"], 2, ("--case",)))
     # recordings
     good = write(tmp / "good" / "run.mcap", b"GOOD RECORDING")
     broken_mcap = write(tmp / "broken.mcap", b"\x89MCAP0\r\n")
-    out.append(Case("recover: -o an existing file", ["acls_sim.recover", str(broken_mcap), "-o", str(good)], 2,
+    out.append(Case("recover: -o an existing file", ["acls_graph.recover", str(broken_mcap), "-o", str(good)], 2,
                     ("--force",), keep=(good,)))
-    out.append(Case("recover: not a recording", ["acls_sim.recover", str(a_file)], 2, (str(a_file),),
+    out.append(Case("recover: not a recording", ["acls_graph.recover", str(a_file)], 2, (str(a_file),),
                     keep=(a_file,)))
     bag = tmp / "bag"
     write(bag / "metadata.yaml", ALIAS_BOMB)
     bag_latin = tmp / "bag_latin"
     write(bag_latin / "metadata.yaml", b"rosbag2_bagfile_information: caf\xe9\n")
     for label, directory in (("metadata.yaml alias bomb", bag), ("metadata.yaml not UTF-8", bag_latin)):
-        out.append(Case(f"recover: {label}", ["acls_sim.recover", str(directory)], 2, ("metadata.yaml",)))
-        out.append(Case(f"report: {label}", ["acls_control.report", str(directory)], 2, ("metadata.yaml",)))
-        out.append(Case(f"replay: {label}", ["acls_sim.replay", str(directory)], 2, ("metadata.yaml",)))
-    out.append(Case("report: not a recording", ["acls_control.report", str(a_file)], 2, (str(a_file),)))
-    out.append(Case("replay: FIFO", ["acls_sim.replay", str(tmp / "fifo.yaml")], 2, ("fifo.yaml",)))
+        out.append(Case(f"recover: {label}", ["acls_graph.recover", str(directory)], 2, ("metadata.yaml",)))
+        out.append(Case(f"report: {label}", ["acls_report", str(directory)], 2, ("metadata.yaml",)))
+        out.append(Case(f"replay: {label}", ["acls_graph.replay", str(directory)], 2, ("metadata.yaml",)))
+    out.append(Case("report: not a recording", ["acls_report", str(a_file)], 2, (str(a_file),)))
+    out.append(Case("replay: FIFO", ["acls_graph.replay", str(tmp / "fifo.yaml")], 2, ("fifo.yaml",)))
     return out
 
 

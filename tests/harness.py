@@ -9,7 +9,7 @@
 - `Probe`: plays the rest of the graph for a node under test, publishing and subscribing with the topic
   table's own QoS.
 - `Approach`: the messages the sim and guidance nodes would publish for a plant's current step.
-- `Launch`: `python -m acls_control.launcher --json` as a subprocess on a leased domain, with the clean-up of
+- `Launch`: `python -m acls_bringup.launcher --json` as a subprocess on a leased domain, with the clean-up of
   every node process it started.
 """
 from __future__ import annotations
@@ -243,7 +243,7 @@ def clock_reaches(domain_id: int, step: int, time_step: float = 0.02, timeout: f
 
 
 class Launch:
-    """`python -m acls_control.launcher --json --runs-dir ...` as a subprocess on a domain of its own."""
+    """`python -m acls_bringup.launcher --json --runs-dir ...` as a subprocess on a domain of its own."""
 
     def __init__(self, runs: Path, domain_id: int | None, *args: str, timeout: float = 60.0,
                  sigint_ignored: bool = False, shared: bool = False):
@@ -256,7 +256,7 @@ class Launch:
         if domain_id is not None:
             assert shared or not acls_processes(domain_id), f"acls processes already running on domain {domain_id}"
             env["ROS_DOMAIN_ID"] = str(domain_id)
-        command = [sys.executable, "-m", "acls_control.launcher", "--json", "--runs-dir", str(runs), "--timeout",
+        command = [sys.executable, "-m", "acls_bringup.launcher", "--json", "--runs-dir", str(runs), "--timeout",
                    str(timeout), *args]
         if sigint_ignored:
             # as a shell starts a background job: SIGINT ignored, which exec keeps (the pid stays the launcher's)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from acls_control import launcher
+from acls_bringup import launcher
 from acls_graph.recording import read_run
 from acls_graph.topics import TOUCHDOWN, UAV_STATE
 from harness import wait_until

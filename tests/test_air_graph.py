@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acls_control.launcher import run_landing
-from acls_control.report import build_report
+from acls_bringup.launcher import run_landing
 from acls_control.runner import fly
 from acls_graph import topics
 from acls_graph.recording import read_run
+from acls_report import build_report
 from acls_sim.air import COMPONENTS
 from acls_sim.plant import Plant
 from acls_sim.scenario import resolve_scenario

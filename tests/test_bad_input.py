@@ -80,7 +80,7 @@ LOADER_CASES = {
 def test_the_loader_refuses_a_bad_file_through_validate_and_the_launcher(tmp_path, case):
     content, named = LOADER_CASES[case]
     path = write(tmp_path / "bad.yaml", content)
-    proc = run("acls_control.validate", str(path), limit=True)
+    proc = run("acls_tools.validate", str(path), limit=True)
     assert_clear(proc, 1, str(path), named)
     assert len(proc.stdout) < 4000, "the message quotes the value whole"
 
@@ -95,10 +95,10 @@ def test_the_loader_refuses_what_is_no_regular_file_at_once(tmp_path, special):
         path.mkdir()
     else:
         path = Path(special)
-    assert_clear(run("acls_control.validate", str(path), limit=True), 1, str(path), "regular file")
+    assert_clear(run("acls_tools.validate", str(path), limit=True), 1, str(path), "regular file")
     spec = write(tmp_path / "spec.yaml", {"name": "c", "base": str(path), "seed": 1, "cases": 1,
                                           "controllers": {"lqti": {"controller.kind": "lqti"}}})
-    assert_clear(run("acls_control.campaign", "run", str(spec), "--out", str(tmp_path / "out")), 2, "base",
+    assert_clear(run("acls_tools.campaign", "run", str(spec), "--out", str(tmp_path / "out")), 2, "base",
                  "regular file")
     assert not (tmp_path / "out").exists()
 
@@ -106,24 +106,23 @@ def test_the_loader_refuses_what_is_no_regular_file_at_once(tmp_path, special):
 def test_yaml_1_2_numbers_and_an_oversized_file(tmp_path):
     small = write(tmp_path / "step.yaml", paper_with(simulation={"time_step": 0.001}))
     small.write_text(small.read_text().replace("time_step: 0.001", "time_step: 1e-3"))
-    assert_clear(run("acls_control.validate", str(small)), 0, "ok")
+    assert_clear(run("acls_tools.validate", str(small)), 0, "ok")
     big = write(tmp_path / "big.yaml", "#" * (5 * 2**20))
-    assert_clear(run("acls_control.validate", str(big)), 1, "at most")
+    assert_clear(run("acls_tools.validate", str(big)), 1, "at most")
 
 
 @pytest.mark.ros
 def test_params_file_and_metadata_yaml_go_through_the_loader(tmp_path):
     config = tmp_path / "config"
-    for package in ("acls_sim", "acls_control"):
-        shutil.copytree(SRC / package / "config", config, dirs_exist_ok=True)
+    shutil.copytree(SRC / "acls_bringup" / "config", config)
     write(config / "sim.yaml", b"sim_node:\n  ros__parameters: {x: \xff}\n")
-    proc = run("acls_control.launcher", "--config-dir", str(config), "--runs-dir", str(tmp_path / "runs"))
+    proc = run("acls_bringup.launcher", "--config-dir", str(config), "--runs-dir", str(tmp_path / "runs"))
     assert_clear(proc, 1, "sim.yaml", "not UTF-8")
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
     bag = tmp_path / "bag"
     bag.mkdir()
     write(bag / "metadata.yaml", ALIAS_BOMB)
-    assert_clear(run("acls_sim.recover", str(bag), limit=True), 2, "metadata.yaml", "alias")
+    assert_clear(run("acls_graph.recover", str(bag), limit=True), 2, "metadata.yaml", "alias")
 
 
 # ------------------------------------------------------------------------------------------------ 2: rules
@@ -145,7 +144,7 @@ RULE_CASES = {
 def test_rules_across_fields_refuse_what_no_range_can(tmp_path, case):
     data, named = RULE_CASES[case]
     path = write(tmp_path / "rule.yaml", data)
-    assert_clear(run("acls_control.validate", str(path)), 1, named)
+    assert_clear(run("acls_tools.validate", str(path)), 1, named)
 
 
 def test_the_capture_regions_corners_land():
@@ -177,9 +176,9 @@ def test_a_float_dispersion_on_an_integer_field_is_refused(tmp_path):
                                           "dispersions": {"sea.seed": {"dist": "uniform", "low": 1, "high": 9},
                                                           "simulation.seed": {"dist": "normal", "mean": 3, "std": 1}},
                                           "controllers": {"lqti": {"controller.kind": "lqti"}}})
-    proc = run("acls_control.validate", str(spec))
+    proc = run("acls_tools.validate", str(spec))
     assert_clear(proc, 1, "dispersions.sea.seed.dist", "dispersions.simulation.seed.dist", "'seed'")
-    assert_clear(run("acls_control.campaign", "run", str(spec), "--out", str(tmp_path / "out")), 2,
+    assert_clear(run("acls_tools.campaign", "run", str(spec), "--out", str(tmp_path / "out")), 2,
                  "dispersions.sea.seed.dist")
 
 
@@ -190,13 +189,13 @@ def test_validate_lists_every_error_of_a_file_and_passes_the_shipped_files(tmp_p
                       simulation={"seed": 1.5})
     data["extra"] = {}
     path = write(tmp_path / "many.yaml", data)
-    proc = run("acls_control.validate", str(path))
+    proc = run("acls_tools.validate", str(path))
     for field in ("uav.altitude", "carrier.ship_speed", "carrier.bogus", "simulation.seed", "extra"):
         assert f"{path}: {field}" in proc.stdout, proc.stdout
     assert_clear(proc, 1, "5 errors")
     shipped = sorted(scenarios_dir().glob("*.yaml"))
     campaigns = sorted((Path(__file__).resolve().parent.parent / "campaigns").glob("*.yaml"))
-    proc = run("acls_control.validate", *map(str, shipped + campaigns))
+    proc = run("acls_tools.validate", *map(str, shipped + campaigns))
     assert_clear(proc, 0)
     assert proc.stdout.count(": ok (") == len(shipped) + len(campaigns), proc.stdout
 
@@ -207,13 +206,13 @@ def test_validate_lists_every_error_of_a_file_and_passes_the_shipped_files(tmp_p
 @pytest.mark.parametrize("mode", [(), ("--single-process",)])
 def test_the_launcher_refuses_unusable_outputs_and_a_busy_live_port_before_the_flight(tmp_path, mode):
     a_file = write(tmp_path / "a_file", "x")
-    assert_clear(run("acls_control.launcher", *mode, "--runs-dir", str(a_file)), 2, "runs_dir", str(a_file))
-    assert_clear(run("acls_control.launcher", *mode, "--runs-dir", str(a_file / "below")), 2, "a file")
+    assert_clear(run("acls_bringup.launcher", *mode, "--runs-dir", str(a_file)), 2, "runs_dir", str(a_file))
+    assert_clear(run("acls_bringup.launcher", *mode, "--runs-dir", str(a_file / "below")), 2, "a file")
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        proc = run("acls_control.launcher", *mode, "--runs-dir", str(tmp_path / "runs"), "--live", str(port))
+        proc = run("acls_bringup.launcher", *mode, "--runs-dir", str(tmp_path / "runs"), "--live", str(port))
     assert_clear(proc, 2, f"port {port}", "in use")
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
 
@@ -236,7 +235,7 @@ def small_campaign(tmp_path_factory):
     spec = write(root / "spec.yaml", {"name": "small", "base": "paper", "seed": 3, "cases": 2,
                                       "controllers": {"lqti": {"controller.kind": "lqti"}}})
     out = root / "out"
-    proc = run("acls_control.campaign", "run", str(spec), "--out", str(out), "--workers", "1", "--batch-size", "1",
+    proc = run("acls_tools.campaign", "run", str(spec), "--out", str(out), "--workers", "1", "--batch-size", "1",
                "--no-progress")
     assert_clear(proc, 0)
     return spec, out
@@ -253,11 +252,11 @@ def test_a_damaged_part_is_named_and_check_repair_sets_it_aside(small_campaign, 
     part = sorted((out / "results").glob("part-*.parquet"))[0]
     part.write_bytes(part.read_bytes()[:40])
     for command in (("run", str(spec), "--out", str(out), "--no-progress"), ("report", str(out))):
-        assert_clear(run("acls_control.campaign", *command), 2, part.name, "check")
-    assert_clear(run("acls_control.campaign", "check", str(out)), 1, part.name, "--repair")
-    assert_clear(run("acls_control.campaign", "check", str(out), "--repair"), 0, "set aside")
+        assert_clear(run("acls_tools.campaign", *command), 2, part.name, "check")
+    assert_clear(run("acls_tools.campaign", "check", str(out)), 1, part.name, "--repair")
+    assert_clear(run("acls_tools.campaign", "check", str(out), "--repair"), 0, "set aside")
     assert (out / "damaged" / part.name).is_file()
-    proc = run("acls_control.campaign", "run", str(spec), "--out", str(out), "--workers", "1", "--no-progress")
+    proc = run("acls_tools.campaign", "run", str(spec), "--out", str(out), "--workers", "1", "--no-progress")
     assert_clear(proc, 0, "1 cases already there")
 
 
@@ -267,7 +266,7 @@ def test_a_damaged_campaign_json_is_named_with_what_to_do(small_campaign, tmp_pa
         (out / "campaign.json").write_text(damage)
         for command in (("run", str(spec), "--out", str(out)), ("report", str(out)),
                         ("rerun", str(out), "--case", "0"), ("check", str(out))):
-            proc = run("acls_control.campaign", *command)
+            proc = run("acls_tools.campaign", *command)
             assert_clear(proc, 1 if command[0] == "check" else 2, "campaign.json")
         assert (out / "campaign.json").read_text() == damage
 
@@ -278,16 +277,16 @@ def test_a_second_run_on_a_locked_directory_is_refused_and_a_failed_resume_leave
     before = (out / "campaign.json").read_bytes()
     with open(out / "campaign.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        assert_clear(run("acls_control.campaign", "run", str(spec), "--out", str(out), "--cases", "3"), 2,
+        assert_clear(run("acls_tools.campaign", "run", str(spec), "--out", str(out), "--cases", "3"), 2,
                      "in use by another campaign run")
     # nothing listens there: the scheduler is given up after Dask's connect timeout (set short through its
     # environment variable, as a user would)
-    proc = run("acls_control.campaign", "run", str(spec), "--out", str(out), "--cases", "3", "--scheduler",
+    proc = run("acls_tools.campaign", "run", str(spec), "--out", str(out), "--cases", "3", "--scheduler",
                "tcp://127.0.0.1:9", env=dict(os.environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s"))
     assert proc.returncode != 0 and "Traceback" not in proc.stderr, proc.stderr
     assert (out / "campaign.json").read_bytes() == before
     a_file = write(tmp_path / "a_file", "x")
-    assert_clear(run("acls_control.campaign", "run", str(spec), "--out", str(a_file)), 2, "--out", "a file")
+    assert_clear(run("acls_tools.campaign", "run", str(spec), "--out", str(a_file)), 2, "--out", "a file")
 
 
 def test_a_campaign_with_error_rows_exits_non_zero_with_the_first_reasons(tmp_path):
@@ -296,7 +295,7 @@ def test_a_campaign_with_error_rows_exits_non_zero_with_the_first_reasons(tmp_pa
                                           "dispersions": {"uav.altitude": {"dist": "normal", "mean": 80.0,
                                                                            "std": 2000.0}},
                                           "controllers": {"lqti": {"controller.kind": "lqti"}}})
-    proc = run("acls_control.campaign", "run", str(spec), "--out", str(tmp_path / "out"), "--workers", "1",
+    proc = run("acls_tools.campaign", "run", str(spec), "--out", str(tmp_path / "out"), "--workers", "1",
                "--no-progress")
     assert_clear(proc, 3, "error or crashed rows", "case ")
 
@@ -306,10 +305,10 @@ def test_a_campaign_with_error_rows_exits_non_zero_with_the_first_reasons(tmp_pa
 def test_recover_and_report_never_overwrite_without_force(small_campaign, tmp_path):
     good = write(tmp_path / "good" / "run.mcap" if (tmp_path / "good").mkdir() is None else tmp_path, b"GOOD")
     broken = write(tmp_path / "broken.mcap", b"\x89MCAP0\r\n")
-    assert_clear(run("acls_sim.recover", str(broken), "-o", str(good)), 2, str(good), "--force")
+    assert_clear(run("acls_graph.recover", str(broken), "-o", str(good)), 2, str(good), "--force")
     assert good.read_bytes() == b"GOOD"
     _, out = _copy(small_campaign, tmp_path)
     report = tmp_path / "report"
     write(report / "index.html" if report.mkdir() is None else report, "mine")
-    assert_clear(run("acls_control.campaign", "report", str(out), "--out", str(report)), 2, "--force")
+    assert_clear(run("acls_tools.campaign", "report", str(out), "--out", str(report)), 2, "--force")
     assert (report / "index.html").read_text() == "mine"

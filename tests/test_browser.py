@@ -31,7 +31,7 @@ def assert_loads_offline(check) -> None:
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_run_report_of_a_fresh_landing_in_a_browser(tmp_path):
-    from acls_control.report.table import TABLE_ROWS, cell
+    from acls_report.table import TABLE_ROWS, cell
 
     with launched(tmp_path, "--single-process") as run:
         assert run.communicate() == 0, run.report()
@@ -52,11 +52,11 @@ def test_the_run_report_of_a_fresh_landing_in_a_browser(tmp_path):
 @pytest.fixture(scope="module")
 def campaign_report(tmp_path_factory):
     """A small campaign through the runner (LQTI and LQTI+MPC, the vertical window off and on) and its report."""
-    campaign = pytest.importorskip("acls_control.campaign", reason="the campaign package is not merged yet")
+    campaign = pytest.importorskip("acls_tools.campaign", reason="the campaign package is not merged yet")
     del campaign
-    from acls_control.campaign.report import build_report
-    from acls_control.campaign.run import run_campaign
-    from acls_control.campaign.spec import spec_from_dict
+    from acls_tools.campaign.report import build_report
+    from acls_tools.campaign.run import run_campaign
+    from acls_tools.campaign.spec import spec_from_dict
 
     spec = spec_from_dict({
         "name": "browser", "base": "paper", "seed": 20261215, "cases": 4,
@@ -91,7 +91,7 @@ def column(page: Page, heading: str) -> int:
 
 @pytest.mark.slow
 def test_the_campaign_failure_list_sorts_filters_and_copies_offline(campaign_report):
-    from acls_control.campaign.report import rerun_command
+    from acls_tools.campaign.report import rerun_command
 
     directory, report = campaign_report
     with Page(report.index.resolve().as_uri()) as page:

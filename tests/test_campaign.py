@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.stats import binom, truncnorm
 
-from acls_control.campaign.sampling import case_parameters, case_scenario, draw, field_generator
-from acls_control.campaign.scoring import DeckGeometry, replay, score_flight
-from acls_control.campaign.spec import CampaignError, load_spec, spec_from_dict
-from acls_control.campaign.statistics import percentiles, probability_above, probability_below, wilson
+from acls_tools.campaign.sampling import case_parameters, case_scenario, draw, field_generator
+from acls_tools.campaign.scoring import DeckGeometry, replay, score_flight
+from acls_tools.campaign.spec import CampaignError, load_spec, spec_from_dict
+from acls_tools.campaign.statistics import percentiles, probability_above, probability_below, wilson
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGNS = ROOT / "campaigns"
@@ -68,7 +68,7 @@ def test_a_bad_spec_is_refused_naming_the_field(change, field):
 
 
 def test_the_cli_refuses_a_bad_spec_before_anything_starts(tmp_path, capsys):
-    from acls_control.campaign.__main__ import main
+    from acls_tools.campaign.__main__ import main
     spec = tmp_path / "bad.yaml"
     spec.write_text("name: bad\nbase: paper\nseed: 1\ncases: 2\ncontrollers: {lqti: {controller.kind: lqti}}\n"
                     "dispersions:\n  carrier.ship_speed: {dist: uniform, low: 10.0, high: 45.0}\n")
@@ -97,7 +97,7 @@ def test_shipped_specs_load():
 def test_a_fault_dispersion_flies_each_case_with_its_drawn_fault_and_its_rows_carry_it():
     """campaigns/mpc_outage.yaml: the drawn start and duration are the case's fault (end = start + duration) and
     its row's columns; the shipped supervisor waves off an MPC silent for 10 steps, the no-fault arm lands."""
-    from acls_control.campaign.cases import fly_case, row_columns
+    from acls_tools.campaign.cases import fly_case, row_columns
     spec = load_spec(CAMPAIGNS / "mpc_outage.yaml")
     columns = {c.name: c for c in row_columns(spec)}
     assert columns["faults[0].start"].unit == "s" and columns["faults[0].kind"].kind == "string"

@@ -16,15 +16,16 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from acls_control.campaign.cases import CRASH_SWITCH
-from acls_control.campaign.run import run_campaign
-from acls_control.campaign.sampling import case_parameters, case_scenario
-from acls_control.campaign.spec import CampaignError, spec_from_dict
-from acls_control.campaign.store import ResultStore, table_differences
+from acls_tools.campaign.cases import CRASH_SWITCH
+from acls_tools.campaign.run import run_campaign
+from acls_tools.campaign.sampling import case_parameters, case_scenario
+from acls_tools.campaign.spec import CampaignError, spec_from_dict
+from acls_tools.campaign.store import ResultStore, table_differences
 from harness import dask_cluster
 
 ROOT = Path(__file__).resolve().parent.parent
-PYTHONPATH = os.pathsep.join(str(ROOT / "src" / p) for p in ("acls_graph", "acls_sim", "acls_control"))
+# every Python package of the workspace, from its sources (an ament_python package has a setup.py)
+PYTHONPATH = os.pathsep.join(str(p.parent) for p in sorted((ROOT / "src").glob("*/setup.py")))
 STIFFNESS_MIN = 1e-4      # the scenario's lower bound on carrier.heave_stiffness
 SPEC = {
     "name": "tiny", "base": "paper", "seed": 20261214, "cases": 7,
@@ -124,7 +125,7 @@ def _spec_file(folder: Path) -> Path:
 
 
 def _cli(*args, env: dict | None = None) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "acls_control.campaign", *args], env=child_env(**(env or {})),
+    return subprocess.Popen([sys.executable, "-m", "acls_tools.campaign", *args], env=child_env(**(env or {})),
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -173,9 +174,9 @@ def test_a_directory_holds_one_campaign(spec, serial):
 
 
 def test_rerun_reproduces_the_stored_row_bit_for_bit(spec, serial, tmp_path, capsys):
-    from acls_control.campaign.__main__ import main
-    from acls_control.campaign.rerun import case_scenario_file, rerun_case
     from acls_sim.scenario import load_scenario
+    from acls_tools.campaign.__main__ import main
+    from acls_tools.campaign.rerun import case_scenario_file, rerun_case
 
     out = tmp_path / "copy"
     shutil.copytree(serial[0], out)
@@ -203,7 +204,7 @@ def test_rerun_reproduces_the_stored_row_bit_for_bit(spec, serial, tmp_path, cap
 
 
 def test_the_report_lists_every_failure_with_its_rerun_command(serial, tmp_path, capsys):
-    from acls_control.campaign.__main__ import main
+    from acls_tools.campaign.__main__ import main
 
     out = tmp_path / "report-copy"
     shutil.copytree(serial[0], out)
@@ -233,7 +234,7 @@ def test_the_report_lists_every_failure_with_its_rerun_command(serial, tmp_path,
 def test_a_fault_dispersion_campaign_reruns_its_case_with_the_drawn_fault(tmp_path, capsys):
     """The shipped MPC-outage spec, one cell: the stored row carries the drawn fault, and `rerun --case K` flies
     that fault again to the same row."""
-    from acls_control.campaign.__main__ import main
+    from acls_tools.campaign.__main__ import main
 
     out = tmp_path / "outage"
     cell = "kind=silent, max_mpc_failures=60"

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from acls_control.campaign.__main__ import main
-from acls_control.campaign.store import ResultStore, differences, table_differences
 from acls_graph.recording import read_run
+from acls_tools.campaign.__main__ import main
+from acls_tools.campaign.store import ResultStore, differences, table_differences
 from harness import alive, clock_reaches, dask_cluster, wait_until
 
 pytestmark = pytest.mark.ros
@@ -101,7 +101,7 @@ def test_a_node_that_dies_in_a_graph_campaign_is_a_crashed_row_with_what_it_wrot
     landing is a `crashed` row naming the node, whatever the graph's guards made of the loss, its folder
     (scenario, launch log, the node logs) kept although --keep-bags none, the campaign exit status 3."""
     out = tmp_path / "c"
-    driver = subprocess.Popen([sys.executable, "-m", "acls_control.campaign", "run", OUTAGE, "--out", str(out),
+    driver = subprocess.Popen([sys.executable, "-m", "acls_tools.campaign", "run", OUTAGE, "--out", str(out),
                                "--cases", "1", "--cell", "kind=frozen, max_mpc_failures=10", "--controller",
                                "lqti+mpc", "--workers", "1", "--graph", "--keep-bags", "none", "--no-progress"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -147,7 +147,7 @@ def test_a_graph_campaign_whose_driver_is_sigkilled_leaves_no_process_and_resume
     every node go with it; the same command then flies the campaign to the runner campaign's row, its bag
     kept as --keep-bags all says, with each node's log."""
     out = tmp_path / "c"
-    command = [sys.executable, "-m", "acls_control.campaign", "run", OUTAGE, "--out", str(out), "--cases", "1",
+    command = [sys.executable, "-m", "acls_tools.campaign", "run", OUTAGE, "--out", str(out), "--cases", "1",
                "--cell", "kind=frozen, max_mpc_failures=10", "--controller", "lqti+mpc", "--workers", "1",
                "--graph", "--keep-bags", "all", "--no-progress"]
     driver = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

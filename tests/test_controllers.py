@@ -12,22 +12,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acls_control.campaign.run import run_campaign
-from acls_control.campaign.spec import spec_from_dict
-from acls_control.campaign.store import ResultStore
 from acls_control.configuration import supervisor_config
 from acls_control.controllers import make_core
-from acls_control.report import RunData
-from acls_control.report.load import label_runs
 from acls_control.runner import SERIES, fly
 from acls_control.step_answers import StepAnswers, UavAnswer
 from acls_control.supervisor import RunSupervisor, StepInputs, Supervisor, SupervisorConfig
 from acls_graph import controllers
 from acls_graph.causes import injected, not_solved, without
 from acls_graph.spec import SpecError
+from acls_report import RunData
+from acls_report.load import label_runs
 from acls_sim.faults import FaultSchedule, check_faults
 from acls_sim.scenario import ScenarioError, scenario_from_dict
 from acls_sim.uav import UavModel
+from acls_tools.campaign.run import run_campaign
+from acls_tools.campaign.spec import spec_from_dict
+from acls_tools.campaign.store import ResultStore
 
 
 def name_flying(kind: str) -> str:

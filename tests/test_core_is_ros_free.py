@@ -8,16 +8,18 @@ import sys
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parent.parent / "src"
-PACKAGES = ("acls_sim", "acls_control", "acls_graph")
+PACKAGES = ("acls_sim", "acls_control", "acls_graph", "acls_report", "acls_tools")
 # The ROS layer, by path inside src/<package>/: the node wrappers, the rclpy node framework, the launcher; and the
 # command-line entry points that start ROS: the replay node, a campaign case rerun through the node graph
 # (`campaign rerun --graph`) and a campaign's landings flown through it (`campaign run --graph`: its worker entry
 # point starts graphs, lazily; a campaign otherwise flies the ROS-free runner).
-ROS_LAYER = ("acls_sim/nodes/", "acls_control/nodes/", "acls_graph/node/", "acls_control/launcher/")
-ROS_ENTRY_POINTS = ("acls_sim/replay.py", "acls_control/campaign/rerun.py", "acls_control/campaign/graph_cases.py")
+ROS_LAYER = ("acls_sim/nodes/", "acls_control/nodes/", "acls_graph/node/", "acls_bringup/launcher/",
+             "acls_graph/recording/recorder_node.py", "acls_graph/recording/replay_node.py",
+             "acls_graph/live/live_view_node.py")
+ROS_ENTRY_POINTS = ("acls_graph/replay.py", "acls_tools/campaign/rerun.py", "acls_tools/campaign/graph_cases.py")
 ROS = ("rclpy", "rosgraph_msgs", "std_msgs", "builtin_interfaces", "rcl_interfaces", "acls_msgs", "rosidl",
        "mcap_ros2")
-ROS_LAYER_MODULES = tuple(p.rstrip("/").replace("/", ".") for p in ROS_LAYER)
+ROS_LAYER_MODULES = tuple(p.rstrip("/").removesuffix(".py").replace("/", ".") for p in ROS_LAYER)
 
 
 def module_name(path: Path) -> str:
@@ -58,7 +60,7 @@ def test_the_core_covers_the_cores_and_the_ros_free_parts_of_acls_graph():
     names = {module_name(p) for p in CORE_MODULES}
     assert {"acls_sim.uav", "acls_sim.outcome", "acls_control.mpc", "acls_control.runner",
             "acls_control.step_answers", "acls_graph.topics", "acls_graph.spec", "acls_graph.recording",
-            "acls_graph.recording.replay"} <= names, sorted(names)
+            "acls_graph.recording.replay", "acls_report", "acls_tools.campaign.engine"} <= names, sorted(names)
     assert not any(n.startswith(("acls_graph.node", "acls_sim.nodes", "acls_control.nodes")) for n in names)
 
 

@@ -7,16 +7,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from acls_control.campaign.cases import fly_case
-from acls_control.campaign.sampling import case_parameters, case_scenario
-from acls_control.campaign.scoring import score_flight
-from acls_control.campaign.spec import CampaignError, spec_from_dict
-from acls_control.campaign.statistics import durand_teper, failure_mask
 from acls_control.runner import fly
 from acls_sim.deck_geometry import DeckGeometry, RampPass, RampWatch
 from acls_sim.scenario import ScenarioError, scenario_from_dict, shipped_scenario
 from acls_sim.ship import SHIPS
 from acls_sim.verdict import judge
+from acls_tools.campaign.cases import fly_case
+from acls_tools.campaign.sampling import case_parameters, case_scenario
+from acls_tools.campaign.scoring import score_flight
+from acls_tools.campaign.spec import CampaignError, spec_from_dict
+from acls_tools.campaign.statistics import durand_teper, failure_mask
 
 
 def sea_scenario(ship: str, **sea) -> dict:

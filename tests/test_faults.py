@@ -46,9 +46,9 @@ from acls_msgs.msg import ControlCommand, MpcDiagnostics
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-import acls_control.launcher as launcher
-from acls_control.launcher.cli import VERDICT_STATUS
-from acls_control.launcher.processes import LOSS_GRACE, STOP_GRACE
+import acls_bringup.launcher as launcher
+from acls_bringup.launcher.cli import VERDICT_STATUS
+from acls_bringup.launcher.processes import LOSS_GRACE, STOP_GRACE
 from acls_control.nodes.guidance_node import GuidanceNode
 from acls_control.nodes.lqti_node import LqtiNode
 from acls_control.supervisor import Mode
@@ -87,11 +87,11 @@ SIM_TIME = Parameter("use_sim_time", value=True)
 # ------------------------------------------------------------------------------------------------ helpers
 
 def config_dir(tmp_path: Path, **edits: dict) -> Path:
-    """A --config-dir: copies of the shipped params files (src/*/config/*.yaml), with per-file parameter edits
-    (config_dir(tmp, mpc={"max_iter": 1}) edits mpc.yaml's ros__parameters)."""
+    """A --config-dir: copies of the shipped params files (src/acls_bringup/config/*.yaml), with per-file parameter
+    edits (config_dir(tmp, mpc={"max_iter": 1}) edits mpc.yaml's ros__parameters)."""
     directory = tmp_path / "config"
     directory.mkdir()
-    shipped = sorted(ROOT.glob("src/*/config/*.yaml"))
+    shipped = sorted(ROOT.glob("src/acls_bringup/config/*.yaml"))
     assert {p.name for p in shipped} >= {"sim.yaml", "guidance.yaml", "lqti.yaml", "mpc.yaml", "supervisor.yaml",
                                          "recorder.yaml"}
     for path in shipped:
@@ -237,9 +237,10 @@ def test_the_sim_never_flies_a_command_out_of_range_or_not_finite(ros, paper):
 LEASE = 5.0                 # s, the shipped liveliness_lease (sim.yaml, supervisor.yaml)
 PAUSE = 2.0                 # s a node process is stopped (SIGSTOP ... SIGCONT): shorter than the lease
 FINAL_STEP = 1100           # a final-phase step of the paper landing (its final phase starts at step 1087)
-EXECUTABLES = {"sim": "lib/acls_sim/sim_node", "guidance": "lib/acls_control/guidance_node",
-               "lqti": "lib/acls_control/lqti_node", "mpc": "lib/acls_control/mpc_node",
-               "supervisor": "lib/acls_control/supervisor_node", "recorder": "lib/acls_sim/recorder"}
+# each node's installed executable, as its process's command line shows it (lib/<package>/<executable>)
+EXECUTABLES = {spec.name.removesuffix("_node"): f"lib/{spec.package}/{spec.executable}"
+               for spec in (launcher.SIM, launcher.GUIDANCE, launcher.LQTI, launcher.MPC, launcher.SUPERVISOR,
+                            launcher.RECORDER)}
 LOSS_LINE = re.compile(r"\[(\d+\.\d+)\] \[(\w+)\]: (\w+) lost \(([^)]*) at step (\d+)\)")
 
 
@@ -599,7 +600,7 @@ def test_recorder_killed_mid_run_the_flight_lands_and_the_file_is_recoverable(tm
     # recorder leaves) is written well before touchdown, so the kill lands mid-run.
     scenario = scenario_file(tmp_path, "long_approach", "lqti", uav={"x": 2500.0, "altitude": 160.0})
     with launched(tmp_path / "runs", "--scenario", str(scenario)) as run:
-        recorder = run.node_pid("lib/acls_sim/recorder")
+        recorder = run.node_pid(EXECUTABLES["recorder"])
         deadline = time.monotonic() + 40.0
         mcap = None
         while True:                 # until the recorder has written its first chunk (the file grows past the header)
@@ -618,7 +619,7 @@ def test_recorder_killed_mid_run_the_flight_lands_and_the_file_is_recoverable(tm
         assert result["outcome"] == "touchdown", report
         assert code == VERDICT_STATUS[result["verdict"]], report      # the LQTI's long approach: a bolter
         assert "warning: recorder exited" in run.stderr
-        assert f"python -m acls_sim.recover {mcap}" in run.stderr, run.stderr
+        assert f"python -m acls_graph.recover {mcap}" in run.stderr, run.stderr
     broken = read_run(mcap)
     assert not broken.complete
     fixed = tmp_path / "fixed.mcap"
@@ -685,7 +686,7 @@ def test_a_stop_signal_to_the_launcher_stops_every_node_and_finishes_the_recordi
     SIGTERM (timeout, systemd, a CI cancel, docker stop) and SIGHUP (a closed terminal) alike: exit code
     128 + the signal, every node gone within the stop grace, the recording finished and readable."""
     with launched(tmp_path / "runs", "--controller", "lqti", sigint_ignored=sigint_ignored) as run:
-        run.node_pid("lib/acls_sim/sim_node")
+        run.node_pid(EXECUTABLES["sim"])
         run.wait_for_step(100)
         signalled = time.monotonic()
         run.proc.send_signal(signum)
@@ -715,7 +716,7 @@ def test_a_launcher_killed_outright_takes_every_node_with_it(tmp_path):
     """SIGKILL (or the OOM killer): no clean-up runs in the launcher, yet every node process is gone within 3 s
     (their parent-death signal: SIGKILL, SIGTERM for the recorder), and the recorder still finishes its file."""
     with launched(tmp_path / "runs", "--controller", "lqti") as run:
-        run.node_pid("lib/acls_sim/sim_node")
+        run.node_pid(EXECUTABLES["sim"])
         run.wait_for_step(100)
         nodes = set(run.nodes)
         assert len(nodes) >= 5, nodes
@@ -746,7 +747,7 @@ def test_an_invalid_params_file_is_refused_before_anything_starts(tmp_path, doma
     config = config_dir(tmp_path, lqti=edit)
     runs = tmp_path / "runs"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--config-dir", str(config), "--runs-dir",
+    proc = subprocess.run([sys.executable, "-m", "acls_bringup.launcher", "--config-dir", str(config), "--runs-dir",
                            str(runs), "--timeout", "20"], capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode != 0 and proc.returncode in (1, 2), proc.stderr
     assert str(config / "lqti.yaml") in proc.stderr, proc.stderr
@@ -761,7 +762,7 @@ def test_a_scenario_with_an_unknown_key_is_refused_with_exit_code_2(tmp_path):
     path = scenario_file(tmp_path, "typo")
     path.write_text(path.read_text().replace("stale_wave_off_time:", "stale_wave_of_time:"))
     runs = tmp_path / "runs"
-    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--scenario", str(path), "--runs-dir",
+    proc = subprocess.run([sys.executable, "-m", "acls_bringup.launcher", "--scenario", str(path), "--runs-dir",
                            str(runs)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     assert "wave_off.stale_wave_of_time: unknown key" in proc.stderr and "stale_wave_off_time" in proc.stderr

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from acls_control.launcher import run_landing
+from acls_bringup.launcher import run_landing
 from acls_graph import controllers
 from acls_graph.topics import (
     AIR,
@@ -109,7 +109,7 @@ def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path):
     bad.write_text("name: bad\nuav: {x: 1000.0, altitude: 80.0}\n"
                    "carrier: {heave: 5.0, heave_rate: 2.0, ship_speed: 99.0}\n")
     runs = tmp_path / "runs"
-    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--scenario", str(bad), "--runs-dir",
+    proc = subprocess.run([sys.executable, "-m", "acls_bringup.launcher", "--scenario", str(bad), "--runs-dir",
                            str(runs)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "carrier.ship_speed: got 99.0; allowed: a number in [0, 40] m/s" in proc.stderr
@@ -142,7 +142,7 @@ def test_sea_state_on_the_predicted_deck_lands_exactly_as_the_runner(tmp_path):
 def test_every_registered_kind_has_its_node_in_the_graph_with_its_settings(paper):
     """Each kind of the registry (the built-in ones and the example package's 'pd') gets its node in the launcher's
     graph, declaring its settings: its own node (the MPC's, for its diagnostics) or the generic controller node."""
-    from acls_control.launcher.graph import config_parameters, controller_spec, graph_nodes
+    from acls_bringup.launcher.graph import config_parameters, controller_spec, graph_nodes
     from acls_graph import controllers
 
     for name, kind in controllers.kinds().items():

@@ -75,7 +75,7 @@ def test_the_faults_section_round_trips_and_is_absent_by_default():
 def test_the_launcher_refuses_a_bad_fault_entry_before_anything_starts(tmp_path):
     path, runs = tmp_path / "bad.yaml", tmp_path / "runs"
     path.write_text(yaml.safe_dump(with_faults({"target": "mpc", "kind": "nan", "start": 22.4, "end": 22.0})))
-    proc = subprocess.run([sys.executable, "-m", "acls_control.launcher", "--scenario", str(path), "--runs-dir",
+    proc = subprocess.run([sys.executable, "-m", "acls_bringup.launcher", "--scenario", str(path), "--runs-dir",
                            str(runs)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     assert "faults[0].end" in proc.stderr and str(path) in proc.stderr
@@ -146,7 +146,7 @@ def test_the_runner_flies_each_fault_with_a_reason_that_says_what_happened(runne
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(KINDS))
 def test_the_graph_flies_each_fault_as_the_runner(tmp_path, domain_id, runner_flights, name):
-    from acls_control import launcher
+    from acls_bringup import launcher
 
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(dict(with_faults({**KINDS[name][0], **WINDOW}), name=name), sort_keys=False))
@@ -161,7 +161,7 @@ def test_the_graph_flies_each_fault_as_the_runner(tmp_path, domain_id, runner_fl
 def test_the_recording_shows_what_was_injected_and_when(tmp_path, domain_id):
     """The recorded scenario carries the faults section; the supervisor's status names the injected cause on
     exactly the steps of the window it flew (the MPC silent from 22.0 s: the LQTI flies, then the wave-off)."""
-    from acls_control import launcher
+    from acls_bringup import launcher
     from acls_graph import topics
     from acls_graph.recording import read_run
 
@@ -197,7 +197,7 @@ def test_a_deck_measurement_dropout_is_flown_deterministically_and_changes_the_p
 @pytest.mark.parametrize("fault", [{"kind": "noise", "sigma": 0.5, "seed": 2, "start": 10.0, "end": 12.0},
                                    {"kind": "dropout", "start": 0.0, "end": 0.0}])
 def test_the_graph_flies_a_deck_measurement_fault_as_the_runner(tmp_path, domain_id, fault):
-    from acls_control import launcher
+    from acls_bringup import launcher
     from acls_control.runner import fly
     from acls_sim.scenario import shipped_scenario
 

@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from acls_control.launcher import LandingRun, LaunchError, LaunchOptions, main
-from acls_control.launcher.cli import json_line, summary
-from acls_control.launcher.graph import MPC, RECORDER, SIM
-from acls_control.launcher.run import new_run_dir, plan_graph
+from acls_bringup.launcher import LandingRun, LaunchError, LaunchOptions, main
+from acls_bringup.launcher.cli import json_line, summary
+from acls_bringup.launcher.graph import MPC, RECORDER, SIM
+from acls_bringup.launcher.run import new_run_dir, plan_graph
 from acls_graph import controllers
 from acls_graph.spec import SpecError
 from acls_sim.outcome import Touchdown, result_from_message, run_result
@@ -119,7 +119,7 @@ def test_the_plan_flies_only_the_nodes_the_scenario_needs(tmp_path):
 
 
 def test_a_bad_params_file_stops_the_plan_before_a_run_directory_exists(tmp_path):
-    from acls_control.launcher.graph import NODES, config_path
+    from acls_bringup.launcher.graph import NODES, config_path
 
     config = tmp_path / "config"
     config.mkdir()
@@ -150,7 +150,7 @@ def test_a_run_without_wall_time_has_no_real_time_factor(paper, tmp_path):
 
 
 def test_every_verdict_has_its_own_documented_exit_status_and_only_a_success_exits_0():
-    from acls_control.launcher.cli import EXIT_STATUS, VERDICT_STATUS
+    from acls_bringup.launcher.cli import EXIT_STATUS, VERDICT_STATUS
     from acls_sim.verdict import SUCCESSES, VERDICTS
 
     assert set(VERDICT_STATUS) == set(VERDICTS)
@@ -158,3 +158,21 @@ def test_every_verdict_has_its_own_documented_exit_status_and_only_a_success_exi
     for status in set(VERDICT_STATUS.values()):
         assert f"\n  {status}    " in EXIT_STATUS, status       # each status is explained in --help
     assert not {1, 2} & set(VERDICT_STATUS.values())         # kept for "could not fly" and "bad input"
+
+
+def test_the_compose_file_starts_each_node_of_the_table_with_its_shipped_params_file():
+    from acls_bringup.launcher.graph import NODES, PARAMS_DIR, PARAMS_PACKAGE, config_path
+
+    root = Path(__file__).resolve().parent.parent
+    compose = yaml.safe_load((root / "src" / PARAMS_PACKAGE / "compose.yaml").read_text())
+    table = {(spec.package, spec.executable): spec for spec in NODES}
+    started = set()
+    for name, service in compose["services"].items():
+        words = service["command"].split()
+        assert words[:2] == ["ros2", "run"], name
+        spec = table[(words[2], words[3])]
+        params = Path(words[words.index("--params-file") + 1])
+        assert params.parts[-3:] == (PARAMS_PACKAGE, PARAMS_DIR, spec.config), name
+        assert config_path(spec).name == spec.config and config_path(spec).is_file(), name
+        started.add(spec.name)
+    assert started >= {"sim_node", "guidance_node", "lqti_node", "mpc_node", "supervisor_node", "recorder"}

@@ -333,8 +333,8 @@ def test_the_mpc_prediction_series_lies_on_the_trajectory_flown(watched_landing)
 def test_a_replayed_run_feeds_the_live_view(watched_landing, domain_id):
     from rclpy.parameter import Parameter
 
-    from acls_sim.nodes.live_view_node import LiveViewNode
-    from acls_sim.nodes.replay_node import ReplayNode
+    from acls_graph.live.live_view_node import LiveViewNode
+    from acls_graph.recording.replay_node import ReplayNode
 
     run, _, _, _ = watched_landing
     mcap = Path(run.printed["mcap"])

@@ -20,7 +20,7 @@ import sys
 
 import pytest
 
-from acls_control.launcher.cli import VERDICT_STATUS
+from acls_bringup.launcher.cli import VERDICT_STATUS
 from acls_graph.node.domain import DomainBusy, DomainLease, run_frame
 from harness import Launch, Probe, launched, ros_graph, wait_until
 

@@ -26,7 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Header
 
-from acls_control import launcher
+from acls_bringup import launcher
 from acls_control.configuration import lqti_config, mpc_config
 from acls_control.guidance import glide_slope_guidance
 from acls_control.lqti import LqtiController
@@ -511,7 +511,7 @@ def test_sim_node_refuses_a_bad_scenario_by_field_and_range(ros, paper, tmp_path
 # ------------------------------------------------------------------------------------------------ config files
 
 NODE_SPECS = {s.name: s for s in launcher.NODES}
-CONFIG_FILES = sorted(ROOT.glob("src/*/config/*.yaml"))
+CONFIG_FILES = sorted(ROOT.glob("src/acls_bringup/config/*.yaml"))
 
 
 def node_class_and_settings(spec):
@@ -522,9 +522,13 @@ def node_class_and_settings(spec):
     return getattr(module, spec.class_name), module.SETTINGS
 
 
-def test_every_node_the_launcher_starts_has_one_params_file_in_its_package():
-    shipped = {(p.parent.parent.name, p.name): next(iter(yaml.safe_load(p.read_text()))) for p in CONFIG_FILES}
-    assert shipped == {(spec.package, spec.config): name for name, spec in NODE_SPECS.items()}
+def test_every_node_the_launcher_starts_has_one_params_file_in_the_bringup_package():
+    from acls_bringup.launcher.graph import config_path
+
+    shipped = {p.name: next(iter(yaml.safe_load(p.read_text()))) for p in CONFIG_FILES}
+    assert shipped == {spec.config: name for name, spec in NODE_SPECS.items()}
+    # what the launcher reads is the installed copy of these files
+    assert {config_path(spec).read_text() for spec in NODE_SPECS.values()} == {p.read_text() for p in CONFIG_FILES}
 
 
 @pytest.mark.parametrize("path", CONFIG_FILES, ids=[p.name for p in CONFIG_FILES])

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from acls_control.campaign.sampling import case_scenario
-from acls_control.campaign.spec import load_spec
 from acls_control.runner import fly
 from acls_sim.scenario import scenario_from_dict, shipped_scenario
+from acls_tools.campaign.sampling import case_scenario
+from acls_tools.campaign.spec import load_spec
 
 CAMPAIGNS = Path(__file__).resolve().parent.parent / "campaigns"
 # a carrier case of the shipped campaign (SS6, bow seas, predicted deck, 3.5 deg) whose unguarded MPC passed the
@@ -70,7 +70,7 @@ def test_the_guard_is_the_mpcs_alone_and_needs_a_ship(low_case):
 def test_the_graph_flies_the_guard_exactly_as_the_runner(low_case, tmp_path):
     """The MPC node's ramp channel is fed every step's deck measurement: the landing, and every step's ramp
     plan in the recorded diagnostics, are the runner's."""
-    from acls_control.launcher import run_landing
+    from acls_bringup.launcher import run_landing
     from acls_graph.recording import read_run
     from acls_graph.topics import MPC_DIAGNOSTICS
     from harness import DomainLease
@@ -116,7 +116,7 @@ def test_the_mpc_touches_down_within_the_ships_sink_rate_limit():
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_graph_flies_the_sink_bound_exactly_as_the_runner(tmp_path):
-    from acls_control.launcher import run_landing
+    from acls_bringup.launcher import run_landing
     from harness import DomainLease
 
     scenario = hard_deck(2.4)

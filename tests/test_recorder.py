@@ -41,6 +41,7 @@ from rosbags.rosbag2 import Reader as BagReader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from acls_bringup.launcher.graph import RECORDER
 from acls_control.supervisor import Mode
 from acls_graph import controllers, topics
 from acls_graph.recording import (
@@ -56,7 +57,7 @@ from acls_graph.recording import (
     stamp_ns,
     typestore,
 )
-from acls_sim.nodes.recorder_node import RecorderNode
+from acls_graph.recording.recorder_node import RecorderNode
 from harness import ROOT, Probe, ros_graph
 
 # what the recorder records: the topic table's run topics and every registered kind's answers (fed: RUN_TOPICS)
@@ -64,7 +65,7 @@ RECORDED = controllers.run_topics()
 
 pytestmark = pytest.mark.ros
 
-RECORDER_EXE = ROOT / "ros2_ws" / "install" / "acls_sim" / "lib" / "acls_sim" / "recorder"
+RECORDER_EXE = ROOT / "ros2_ws" / "install" / RECORDER.package / "lib" / RECORDER.package / RECORDER.executable
 STEP_NS = 20_000_000
 STEPS = 7                 # states 0..6
 END_STEP = 4              # the touchdown result's step: controller answers to 5 and 6 are dropped

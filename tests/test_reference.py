@@ -15,11 +15,11 @@ from pathlib import Path
 import pyarrow as pa
 import pytest
 
-from acls_control.campaign.cases import row_columns
-from acls_control.campaign.scoring import SCORING_SETTINGS
-from acls_control.campaign.spec import load_spec
-from acls_control.campaign.store import rows_table, schema
 from acls_sim.scenario import SECTIONS, setting_at
+from acls_tools.campaign.cases import row_columns
+from acls_tools.campaign.scoring import SCORING_SETTINGS
+from acls_tools.campaign.spec import load_spec
+from acls_tools.campaign.store import rows_table, schema
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "campaigns").glob("*.yaml"))

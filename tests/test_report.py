@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acls_control.report import build_report, main
-from acls_control.report.deck import DECK_ROWS, prediction_errors
 from acls_graph.node.runtime import stamp, step_duration_ns
 from acls_graph.recording import RunWriter, read_run
 from acls_graph.topics import DECK_PREDICTION, DECK_STATE, SCENARIO, TOUCHDOWN, UAV_STATE
+from acls_report import build_report, main
+from acls_report.deck import DECK_ROWS, prediction_errors
 from acls_sim.outcome import RunResult, run_result
 from acls_sim.plant import Plant
 from acls_sim.scenario import shipped_scenario
@@ -102,7 +102,7 @@ def test_report_overlays_an_aborted_and_a_second_copy_with_labels_told_apart(abo
 
 
 def test_an_aborted_run_reads_back_with_its_result_and_no_final_phase(aborted):
-    from acls_control.report import load_run
+    from acls_report import load_run
 
     data = load_run(aborted[0])
     assert data.result is not None and data.switch_time is None          # the approach never reached the final phase
@@ -123,7 +123,7 @@ DECK_FIGURES = ("deck_prediction_1.png", "deck_prediction_error.png")
 
 
 def land(tmp_path_factory, scenario: str, **options):
-    from acls_control.launcher import run_landing
+    from acls_bringup.launcher import run_landing
 
     with DomainLease() as domain_id:
         run = run_landing(scenario, single_process=True, runs_dir=tmp_path_factory.mktemp(scenario), timeout=120,
@@ -178,7 +178,7 @@ def test_a_sea_landing_report_draws_the_deck_figures(sea):
 def test_a_sea_landing_report_draws_the_ramp_crossing_the_mpc_planned(sea):
     """The frigate's stern crossing: found where the recorded range falls to the ship's ramp distance, drawn with
     the MPC's planned clearances (its ramp guard was posed on the steps before the crossing)."""
-    from acls_control.report.ramp import crossing_time, deck_geometry
+    from acls_report.ramp import crossing_time, deck_geometry
 
     run, report = sea
     assert "ramp_1.png" in report.figures and "ramp_1.png" in images(report.index)

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from acls_control.report import RunData
-from acls_control.report.load import label_runs
-from acls_control.report.table import touchdown_json
+from acls_report import RunData
+from acls_report.load import label_runs
+from acls_report.table import touchdown_json
 
 
 def test_a_nan_never_reaches_touchdown_json():

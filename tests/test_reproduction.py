@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from acls_control.reproduce import limits_held
 from acls_control.runner import fly
 from acls_control.supervisor import Mode
+from acls_tools.reproduce import limits_held
 
 
 def test_lqti_alone_misses_the_heaving_deck_by_metres(paper_flights):

@@ -33,8 +33,8 @@ from rclpy.parameter import Parameter
 from rosbags.rosbag2 import Reader as BagReader
 from std_msgs.msg import String
 
-from acls_control import report
-from acls_control.launcher import run_landing
+import acls_report as report
+from acls_bringup.launcher import run_landing
 from acls_control.nodes.mpc_node import MpcNode
 from acls_graph import controllers, topics
 from acls_graph.node.qos import subscription
@@ -46,8 +46,8 @@ from acls_graph.recording import (
     recover,
     scan,
 )
-from acls_sim.nodes.recorder_node import RecorderNode
-from acls_sim.nodes.replay_node import ReplayNode
+from acls_graph.recording.recorder_node import RecorderNode
+from acls_graph.recording.replay_node import ReplayNode
 from harness import DomainLease, ros_graph
 
 pytestmark = pytest.mark.ros
@@ -393,7 +393,7 @@ def test_recover_cli_makes_a_killed_recorders_directory_a_bag(truncated, tmp_pat
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     shutil.copy(truncated, run_dir / "run.mcap")
-    proc = subprocess.run([sys.executable, "-m", "acls_sim.recover", str(run_dir)],
+    proc = subprocess.run([sys.executable, "-m", "acls_graph.recover", str(run_dir)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert "INCOMPLETE" in proc.stdout and "recovered" in proc.stdout and topics.UAV_STATE.name in proc.stdout
@@ -410,10 +410,10 @@ def test_foreign_files_are_refused_clearly_by_every_tool(foreign, tmp_path, doma
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     commands = {}
     for kind, path in foreign.items():
-        commands[("report", kind)] = [sys.executable, "-m", "acls_control.report", str(path),
+        commands[("report", kind)] = [sys.executable, "-m", "acls_report", str(path),
                                       "--out", str(tmp_path / f"report-{kind}")]
-        commands[("replay", kind)] = [sys.executable, "-m", "acls_sim.replay", str(path), "--rate", "0"]
-        commands[("recover", kind)] = [sys.executable, "-m", "acls_sim.recover", str(path),
+        commands[("replay", kind)] = [sys.executable, "-m", "acls_graph.replay", str(path), "--rate", "0"]
+        commands[("recover", kind)] = [sys.executable, "-m", "acls_graph.recover", str(path),
                                        "-o", str(tmp_path / f"{kind}.mcap")]
     procs = {key: subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
              for key, cmd in commands.items()}

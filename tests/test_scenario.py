@@ -162,7 +162,7 @@ def test_a_bad_base_is_refused_naming_it(tmp_path, files, expected):
 
 
 def test_validate_resolves_a_scenarios_base_and_names_a_bad_field(tmp_path, capsys):
-    from acls_control.validate import main
+    from acls_tools.validate import main
     good, bad = tmp_path / "good.yaml", tmp_path / "bad.yaml"
     good.write_text("base: ss5_carrier\nair: {wind_over_deck: 12.86}\n")
     bad.write_text("base: good.yaml\nair: {wind_over_deck: 99.0}\n")

@@ -3,7 +3,7 @@
 <package format="3">
   <name>acls_control</name>
   <version>0.1.0</version>
-  <description>Carrier landing control: glide-slope guidance, LQTI and MPC controllers, supervisor and launcher.</description>
+  <description>Carrier landing control: glide-slope guidance, the deck predictor, the LQTI, MPC and ACLS controllers, the supervisor and the closed-loop runner, with their nodes.</description>
   <maintainer email="maintainers@acls-project.org">ACLS maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -17,8 +17,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- the landing report's figures -->
-  <exec_depend>python3-matplotlib</exec_depend>
   <!-- the MPC's QP solver: osqp, pip only (no rosdep key used; pinned in requirements-core.txt) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -1,15 +1,7 @@
 """ament_python package acls_control (build it with colcon; plain `pip install .` ignores setup.cfg)."""
-import os
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'acls_control'
-
-
-def _files(pattern):
-    return sorted(f for f in glob(pattern) if os.path.isfile(f))
-
 
 setup(
     name=package_name,
@@ -18,13 +10,12 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', _files('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ACLS maintainers',
     maintainer_email='maintainers@acls-project.org',
-    description='Carrier landing control: glide-slope guidance, LQTI and MPC controllers, supervisor and launcher.',
+    description='Carrier landing control: guidance, deck predictor, LQTI, MPC, ACLS, supervisor, runner; their nodes.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -36,7 +27,6 @@ setup(
             'mpc_node = acls_control.nodes.mpc_node:main',
             'deck_predictor_node = acls_control.nodes.deck_predictor_node:main',
             'supervisor_node = acls_control.nodes.supervisor_node:main',
-            'launch_landing = acls_control.launcher:main',
         ],
     },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>acls_sim</name>
   <version>0.1.0</version>
-  <description>Carrier landing simulation: UAV and deck-motion models, simulation node and MCAP recorder.</description>
+  <description>Carrier landing simulation: the UAV, the deck, sea, ship and air, scenarios, faults; the sim node.</description>
   <maintainer email="maintainers@acls-project.org">ACLS maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,7 +16,6 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- the recorder and replay nodes write and read MCAP through acls_graph.recording (mcap, rosbags: pip) -->
 
   <test_depend>python3-pytest</test_depend>
 

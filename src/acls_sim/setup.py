@@ -18,23 +18,19 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', _files('config/*.yaml')),
         ('share/' + package_name + '/scenarios', _files('scenarios/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ACLS maintainers',
     maintainer_email='maintainers@acls-project.org',
-    description='Carrier landing simulation: UAV and deck-motion models, simulation node and MCAP recorder.',
+    description='Carrier landing simulation: the UAV, the deck, sea, ship and air, scenarios, faults; the sim node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             # Executables installed to lib/acls_sim/ (found by `ros2 run acls_sim <name>`).
             # The modules are written separately; add new nodes here.
             'sim_node = acls_sim.nodes.sim_node:main',
-            'recorder = acls_sim.nodes.recorder_node:main',
-            'replay = acls_sim.nodes.replay_node:main',
-            'live_view = acls_sim.nodes.live_view_node:main',
         ],
     },
 )

@@ -1,2 +1,3 @@
-"""acls_control: guidance, the LQTI and MPC landing controllers, the supervisor and the closed-loop runner,
-free of ROS."""
+"""acls_control: the control cores (guidance, the deck predictor, LQTI, MPC, the ACLS baseline, the supervisor,
+the controller registry's cores), the ROS-free closed-loop runner built from them, and their thin rclpy nodes
+(`nodes/`). The cores import no ROS (tests/test_core_is_ros_free.py)."""

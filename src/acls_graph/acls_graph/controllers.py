@@ -62,7 +62,7 @@ class ControllerKind:
     # answers a command
     status_topic: Topic | None = None
     node: str = "acls_control.nodes.controller_node:ControllerNode"     # its node class (the generic host)
-    config: str | None = None            # its params file in acls_control's config/; None: the settings' defaults
+    config: str | None = None            # its params file in acls_bringup's config/; None: the settings' defaults
 
     @property
     def command_topic(self) -> Topic:

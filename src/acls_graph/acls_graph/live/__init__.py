@@ -7,7 +7,7 @@
 - `bridge`: `SubprotocolBridge`, in front of that server, so that viewers offering `foxglove.websocket.v1`
   connect as well as those offering `foxglove.sdk.v1`
 
-The node that reads the graph for it is `acls_sim.nodes.live_view_node`.
+The node that reads the graph for it is `acls_graph.live.live_view_node`.
 """
 from .bridge import SUBPROTOCOLS, SubprotocolBridge
 from .channels import LiveChannel, always_read, log_time, raw_channel, reader_qos, served_topics

@@ -72,7 +72,7 @@ def bag_metadata(mcap_path: str | os.PathLike) -> dict:
         summary = make_reader(stream).get_summary()
     if summary is None or summary.statistics is None:
         raise RunFileError(f"{mcap_path}: no summary section (the writer did not finish); "
-                           f"recover it first (python -m acls_sim.recover)")
+                           f"recover it first (python -m acls_graph.recover)")
     stats = summary.statistics
     start = stats.message_start_time if stats.message_count else 0
     duration = stats.message_end_time - stats.message_start_time if stats.message_count else 0

@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>acls_bringup</name>
+  <version>0.1.0</version>
+  <description>Bringing up the acls landing graph: the launcher (one process per node, or one process) and every node's params file.</description>
+  <maintainer email="maintainers@acls-project.org">ACLS maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>acls_msgs</exec_depend>
+  <exec_depend>acls_graph</exec_depend>
+  <exec_depend>acls_sim</exec_depend>
+  <exec_depend>acls_control</exec_depend>
+  <exec_depend>acls_report</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

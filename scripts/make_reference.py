@@ -165,6 +165,8 @@ def page() -> str:
         "replace a `set` value for itself. A list entry is addressed by its index: with",
         "`set: {faults: [{target: mpc, kind: silent, start: 22.0, duration: 0.5}]}`, cells and dispersions may",
         "vary `faults[0].kind`, `faults[0].start`, `faults[0].duration` (`campaigns/mpc_outage.yaml`).",
+        "A controller's `params.<kind>.<setting>` sets one of its kinds' settings instead (the node parameters",
+        "of [parameters.md](parameters.md): `params.acls.dmc_enabled: false`), checked against that setting.",
         "",
         "### Top level",
         "",

@@ -1,6 +1,7 @@
 """Campaign spec, seeds, scoring and statistics (no worker pool: the engine is in test_campaign_engine.py)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -59,6 +60,16 @@ def spec_dict(**changes) -> dict:
      "dispersions.faults[0].kind.dist"),
     ({"set": {"faults": [{**OUTAGE, "end": 21.0}]}}, "faults[0].duration"),
     ({"set": {"faults": [OUTAGE]}, "cells": {"faults[0].duration": [0.5, -0.1]}}, "cells.faults[0].duration = -0.1"),
+    # a controller arm's kind settings: a kind it flies, a setting it declares, a value in range
+    ({"controllers": {"lqti": {"controller.kind": "lqti", "params.mpc.max_iter": 10}}},
+     "controllers.lqti.params.mpc.max_iter: allowed: params.<kind>.<setting> for a kind the arm flies (lqti: lqti)"),
+    ({"controllers": {"acls": {"controller.kind": "acls", "params.acls.dmc_enable": False}}},
+     "controllers.acls.params.acls.dmc_enable: unknown setting of acls"),
+    ({"controllers": {"acls": {"controller.kind": "acls", "params.acls.path_gain": 99.0}}},
+     "controllers.acls.params.acls.path_gain: got 99.0; allowed: a number in [0, 20]"),
+    ({"controllers": {"acls": {"controller.kind": "acls", "params.acls.dmc_enabled": "no"}}},
+     "controllers.acls.params.acls.dmc_enabled: got 'no'"),
+    ({"set": {"params.acls.dmc_enabled": False}}, "set: the scenario refuses it"),
 ])
 def test_a_bad_spec_is_refused_naming_the_field(change, field):
     with pytest.raises(CampaignError) as error:
@@ -92,6 +103,27 @@ def test_shipped_specs_load():
     spec = load_spec(CAMPAIGNS / "paper_dispersion.yaml")
     assert spec.n_cells == 2 and spec.controller_names == ["lqti", "lqti+mpc"]
     assert case_scenario(spec, 3, "lqti+mpc").controller.kind == "lqti+mpc"
+
+
+def test_a_controller_arm_flies_its_kind_with_its_own_settings_as_the_runner_does_given_them():
+    """`params.<kind>.<setting>` in an arm: its rows are the runner's with those params, the arm without them
+    the shipped settings', and the scenario each flies is the same."""
+    from acls_control.runner import fly
+    from acls_tools.campaign.cases import fly_case
+    from acls_tools.campaign.scoring import score_flight
+
+    arms = {"acls": {"controller.kind": "acls"},
+            "acls-soft": {"controller.kind": "acls", "params.acls.glide_path_gain": 0.2,
+                          "params.acls.dmc_enabled": False}}
+    spec = spec_from_dict(spec_dict(cases=1, cells={}, controllers=arms))
+    shipped, soft = fly_case(spec, 0)
+    same = case_scenario(spec, 0, "acls")
+    assert dataclasses.replace(case_scenario(spec, 0, "acls-soft"), name=same.name) == same
+    by_hand = score_flight(fly(case_scenario(spec, 0, "acls-soft"),
+                               params={"acls": {"glide_path_gain": 0.2, "dmc_enabled": False}}))
+    assert {k: soft[k] for k in by_hand} == by_hand
+    assert soft["vertical_error"] != shipped["vertical_error"]
+    assert score_flight(fly(case_scenario(spec, 0, "acls")))["vertical_error"] == shipped["vertical_error"]
 
 
 def test_a_fault_dispersion_flies_each_case_with_its_drawn_fault_and_its_rows_carry_it():

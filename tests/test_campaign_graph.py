@@ -53,6 +53,28 @@ def test_a_graph_campaign_of_single_process_graphs_on_two_workers_gives_the_runn
                                                                  for r in landings if r["run_dir"]]
 
 
+def test_an_arm_with_its_own_kind_settings_flies_them_through_the_graph_as_through_the_runner(tmp_path):
+    """`params.mpc.<setting>` in an arm reaches the MPC node of each case's graph: the rows equal the runner
+    campaign's, and differ from the arm without it."""
+    import yaml
+
+    spec = yaml.safe_load(Path(OUTAGE).read_text())
+    spec["controllers"] = {"clean": {"controller.kind": "lqti+mpc", "faults": []},
+                           "clean-stiff": {"controller.kind": "lqti+mpc", "faults": [],
+                                           "params.mpc.elevator_increment_weight": 5000.0}}
+    path = tmp_path / "arms.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    cell = ("--cell", "kind=frozen, max_mpc_failures=10", "--cases", "1", "--no-progress")
+    assert main(["run", str(path), "--out", str(tmp_path / "runner"), *cell, "--workers", "1"]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "graph"), *cell, "--workers", "1", "--graph",
+                 "--single-process"]) == 0
+    runner, graph = (ResultStore(tmp_path / name).read() for name in ("runner", "graph"))
+    assert table_differences(runner, graph) == []
+    clean, stiff = runner.to_pylist()
+    assert (clean["controller"], stiff["controller"]) == ("clean", "clean-stiff")
+    assert clean["vertical_error"] != stiff["vertical_error"]
+
+
 @pytest.mark.slow
 def test_a_graph_campaign_on_a_real_dask_cluster_gives_the_runners_rows(runner_rows, tmp_path):
     """The same cases on two Dask workers started with the `dask` CLI, each flying single-process graphs on

@@ -3,13 +3,15 @@ ROS-free runner does, in one process and across processes, and its MCAP recordin
 touchdown that was printed."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
-from acls_bringup.launcher import run_landing
+from acls_bringup.launcher import LaunchError, run_landing
 from acls_graph import controllers
 from acls_graph.topics import (
     AIR,
@@ -17,6 +19,7 @@ from acls_graph.topics import (
     DECK_PREDICTION,
     DECK_STATE,
     MPC_DIAGNOSTICS,
+    PARAMETERS,
     RUN_TOPICS,
     TOUCHDOWN,
     UAV_STATE,
@@ -166,6 +169,29 @@ def test_an_outside_kind_flies_through_the_graph_exactly_as_the_runner(tmp_path,
                           domain_id=domain_id)
     assert run.result == fly(paper.with_controller(controller)).result.to_dict()
     assert run.result["outcome"] == "touchdown" and run.result["controller"] == controller
+
+
+def test_a_kinds_settings_given_to_the_launch_fly_as_the_runner_given_them_and_bad_ones_are_named(tmp_path, paper):
+    """`kind_params` (a campaign arm's `params.<kind>.<setting>`) on top of the params file: the graph's landing
+    is the runner's with the same params, and its recording keeps the node's parameters as flown."""
+    from acls_control.runner import fly
+    from acls_graph.recording import read_run
+
+    soft = {"acls": {"glide_path_gain": 0.2, "dmc_enabled": False}}
+    with DomainLease() as domain_id:
+        run = run_landing("paper", "acls", single_process=True, runs_dir=tmp_path, timeout=120, domain_id=domain_id,
+                          kind_params=soft)
+    assert run.result == fly(paper.with_controller("acls"), params=soft).result.to_dict()
+    assert run.result != fly(paper.with_controller("acls")).result.to_dict()
+    recorded = [yaml.safe_load(m.data) for _, m in read_run(run.mcap).messages[PARAMETERS.name]]
+    (acls_node,) = [r["parameters"] for r in recorded if r["node"] == "/acls_node"]
+    assert (acls_node["glide_path_gain"], acls_node["dmc_enabled"], acls_node["path_gain"]) == (0.2, False, 4.0)
+    for bad, named in [({"mpc": {"max_iter": 5}}, "kind_params: mpc does not fly acls"),
+                       ({"acls": {"path_gain": 99.0}}, "acls.path_gain: got 99.0; allowed: a number in [0, 20]"),
+                       ({"acls": {"gain": 1.0}}, "acls.gain: unknown setting")]:
+        with pytest.raises(LaunchError, match=re.escape(named)):
+            run_landing("paper", "acls", single_process=True, runs_dir=tmp_path / "bad", kind_params=bad)
+    assert not (tmp_path / "bad").exists()
 
 
 @pytest.mark.slow

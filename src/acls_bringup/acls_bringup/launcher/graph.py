@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import functools
 import importlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from acls_control.configuration import supervisor_config
 from acls_graph import controllers
@@ -138,6 +140,22 @@ def config_parameters(spec: NodeSpec, config_dir: Path | None = None) -> dict:
         except SpecError as error:
             raise LaunchError(f"{path}: {error}") from None
     return params
+
+
+def kind_parameters(spec: NodeSpec, kind_params: Mapping[str, Mapping[str, Any]]) -> dict:
+    """What `kind_params` sets on a controller node on top of its params file, checked against its kind's
+    settings (LaunchError naming `<kind>.<setting>` and what is allowed)."""
+    given = dict(kind_params.get(spec.kind, {})) if spec.kind is not None else {}
+    settings = {s.name: s for s in controllers.kind(spec.kind).load_settings()} if given else {}
+    checked = {}
+    for name, value in given.items():
+        if name not in settings:
+            raise LaunchError(f"{spec.kind}.{name}: unknown setting; allowed: " + ", ".join(sorted(settings)))
+        try:
+            checked[name] = settings[name].check(value, prefix=f"{spec.kind}.")
+        except SpecError as error:
+            raise LaunchError(str(error)) from None
+    return checked
 
 
 def node_overrides(spec: NodeSpec, scenario_ref: str, controller: str, lock_step: bool, real_time_factor: float,

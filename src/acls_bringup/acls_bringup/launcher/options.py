@@ -9,8 +9,10 @@ the options are made, before anything is started.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from acls_graph import controllers
 from acls_graph.node.parameters import LIVELINESS_LEASE
@@ -64,6 +66,8 @@ class LaunchOptions:
     liveliness_lease: float | None = BY_NAME["liveliness_lease"].default    # s, for the sim and the supervisor
     debug: bool = BY_NAME["debug"].default
     config_dir: Path | None = None                    # the user's params files instead of the shipped ones
+    # kind -> {setting: value} on top of its node's params file (the runner's `params`; a campaign arm's own)
+    kind_params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self):
         for setting in SETTINGS:

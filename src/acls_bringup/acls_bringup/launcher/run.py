@@ -25,7 +25,15 @@ from acls_graph.spec import SpecError
 from acls_sim.scenario import Scenario, resolve_scenario
 
 from . import processes, single_process
-from .graph import LIVE_VIEW, GraphPlan, LaunchError, config_parameters, graph_nodes, node_overrides
+from .graph import (
+    LIVE_VIEW,
+    GraphPlan,
+    LaunchError,
+    config_parameters,
+    graph_nodes,
+    kind_parameters,
+    node_overrides,
+)
 from .options import BY_NAME, LandingRun, LaunchOptions
 
 
@@ -76,7 +84,11 @@ def plan_graph(options: LaunchOptions) -> GraphPlan:
     if options.controller != "scenario":
         scenario = scenario.with_controller(options.controller)
     specs = tuple(graph_nodes(scenario, options.record, live=options.live is not None))
-    parameters = {spec.name: config_parameters(spec, options.config_dir) for spec in specs}
+    unknown = sorted(set(options.kind_params) - {spec.kind for spec in specs})
+    if unknown:
+        raise LaunchError(f"kind_params: {', '.join(unknown)} does not fly {scenario.controller.kind}")
+    parameters = {spec.name: {**config_parameters(spec, options.config_dir),
+                              **kind_parameters(spec, options.kind_params)} for spec in specs}
     preflight(options)
     run_dir = new_run_dir(options.runs_dir, scenario)
     mcap = run_dir / "run.mcap" if options.record else None

@@ -23,6 +23,7 @@ from typing import Any
 
 from acls_sim.scenario import setting_at
 
+from .kind_params import kind_params
 from .sampling import case_parameters, case_scenario
 from .scoring import BOOL, FLOAT, INT, METRICS, STR, Column, missing_metrics, score_flight
 from .spec import CampaignSpec
@@ -113,7 +114,8 @@ def fly_case(spec: CampaignSpec, case_id: int) -> list[dict[str, Any]]:
         start = time.perf_counter()
         row = case_identity(spec, case_id, index, params)
         try:
-            flight = fly(case_scenario(spec, case_id, controller, params))
+            flight = fly(case_scenario(spec, case_id, controller, params),
+                         params=kind_params(dict(spec.controllers)[controller]))
             row.update(score_flight(flight), outcome=flight.outcome, reason=flight.reason,
                        reason_kind=reason_kind(flight.reason))
         except Exception as error:          # any failure of one case is that case's result

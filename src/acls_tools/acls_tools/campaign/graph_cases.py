@@ -32,6 +32,7 @@ import numpy as np
 from acls_sim.outcome import Touchdown
 
 from .cases import case_identity, reason_kind, worker_name
+from .kind_params import kind_params
 from .sampling import case_parameters, case_scenario, file_safe, write_scenario
 from .scoring import missing_metrics, score_flight
 from .spec import CampaignSpec
@@ -146,7 +147,8 @@ def fly_case_graph(spec: CampaignSpec, case_id: int, how: GraphFlying) -> list[d
             path = write_scenario(scenario, folder / "scenario.yaml")
             with _output_to(folder / "launch.log"):
                 run = run_landing(str(path), controller="scenario", single_process=how.single_process,
-                                  runs_dir=folder, record=True, report=False, timeout=how.timeout)
+                                  runs_dir=folder, record=True, report=False, timeout=how.timeout,
+                                  kind_params=kind_params(dict(spec.controllers)[controller]))
             run_dir = run.run_dir
             reason = run.run_result.reason
             if run.exited:          # the graph's guards may have flown on without it: still a crash

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .cases import MEASURED_NAMES, fly_case
+from .kind_params import kind_params
 from .sampling import case_parameters, case_scenario, file_safe, write_scenario
 from .spec import CampaignError, CampaignSpec
 from .store import ResultStore, differences, rows_table
@@ -91,7 +92,8 @@ def rerun_graph(directory: str | Path, case_id: int, controller: str, single_pro
 
     path = case_scenario_file(directory, case_id, controller)
     run = run_landing(str(path), controller="scenario", single_process=single_process, runs_dir=path.parent,
-                      record=True, timeout=timeout, domain_id=domain_id)
+                      record=True, timeout=timeout, domain_id=domain_id,
+                      kind_params=kind_params(dict(ResultStore(directory).spec().controllers)[controller]))
     report = write_report([run.mcap]) if run.mcap is not None else None
     stored = stored_rows(ResultStore(directory), case_id).get(controller)
     diff = []

@@ -26,6 +26,7 @@ from scipy.stats import truncnorm
 
 from acls_sim.scenario import Scenario, scenario_from_dict
 
+from .kind_params import scenario_overrides
 from .scoring import scoring_path
 from .spec import SEED_MAX, CampaignSpec, Dispersion, set_path
 
@@ -71,7 +72,7 @@ def case_parameters(spec: CampaignSpec, case_id: int) -> dict[str, Any]:
 
 def case_dict(spec: CampaignSpec, case_id: int, controller: str, params: dict[str, Any] | None = None) -> dict:
     """The case's scenario in its dict form (unvalidated)."""
-    overrides = dict(spec.controllers)[controller]
+    overrides = scenario_overrides(dict(spec.controllers)[controller])     # its kinds' params are not the scenario's
     params = case_parameters(spec, case_id) if params is None else params
     data = copy.deepcopy(dict(spec.base))
     scoring = tuple((scoring_path(name), value) for name, value in spec.scoring)

@@ -24,7 +24,8 @@ at the edges (a cell's values, a dispersion's mean, bounds or choices, a control
 overrides) is put through the scenario's validation, so a bad spec is refused with the
 campaign field and the scenario's own message. A path may appear in only one of set, cells,
 dispersions, controllers and scoring, except that a controller may replace a `set` value for
-itself (an arm flown without the set's faults, say). A list entry is addressed by its index,
+itself (an arm flown without the set's faults, say), and that a controller's `params.<kind>.<setting>`
+sets one of its kinds' settings, not a scenario field (`kind_params`). A list entry is addressed by its index,
 `faults[0].start`: `set: {faults: [...]}` gives the entries, and cells and dispersions may then
 vary any of their fields (a fault's `duration` instead of its `end`). `scoring:` names deck
 fields (and the hook offset) that replace the case scenario's own, its ship's by default: each
@@ -48,6 +49,7 @@ from typing import Any
 from acls_graph.spec import Collector, Setting, SpecError, check_section, load_yaml, shown
 from acls_sim.scenario import ScenarioError, load_scenario, scenario_from_dict, setting_at, shipped_scenario
 
+from .kind_params import check_kind_params, scenario_overrides
 from .scoring import SCORING_SETTINGS, scoring_path
 
 DISTRIBUTIONS = ("normal", "uniform", "choice", "seed")
@@ -310,12 +312,15 @@ def _check_scenarios(spec: CampaignSpec) -> None:
             probe(f"dispersions.{d.path} ({what})", {d.path: value})
     typical = {d.path: d.edges()[0][1] for d in spec.dispersions}
     for name, overrides in spec.controllers:
-        probe(f"controllers.{name}", dict(overrides))
+        probe(f"controllers.{name}", dict(scenario_overrides(overrides)))
+        flown = dict(overrides).get("controller.kind", dict(spec.fixed).get("controller.kind",
+                                                                            spec.base["controller"]["kind"]))
+        found.errors.extend(check_kind_params(name, overrides, flown))
     found.raise_any()               # a typical case fails for the reasons above: they are the ones to fix
     for name, overrides in spec.controllers:
         for cell in spec.cells:
             if not probe(f"controllers.{name} in cell {cell.label} with the dispersions' first edges",
-                         {**typical, **dict(cell.values)}, dict(overrides)):
+                         {**typical, **dict(cell.values)}, dict(scenario_overrides(overrides))):
                 break               # one cell says it; the others would repeat it
     found.raise_any()
 

@@ -176,3 +176,22 @@ def test_the_compose_file_starts_each_node_of_the_table_with_its_shipped_params_
         assert config_path(spec).name == spec.config and config_path(spec).is_file(), name
         started.add(spec.name)
     assert started >= {"sim_node", "guidance_node", "lqti_node", "mpc_node", "supervisor_node", "recorder"}
+
+
+def test_an_outside_kind_ships_its_params_file_in_its_own_package_and_a_config_dir_may_replace_it(tmp_path):
+    import acls_pd_controller
+
+    from acls_bringup.launcher.graph import config_parameters, config_path, controller_spec
+
+    pd = controller_spec("pd")
+    shipped = config_path(pd)
+    assert shipped == Path(acls_pd_controller.__file__).parent / "pd.yaml" and shipped.is_file()
+    # the file flies what the runner flies: the settings' defaults
+    assert config_parameters(pd) == {"use_sim_time": True, **{s.name: s.default for s in
+                                                              controllers.kind("pd").load_settings()}}
+    assert config_path(pd, tmp_path) == shipped          # a --config-dir without pd.yaml: the package's
+    (tmp_path / "pd.yaml").write_text("pd_node:\n  ros__parameters: {kd: 0.05}\n")
+    assert config_path(pd, tmp_path) == tmp_path / "pd.yaml" and config_parameters(pd, tmp_path) == {"kd": 0.05}
+    (tmp_path / "pd.yaml").write_text("pd_node:\n  ros__parameters: {kd: 99.0}\n")
+    with pytest.raises(LaunchError, match=r"pd\.yaml: pd_node\.kd: got 99\.0; allowed: a number in \[0, 10\]"):
+        config_parameters(pd, tmp_path)

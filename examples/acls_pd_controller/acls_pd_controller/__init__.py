@@ -13,4 +13,5 @@ KIND = ControllerKind(
     settings="acls_pd_controller.core:SETTINGS",
     phases=("approach", "final"),     # it flies the whole landing
     inputs=("guidance",),             # it reads the guidance's answer to the same step
+    config="acls_pd_controller:pd.yaml",   # its params file, shipped in this package
 )

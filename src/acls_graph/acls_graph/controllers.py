@@ -62,7 +62,9 @@ class ControllerKind:
     # answers a command
     status_topic: Topic | None = None
     node: str = "acls_control.nodes.controller_node:ControllerNode"     # its node class (the generic host)
-    config: str | None = None            # its params file in acls_bringup's config/; None: the settings' defaults
+    # its params file: a file of acls_bringup's config/ (a built-in kind), or "package:file" for one shipped in an
+    # installed Python package (an outside kind's own); None: the settings' defaults
+    config: str | None = None
 
     @property
     def command_topic(self) -> Topic:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import importlib.resources
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -104,13 +105,19 @@ def graph_nodes(scenario: Scenario, record: bool, live: bool = False) -> list[No
 
 
 def config_path(spec: NodeSpec, config_dir: Path | None = None) -> Path | None:
-    """The node's params file: in `config_dir` if given (the user's own), else the one its package ships; None
-    for a controller kind that ships none (its settings' defaults, unless `config_dir` has `<kind>.yaml`)."""
+    """The node's params file: in `config_dir` if given (the user's own), else the one shipped for it; None for a
+    controller kind that ships none (its settings' defaults). In `config_dir` every file acls ships must be
+    there; an outside kind's (`<kind>.yaml`, or its shipped file's name) is taken from there if it is, else from
+    its package."""
+    package, _, resource = (spec.config or "").rpartition(":")
     if config_dir is not None:
-        path = Path(config_dir) / (spec.config or f"{spec.kind}.yaml")
-        return path if spec.config is not None or path.is_file() else None
+        path = Path(config_dir) / (resource or f"{spec.kind}.yaml")
+        if path.is_file() or (spec.config is not None and not package):
+            return path
     if spec.config is None:
         return None
+    if package:                 # shipped in an outside kind's own Python package
+        return Path(str(importlib.resources.files(package).joinpath(resource)))
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory(PARAMS_PACKAGE)) / PARAMS_DIR / spec.config
 

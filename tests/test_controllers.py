@@ -18,7 +18,7 @@ from acls_control.runner import SERIES, fly
 from acls_control.step_answers import StepAnswers, UavAnswer
 from acls_control.supervisor import RunSupervisor, StepInputs, Supervisor, SupervisorConfig
 from acls_graph import controllers
-from acls_graph.causes import injected, not_solved, without
+from acls_graph.causes import INJECTED_SOLVER_FAIL, injected, not_solved, without
 from acls_graph.spec import SpecError
 from acls_report import RunData
 from acls_report.load import label_runs
@@ -127,6 +127,10 @@ def test_the_approach_kind_is_the_final_phase_fallback():
     fallback = step(1, None)
     assert fallback.controller == "pd" and np.array_equal(fallback.command, pd)
     assert fallback.reason == f"pd flies this step: mpc {not_solved('maximum iterations')}"
+    # the MPC words its status (OSQP's); a kind without status words gives its text as it is
+    assert controllers.kind("mpc").worded_status("maximum iterations") == "OSQP status maximum iterations"
+    assert controllers.kind("mpc").worded_status(INJECTED_SOLVER_FAIL) == INJECTED_SOLVER_FAIL
+    assert controllers.kind("pd").worded_status("no solution") == "no solution"
 
 
 # ------------------------------------------------------------------------------------------------ whose needs whose

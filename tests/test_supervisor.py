@@ -183,8 +183,9 @@ def test_mpc_never_solved_lqti_flies_then_waves_off_and_climbs(paper, unsolved):
     f, w, dt = unsolved, paper.wave_off, paper.simulation.time_step
     assert paper.controller.kind == "lqti+mpc"
     assert f.outcome == "wave_off", f.reason
-    # the OSQP status of the last unsolved step, worded as the supervisor node words it (graph == runner)
-    assert f.reason == f"wave-off: mpc {not_solved('maximum iterations reached')} for 10 steps in a row", f.reason
+    # the OSQP status of the last unsolved step, in the MPC's words as the supervisor node gives it (graph == runner)
+    assert f.reason == ("wave-off: mpc not solved (OSQP status maximum iterations reached) for 10 steps in a row"), \
+        f.reason
     mode = f.series["mode"]
     switch = f.mode_switch_step
     assert switch is not None and mode[switch] == Mode.FINAL and (mode[:switch] == Mode.APPROACH).all()
@@ -310,7 +311,7 @@ def test_lock_step_waits_for_every_expected_live_answer_however_long(paper):
     answers.add("lqti", 1, LQTI)
     decision = decided(answers.add("mpc/diagnostics", 1, DiagnosticsAnswer(False, "maximum iterations reached")))[1]
     assert decision.controller == "lqti"
-    assert decision.reason == f"lqti flies this step: mpc {not_solved('maximum iterations reached')}"
+    assert decision.reason == "lqti flies this step: mpc not solved (OSQP status maximum iterations reached)"
 
 
 def test_answers_that_come_before_the_scenario_are_kept():

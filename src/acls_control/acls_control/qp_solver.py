@@ -20,6 +20,11 @@ from acls_graph.record import record
 OSQP_SOLVED = 1
 
 
+def status_words(status_text: str) -> str:
+    """An unsolved step's status as its cause words it ("not solved (OSQP status maximum iterations reached)")."""
+    return f"OSQP status {status_text}"
+
+
 @record
 class QpAnswer:
     """One solve: the solver's status, its work, and its solution (None unless solved)."""

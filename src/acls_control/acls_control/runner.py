@@ -243,7 +243,7 @@ class _Run:
         if self.has_final and final is not None and self.final not in causes:
             final_command = final.command
             if final.command is None:
-                causes[self.final] = not_solved(final.status_text)
+                causes[self.final] = not_solved(kind(self.final).worded_status(final.status_text))
         return causes, approach_command, final_command
 
     def _row(self, k: int, uav: UavState, deck: DeckState, speed: float, deck_reference: float,

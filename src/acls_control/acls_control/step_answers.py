@@ -317,7 +317,7 @@ class StepAnswers:
             if len(names) > 1:        # a kind with a status: its command only when solved
                 status = usable(names[0])
                 if status is not None and not status.solved:
-                    causes[phases.final] = not_solved(status.status_text)
+                    causes[phases.final] = not_solved(kinds()[phases.final].worded_status(status.status_text))
                 final_command = final_command if status is not None and status.solved else None
                 if final_command is not None:
                     final_ramp = status.ramp_clearance

@@ -20,11 +20,10 @@ def lost(step: int, how: str = LAPSED) -> str:
 INJECTED_SOLVER_FAIL = "injected solver_fail"      # the MPC's status text on an injected solver failure
 
 
-def not_solved(status_text: str) -> str:
-    """An MPC step whose solver status was not 'solved' (no command handed on), or an injected failure."""
-    if status_text == INJECTED_SOLVER_FAIL:
-        return "not solved (injected solver_fail)"
-    return f"not solved (OSQP status {status_text})"
+def not_solved(status: str) -> str:
+    """A final step whose kind gave no command, with its status in the kind's own words
+    (`ControllerKind.worded_status`: the MPC's "OSQP status ..."), or an injected failure."""
+    return f"not solved ({status})"
 
 
 def injected(kind: str) -> str:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any
 
+from .causes import INJECTED_SOLVER_FAIL
 from .spec import SpecError
 from .topics import CONTROLLER_TOPICS, MPC_DIAGNOSTICS, RUN_TOPICS, Topic, controller_command
 
@@ -61,6 +62,9 @@ class ControllerKind:
     # where it says that a step has no command and why (then its liveliness is judged there); None: it always
     # answers a command
     status_topic: Topic | None = None
+    # "module:function" wording the status text of a step without a command in a cause (the MPC: its solver's
+    # "OSQP status ..."); None: the text as the kind gives it
+    status_words: str | None = None
     node: str = "acls_control.nodes.controller_node:ControllerNode"     # its node class (the generic host)
     # its params file: a file of acls_bringup's config/ (a built-in kind), or "package:file" for one shipped in an
     # installed Python package (an outside kind's own); None: the settings' defaults
@@ -79,6 +83,12 @@ class ControllerKind:
         """The answer its liveliness is judged by."""
         return self.status_topic or self.command_topic
 
+    def worded_status(self, status_text: str) -> str:
+        """Its status text as a cause gives it (`causes.not_solved`); an injected failure's is the injection's."""
+        if self.status_words is None or status_text == INJECTED_SOLVER_FAIL:
+            return status_text
+        return str(load(self.status_words)(status_text))
+
     def load_settings(self) -> tuple:
         return tuple(load(self.settings))
 
@@ -92,6 +102,7 @@ BUILT_IN = (
     ControllerKind("mpc", "MPC", "acls_control.controllers:mpc_core", "acls_control.controllers:MPC_SETTINGS",
                    phases=("final",), inputs=("guidance", "prediction"), reads_deck=True, reads_ramp=True,
                    fault_kinds=(*COMMON_FAULT_KINDS, "solver_fail"), status_topic=MPC_DIAGNOSTICS,
+                   status_words="acls_control.qp_solver:status_words",
                    node="acls_control.nodes.mpc_node:MpcNode", config="mpc.yaml"),
     # the field's baseline (glide-path PI, flight-path and pitch loops, APC, deck motion compensation)
     ControllerKind("acls", "ACLS", "acls_control.controllers:acls_core", "acls_control.acls_baseline:ACLS_SETTINGS",

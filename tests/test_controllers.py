@@ -84,15 +84,16 @@ def test_every_registered_kind_has_its_label_in_the_report():
             for i, kind in enumerate(controllers.kinds())]
     label_runs(runs)
     legacy = {"lqti": "LQTI only", "mpc": "LQTI+MPC"}        # as the reports have always called them
-    assert [r.label for r in runs] == [legacy.get(k, controllers.kind(k).label) for k in controllers.kinds()]
-    assert "PD" in [r.label for r in runs]
+    # a kind flying both phases by its own label; a final-phase kind after the LQTI ("LQTI+PD gated")
+    assert [r.label for r in runs] == [legacy.get(k, controllers.label(name_flying(k))) for k in controllers.kinds()]
+    assert "PD" in [r.label for r in runs] and "ACLS" in [r.label for r in runs]
     assert controllers.label("pd+mpc") == "PD+MPC"
 
 
 # ------------------------------------------------------------------------------------------------ a scenario's phases
 
 @pytest.mark.parametrize("kind, message", [
-    ("mpc", r"controller\.kind: got 'mpc'; allowed: one of 'lqti', .*'pd\+mpc' .*'mpc' cannot fly the approach phase"),
+    ("mpc", r"controller\.kind: got 'mpc'; allowed: one of 'lqti', .*'pd\+mpc'.*'mpc' cannot fly the approach phase"),
     ("lqti+pid", r"controller\.kind: got 'lqti\+pid'; .*no controller kind 'pid'"),
     ("lqti+mpc+pd", r"controller\.kind: got 'lqti\+mpc\+pd'; .*two phases at most"),
     (["mpc", "lqti"], r"controller\.kind: got 'mpc\+lqti'; .*'mpc' cannot fly the approach phase"),

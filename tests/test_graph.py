@@ -21,6 +21,7 @@ from acls_graph.topics import (
     MPC_DIAGNOSTICS,
     PARAMETERS,
     RUN_TOPICS,
+    SUPERVISOR_STATUS,
     TOUCHDOWN,
     UAV_STATE,
 )
@@ -153,8 +154,9 @@ def test_every_registered_kind_has_its_node_in_the_graph_with_its_settings(paper
         spec = controller_spec(name)
         assert spec in graph_nodes(paper.with_controller(flown), record=False) and spec.name == f"{name}_node"
         assert {s.name for s in kind.load_settings()} <= set(spec.settings())
-    assert controller_spec("pd").hosted and not controller_spec("mpc").hosted
-    assert config_parameters(controller_spec("pd")) == {}           # it ships no params file: its defaults
+    assert controller_spec("pd").hosted and controller_spec("pd_gated").hosted and not controller_spec("mpc").hosted
+    assert config_parameters(controller_spec("pd_gated")) == {}     # it ships no params file: its defaults
+    assert config_parameters(controller_spec("pd"))["kd"] == 0.03    # its own, in its package
 
 
 @pytest.mark.slow
@@ -169,6 +171,37 @@ def test_an_outside_kind_flies_through_the_graph_exactly_as_the_runner(tmp_path,
                           domain_id=domain_id)
     assert run.result == fly(paper.with_controller(controller)).result.to_dict()
     assert run.result["outcome"] == "touchdown" and run.result["controller"] == controller
+
+
+def test_a_hosted_kind_with_a_status_topic_says_when_it_has_no_command_and_the_approach_kind_flies_it(
+        tmp_path, paper):
+    """'pd_gated' (the example package's final-phase kind that declines beyond its gate) in the generic node:
+    each final step its status first, a command only when solved; the steps it declines are the LQTI's, with
+    its own words as the cause, and the graph lands as the runner."""
+    from acls_control.runner import fly
+    from acls_graph.recording import read_run
+
+    gated = {"pd_gated": {"gate": 7.2}}
+    scenario = paper.with_controller("lqti+pd_gated")
+    flight = fly(scenario, params=gated)
+    with DomainLease() as domain_id:
+        run = run_landing("paper", "lqti+pd_gated", single_process=True, runs_dir=tmp_path, timeout=120,
+                          domain_id=domain_id, kind_params=gated)
+    assert run.result == flight.result.to_dict() and run.result["outcome"] == "touchdown"
+    kind = controllers.kind("pd_gated")
+    messages = read_run(run.mcap).messages
+    status = [m for _, m in messages[kind.status_topic.name]]
+    commands = {m.step for _, m in messages[kind.command_topic.name]}
+    final = flight.mode_switch_step
+    assert [m.step for m in status] == list(range(final, run.result["step"] + 1))
+    declined = [m.step for m in status if not m.solved]
+    assert declined == list(range(final, final + len(declined))) and 0 < len(declined) < 10
+    assert commands == {m.step for m in status if m.solved}
+    assert status[0].status_text == "deviation +7.337 m beyond its 7.2 m gate"
+    chosen = {m.step: (m.active_controller, m.reason) for _, m in messages[SUPERVISOR_STATUS.name]}
+    assert chosen[final] == ("lqti", "lqti flies this step: pd_gated not solved (deviation +7.337 m beyond its "
+                                     "7.2 m gate)")
+    assert chosen[final + len(declined)][0] == "pd_gated"
 
 
 def test_a_kinds_settings_given_to_the_launch_fly_as_the_runner_given_them_and_bad_ones_are_named(tmp_path, paper):

@@ -4,6 +4,9 @@ theta_c = theta_trim + kp d + kd d'  (d > 0 below the glide slope: pitch up), d'
 elevator = elevator_trim + k_theta (theta_c - theta) - k_q q  (positive elevator: nose up);
 throttle = throttle_trim - k_speed delta_V. Both inside the UAV's limits. ROS-free: acls calls `answer` once a
 step it flies, in the runner and in its generic controller node alike.
+
+The 'pd_gated' core is the same law as a final-phase kind that may have no command: beyond its `gate` (the
+deviation it is trusted for) it answers none and says why, and the approach kind flies that step.
 """
 from __future__ import annotations
 
@@ -41,3 +44,20 @@ class PdCore:
 
 def make(scenario, model, params: dict) -> PdCore:
     return PdCore(model, scenario.simulation.time_step, dict(params))
+
+
+GATED_SETTINGS = (*SETTINGS, Setting("gate", float, 10.0, 0.0, 100.0, unit="m",
+                                     doc="no command beyond this glide-slope deviation (either side)"))
+
+
+class GatedPdCore(PdCore):
+    def answer(self, view: ControlView) -> Answer:
+        answer = super().answer(view)          # keeps its deviation rate's memory on every step it is asked
+        d, gate = view.guidance.deviation, self.gains["gate"]
+        if abs(d) > gate:
+            return Answer(None, f"deviation {d:+.3f} m beyond its {gate:g} m gate")
+        return answer
+
+
+def make_gated(scenario, model, params: dict) -> GatedPdCore:
+    return GatedPdCore(model, scenario.simulation.time_step, dict(params))

@@ -102,6 +102,13 @@ def controller_command(kind: str, judged: bool = False) -> Topic:
                  judged=judged)
 
 
+def controller_status(kind: str) -> Topic:
+    """The status topic of a controller kind hosted by the generic node that may have no command for a step
+    (its `ControllerKind.status_topic`): /acls/<kind>/status, before its command; its sender is judged on it."""
+    return Topic(f"/acls/{kind}/status", "acls_msgs/msg/ControllerStatus", LOCK_STEP_QOS, Role.LOCK_STEP,
+                 judged=True)
+
+
 LQTI_COMMAND = controller_command("lqti")
 MPC_COMMAND = controller_command("mpc")
 MPC_DIAGNOSTICS = Topic("/acls/mpc/diagnostics", "acls_msgs/msg/MpcDiagnostics", LOCK_STEP_QOS, Role.LOCK_STEP)

@@ -2,7 +2,9 @@
 
 The kind is the parameter `kind` (or the launcher's constructor argument); the node is named `<kind>_node`,
 declares the kind's settings as its parameters and answers each step it flies on the kind's command topic:
-every step for the approach kind, the final phase only for a final kind. It reads the UAV state and the
+every step for the approach kind, the final phase only for a final kind. A kind with a status topic
+(`acls_graph.topics.controller_status`) says each step whether its command follows (`ControllerStatus`), and
+sends the command only then. It reads the UAV state and the
 guidance and, for a kind that reads the deck, the true deck (oracle) or the deck prediction. Inputs that are
 not finite or out of range are rejected (counted in `rejected`, logged) and not answered. The scenario's
 injected faults on the kind's output are applied here (`acls_control.injection`), as the runner applies them.
@@ -28,7 +30,7 @@ from acls_sim.sea_deck import SeaTrack
 from acls_sim.uav import UavModel
 from acls_sim.validation import guidance_problem, uav_state_problem
 
-from .convert import command_msg, guidance_from_msg
+from .convert import command_msg, controller_status_msg, guidance_from_msg
 from .deck_input import prediction_estimate, subscribe_deck
 
 KIND = Setting("kind", str, "", doc="the registered controller kind the node hosts (acls_graph.controllers)")
@@ -50,6 +52,7 @@ class ControllerNode(Node):
         self.join = StepJoin(("uav", "guidance", *(("deck",) if self.kind.reads_deck else ())), self._on_step)
         self.join.ready = False
         self.pub = publisher(self, self.kind.command_topic)
+        self.status_pub = None if self.kind.status_topic is None else publisher(self, self.kind.status_topic)
         for input_name, topic, check in (("uav", UAV_STATE, uav_state_problem),
                                          ("guidance", GUIDANCE, guidance_problem)):
             guarded_subscription(self, topic, check, lambda m, n=input_name: self.join.add(n, m.step, m))
@@ -86,6 +89,11 @@ class ControllerNode(Node):
         answer = faulted_answer(self.faults, self.kind.name, step, as_sent(self.kind, self.core.answer(view)))
         if answer is None:     # silent by an injected fault
             return
+        if self.status_pub is not None:
+            solved = answer.command is not None
+            self.status_pub.publish(controller_status_msg(uav.header, step, solved, answer.status_text))
+            if not solved:
+                return
         self.pub.publish(command_msg(uav.header, step, answer.command, self.kind.name))
 
 

@@ -5,7 +5,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from acls_msgs.msg import ControlCommand, DeckPrediction, GlideSlopeGuidance, MpcDiagnostics, SupervisorStatus
+from acls_msgs.msg import (
+    ControlCommand,
+    ControllerStatus,
+    DeckPrediction,
+    GlideSlopeGuidance,
+    MpcDiagnostics,
+    SupervisorStatus,
+)
 
 from acls_control.deck_forecast import DeckForecast
 from acls_control.deck_knowledge import DeckEstimate
@@ -36,6 +43,10 @@ def command_msg(header, step: int, command: np.ndarray, controller: str) -> Cont
 
 def command_from_msg(msg: ControlCommand) -> np.ndarray:
     return np.array([msg.throttle, msg.elevator])
+
+
+def controller_status_msg(header, step: int, solved: bool, status_text: str) -> ControllerStatus:
+    return ControllerStatus(header=header, step=step, solved=solved, status_text=status_text)
 
 
 def diagnostics_msg(header, step: int, r: MpcResult) -> MpcDiagnostics:
@@ -71,6 +82,15 @@ def deck_answer(msg) -> tuple[float, float, float]:
 def diagnostics_answer(msg: MpcDiagnostics) -> DiagnosticsAnswer:
     return DiagnosticsAnswer(msg.solved, msg.solver_status_text,
                              msg.ramp_clearance_planned if msg.ramp_guard_active else math.nan)
+
+
+def controller_status_answer(msg: ControllerStatus) -> DiagnosticsAnswer:
+    return DiagnosticsAnswer(msg.solved, msg.status_text)
+
+
+# a kind's status, by its topic's type, as the supervisor reads it
+STATUS_ANSWERS = {"acls_msgs/msg/MpcDiagnostics": diagnostics_answer,
+                  "acls_msgs/msg/ControllerStatus": controller_status_answer}
 
 
 def prediction_answer(msg: DeckPrediction) -> PredictionAnswer:

@@ -58,10 +58,10 @@ from acls_sim.validation import (
 )
 
 from .convert import (
+    STATUS_ANSWERS,
     command_from_msg,
     command_msg,
     deck_answer,
-    diagnostics_answer,
     guidance_from_msg,
     prediction_answer,
     status_msg,
@@ -86,7 +86,8 @@ def inputs() -> tuple:
     for kind in controllers.kinds().values():
         table.append((kind.name, kind.command_topic, command_problem, command_from_msg, kind.status_topic is None))
         if kind.status_topic is not None:
-            table.append((status_name(kind), kind.status_topic, lambda m: None, diagnostics_answer, True))
+            table.append((status_name(kind), kind.status_topic, lambda m: None,
+                          STATUS_ANSWERS[kind.status_topic.type_name], True))
     return tuple(table)
 
 

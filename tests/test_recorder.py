@@ -44,6 +44,7 @@ from std_msgs.msg import String
 from acls_bringup.launcher.graph import RECORDER
 from acls_control.supervisor import Mode
 from acls_graph import controllers, topics
+from acls_graph.node.qos import message_class
 from acls_graph.recording import (
     METADATA_FILE,
     RunFileError,
@@ -189,6 +190,11 @@ def recorded(tmp_path_factory):
         reported = {t.name: probe.node.get_publishers_info_by_topic(t.name)[0] for t in topics.RUN_TOPICS}
         hashes = {name: str(info.topic_type_hash) for name, info in reported.items()}
         by_type = {t.type_name: hashes[t.name] for t in topics.RUN_TOPICS}      # a type's hash on every topic
+        for n, t in enumerate(RECORDED):
+            if t.type_name not in by_type:      # a kind's own type, unpublished in this run: the graph's hash of it
+                scratch = probe.node.create_publisher(message_class(t.type_name), f"/acls_test/type_hash_{n}", 1)
+                info = probe.node.get_publishers_info_by_topic(scratch.topic_name)[0]
+                by_type[t.type_name] = str(info.topic_type_hash)
         hashes.update({t.name: by_type[t.type_name] for t in RECORDED})
         yield SimpleNamespace(path=path, run_dir=path.parent, msgs=msgs, recorder=recorder, reported=reported,
                               hashes=hashes)
@@ -266,7 +272,7 @@ def test_mcap_schemas_metadata_and_log_times(recorded):
         assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
         schemas = {s.name: s for s in summary.schemas.values()}
-        assert set(schemas) == {t.type_name for t in topics.RUN_TOPICS}
+        assert set(schemas) == {t.type_name for t in RECORDED}
         uav = schemas["acls_msgs/msg/UavState"]
         assert uav.encoding == "ros2msg"
         text = uav.data.decode()
@@ -309,6 +315,7 @@ def test_schemas_decode_from_the_file_alone(recorded):
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from acls_graph.node.qos import message_class
 from acls_graph.recording import read_run, schema_text
 with pytest.raises(LookupError):
     schema_text("acls_msgs/msg/UavState")       # the writer's source of definitions is gone

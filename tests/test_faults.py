@@ -830,6 +830,32 @@ def test_two_recorded_runs_record_the_same_messages(tmp_path, domain_id):
 
 
 @pytest.mark.slow
+def test_nodes_whose_graph_never_comes_say_what_their_first_step_lacks(tmp_path):
+    """Alone on their domain (no sim, no scenario), the guidance and LQTI nodes never get a step, and every 5 s of
+    waiting each logs what it lacks and which of its subscriptions have publishers: a stalled start names the
+    node and its missing input."""
+    logs = {name: tmp_path / f"{name}.log" for name in ("guidance_node", "lqti_node")}
+    with DomainLease() as domain_id, contextlib.ExitStack() as stack:
+        procs = [subprocess.Popen([sys.executable, "-m", f"acls_control.nodes.{name}"],
+                                  stdout=stack.enter_context(log.open("w")), stderr=subprocess.STDOUT,
+                                  env={**os.environ, "ROS_DOMAIN_ID": str(domain_id)})
+                 for name, log in logs.items()]
+        try:
+            wait_until(lambda: all("waiting 10 s for a first step" in log.read_text() for log in logs.values()),
+                       40.0, lambda: f"no second note: {[log.read_text() for log in logs.values()]}")
+        finally:
+            for proc in procs:
+                proc.send_signal(signal.SIGINT)
+            for proc in procs:
+                proc.wait(timeout=30)
+    for name, log in logs.items():
+        notes = [line for line in log.read_text().splitlines() if "for a first step" in line]
+        assert [re.search(r"waiting (\d+) s", line).group(1) for line in notes][:2] == ["5", "10"], notes
+        assert all(f"[{name}]" in line and "scenario not received; no step's input received; publishers "
+                   "matched: " in line and "/acls/uav_state 0" in line and "/acls/scenario 0" in line
+                   for line in notes), notes
+
+
 def test_a_sim_whose_graph_never_comes_says_what_it_waits_for(tmp_path):
     """Alone on its domain (no supervisor, nobody reading its state) the sim never starts, and every 5 s of
     waiting it logs which of its start conditions is missing: a graph that never starts names why."""

@@ -21,7 +21,7 @@ from acls_control.supervisor import in_final_phase
 from acls_graph import controllers
 from acls_graph.node.parameters import ParameterError, announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
-from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.node.runtime import StepJoin, guarded_subscription, note_until_first_step, run_node, subscribe_once
 from acls_graph.spec import Setting
 from acls_graph.topics import GUIDANCE, SCENARIO, UAV_STATE
 from acls_sim.faults import FaultSchedule
@@ -51,6 +51,7 @@ class ControllerNode(Node):
         self.core = None
         self.join = StepJoin(("uav", "guidance", *(("deck",) if self.kind.reads_deck else ())), self._on_step)
         self.join.ready = False
+        note_until_first_step(self, self.join)
         self.pub = publisher(self, self.kind.command_topic)
         self.status_pub = None if self.kind.status_topic is None else publisher(self, self.kind.status_topic)
         for input_name, topic, check in (("uav", UAV_STATE, uav_state_problem),

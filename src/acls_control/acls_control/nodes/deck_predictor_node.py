@@ -13,7 +13,7 @@ from acls_control.deck_knowledge import feed, predicted_estimate, predictor_conf
 from acls_control.deck_predictor import DeckPredictor
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
-from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.node.runtime import StepJoin, guarded_subscription, note_until_first_step, run_node, subscribe_once
 from acls_graph.topics import DECK_MEASUREMENT, DECK_PREDICTION, SCENARIO
 from acls_sim.nodes.convert import samples_from_msg, scenario_from_msg
 from acls_sim.validation import deck_measurement_problem
@@ -30,6 +30,7 @@ class DeckPredictorNode(Node):
         self.predictor: DeckPredictor | None = None
         self.join = StepJoin(("measurement",), self._on_step)
         self.join.ready = False
+        note_until_first_step(self, self.join)
         self.pub = publisher(self, DECK_PREDICTION)
         guarded_subscription(self, DECK_MEASUREMENT, deck_measurement_problem,
                              lambda m: self.join.add("measurement", m.step, m))

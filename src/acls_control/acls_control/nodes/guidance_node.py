@@ -15,7 +15,7 @@ from acls_control.guidance import glide_slope_guidance
 from acls_control.injection import faulted_guidance
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
-from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.node.runtime import StepJoin, guarded_subscription, note_until_first_step, run_node, subscribe_once
 from acls_graph.topics import GUIDANCE, SCENARIO, UAV_STATE
 from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import scenario_from_msg
@@ -34,6 +34,7 @@ class GuidanceNode(Node):
         self.glide_slope = None
         self.join = StepJoin(("uav", "deck"), self._on_step)
         self.join.ready = False
+        note_until_first_step(self, self.join)
         self.pub = publisher(self, GUIDANCE)
         guarded_subscription(self, UAV_STATE, uav_state_problem, lambda m: self.join.add("uav", m.step, m))
         subscribe_once(self, SCENARIO, lambda m: self._configure(scenario_from_msg(m)))

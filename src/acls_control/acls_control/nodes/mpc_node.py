@@ -21,7 +21,7 @@ from acls_control.ramp_knowledge import RampListener
 from acls_control.supervisor import in_final_phase
 from acls_graph.node.parameters import announce_parameters, declare_settings
 from acls_graph.node.qos import publisher
-from acls_graph.node.runtime import StepJoin, guarded_subscription, run_node, subscribe_once
+from acls_graph.node.runtime import StepJoin, guarded_subscription, note_until_first_step, run_node, subscribe_once
 from acls_graph.topics import DECK_MEASUREMENT, GUIDANCE, MPC_COMMAND, MPC_DIAGNOSTICS, SCENARIO, UAV_STATE
 from acls_sim.faults import FaultSchedule
 from acls_sim.nodes.convert import applied_from_msg, deck_from_msg, samples_from_msg, scenario_from_msg, uav_from_msg
@@ -43,6 +43,7 @@ class MpcNode(Node):
         self.mpc = self.ramp = None
         self.join = StepJoin(("uav", "deck", "guidance"), self._on_step)
         self.join.ready = False
+        note_until_first_step(self, self.join)
         self.command_pub = publisher(self, MPC_COMMAND)
         self.diagnostics_pub = publisher(self, MPC_DIAGNOSTICS)
         for name, topic, check in (("uav", UAV_STATE, uav_state_problem), ("guidance", GUIDANCE, guidance_problem)):

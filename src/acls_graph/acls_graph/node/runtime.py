@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import rclpy
 from builtin_interfaces.msg import Time
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
@@ -24,6 +25,7 @@ from .qos import LivelinessWatch, subscription
 
 FLUSH_TIMEOUT = 8.0     # s a leaving node waits for its readers' acknowledgements (re-sends come with heartbeats, 3 s)
 TEARDOWN_GRACE = 3.0    # s a node's process gets to end once its work is done (its flush, the recorder's file)
+START_NOTE = 5.0        # s (wall) between the notes of a node still waiting for its first step
 
 
 def step_duration_ns(time_step: float) -> int:
@@ -77,6 +79,30 @@ class StepJoin:
                 if older == step:
                     self.last_completed = step
                     self.on_complete(step, msgs)
+
+
+def note_until_first_step(node, join: StepJoin) -> None:
+    """Until the node's first complete step: every START_NOTE s of waiting, one log line of what it still lacks
+    (the scenario, the inputs of the oldest pending step, each subscription's matched publishers), so that a
+    graph that never starts names the node and the input it waits for. On a steady clock (sim time stands still
+    before step 0); it only logs, so it changes no landing, and it is cancelled with the first step."""
+    waited = [0]
+
+    def note() -> None:
+        if join.last_completed >= 0:
+            timer.cancel()
+            return
+        waited[0] += 1
+        oldest = min(join.pending, default=None)
+        has = sorted(join.pending.get(oldest, {})) if oldest is not None else []
+        inputs = (f"step {oldest} has {', '.join(has)}, lacks {', '.join(n for n in join.names if n not in has)}"
+                  if oldest is not None else "no step's input received")
+        matched = ", ".join(f"{s.topic_name} {s.get_publisher_count()}" for s in node.subscriptions)
+        node.get_logger().info(f"waiting {waited[0] * START_NOTE:.0f} s for a first step: scenario "
+                               f"{'received' if join.ready else 'not received'}; {inputs}; publishers matched: "
+                               f"{matched}")
+
+    timer = node.create_timer(START_NOTE, note, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def make_executor(context=None):

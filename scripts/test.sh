@@ -6,7 +6,9 @@
 # `ruff check` and then mypy on the ROS-free cores run first (pyproject.toml holds their configuration) and
 # their findings are printed; the tests run either way, and the script fails if ruff, mypy or pytest failed.
 # ACLS_LINT=0 skips both. pytest prints the 15 slowest tests at the end (--durations=15), and
-# pytest-timeout ends any test that runs past the timeout in pyproject.toml.
+# pytest-timeout ends any test that runs past the timeout in pyproject.toml. The tests run on ACLS_TEST_WORKERS
+# worker processes (pytest-xdist; default 2, CI's cores; 0 runs them in this one process): each test's graphs
+# are on DDS domains leased for it alone, so tests on two workers never see each other.
 # pytest exit code 5 (no tests collected) counts as a failure.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -24,7 +26,10 @@ if [[ "${ACLS_LINT:-1}" != 0 ]]; then
   }
 fi
 rc=0
-bash "$ROOT/scripts/run.sh" python -m pytest tests -q --durations=15 "$@" || rc=$?
+workers="${ACLS_TEST_WORKERS:-2}"
+parallel=()
+[[ "$workers" != 0 ]] && parallel=(-n "$workers")
+bash "$ROOT/scripts/run.sh" python -m pytest tests -q --durations=15 "${parallel[@]}" "$@" || rc=$?
 if [[ "$rc" == 5 ]]; then
   echo "test.sh: pytest collected no tests (exit 5), treated as failure" >&2
 fi

@@ -126,6 +126,17 @@ def test_a_controller_arm_flies_its_kind_with_its_own_settings_as_the_runner_doe
     assert score_flight(fly(case_scenario(spec, 0, "acls")))["vertical_error"] == shipped["vertical_error"]
 
 
+def test_a_still_air_arm_flies_the_airwake_cells_cases_without_the_air_section():
+    """`air: null` in an arm drops what the cells (the wind over deck) and dispersions (the air's seed) set in
+    the air section for that arm alone: the same case, the same sea and ship, in still air."""
+    spec = load_spec(CAMPAIGNS / "airwake.yaml")
+    k = spec.total_cases - 1
+    airwake, still = case_scenario(spec, k, "lqti+mpc"), case_scenario(spec, k, "lqti+mpc-still-air")
+    assert airwake.air is not None and airwake.air.wind_over_deck == spec.cells[spec.cell_of(k)].values[0][1]
+    assert still.air is None
+    assert dataclasses.replace(still, name=airwake.name, air=airwake.air) == airwake
+
+
 def test_a_fault_dispersion_flies_each_case_with_its_drawn_fault_and_its_rows_carry_it():
     """campaigns/mpc_outage.yaml: the drawn start and duration are the case's fault (end = start + duration) and
     its row's columns; the shipped supervisor waves off an MPC silent for 10 steps, the no-fault arm lands."""

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -33,7 +33,7 @@ from acls_graph import topics as graph
 from acls_graph.node import signals
 from acls_graph.node.parameters import ParameterError, declare_settings
 from acls_graph.node.qos import message_class, topic_qos
-from acls_graph.node.runtime import TEARDOWN_GRACE, spin_until, take_all_raw
+from acls_graph.node.runtime import TEARDOWN_GRACE, make_executor, spin_until, take_all_raw
 from acls_graph.recording import RunWriter, write_bag_metadata
 from acls_graph.recording.run_end import QUIET, RunEnd, end_filter, parameters_node, run_record, scenario_time_step
 from acls_graph.spec import Setting
@@ -174,7 +174,7 @@ def main(args=None):
     node = None
     try:
         node = RecorderNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         with signals.deferred():
             spin_until(executor, None, until=signals.orphaned)

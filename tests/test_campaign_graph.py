@@ -36,12 +36,19 @@ def runner_rows(tmp_path_factory):
     return campaign(tmp_path_factory.mktemp("runner") / "c", *CELLS, "--workers", "1")
 
 
-def test_a_graph_campaign_of_single_process_graphs_on_two_workers_gives_the_runners_rows(runner_rows, tmp_path):
+@pytest.mark.slow
+def test_a_graph_campaign_of_twenty_cases_on_two_workers_gives_the_runners_rows(tmp_path):
+    """20 cases (10 a cell) with the outage: 20 single-process graphs on two workers, rows equal to the runner
+    campaign's; each failure's bag kept with its scenario and launch log, nothing else."""
+    twenty = ("--cases", "10", "--controller", "lqti+mpc")
+    runner = campaign(tmp_path / "runner", *CELLS, *twenty, "--workers", "2")
     out = tmp_path / "graph"
-    rows = campaign(out, *CELLS, "--workers", "2", "--graph", "--single-process")
-    assert table_differences(runner_rows, rows) == []
+    rows = campaign(out, *CELLS, *twenty, "--workers", "2", "--graph", "--single-process")
+    assert table_differences(runner, rows) == []
     landings = rows.to_pylist()
-    assert sorted(r["outcome"] for r in landings) == ["touchdown"] * 3 + ["wave_off"]
+    assert len(landings) == 20 and len({r["case_id"] for r in landings}) == 20
+    outcomes = [r["outcome"] for r in landings]
+    assert "touchdown" in outcomes and "wave_off" in outcomes and set(outcomes) <= {"touchdown", "wave_off"}
     for row in landings:
         if row["outcome"] == "wave_off":          # a failure: its recording kept, with the case's scenario
             run_dir = Path(row["run_dir"])
@@ -49,8 +56,8 @@ def test_a_graph_campaign_of_single_process_graphs_on_two_workers_gives_the_runn
             assert (run_dir.parent / "scenario.yaml").is_file() and (run_dir.parent / "launch.log").is_file()
         else:
             assert row["run_dir"] is None
-    assert sorted(p.name for p in (out / "graph").iterdir()) == [Path(r["run_dir"]).parent.name
-                                                                 for r in landings if r["run_dir"]]
+    assert sorted(p.name for p in (out / "graph").iterdir()) == sorted(Path(r["run_dir"]).parent.name
+                                                                       for r in landings if r["run_dir"])
 
 
 def test_an_arm_with_its_own_kind_settings_flies_them_through_the_graph_as_through_the_runner(tmp_path):

@@ -2,14 +2,16 @@
 # wind over deck 25 / 30 / 35 kt x SS4 / SS5, head seas, the controllers on the predicted deck, window on.
 # `lqti+mpc-steady-wind` flies the same cases in the same mean wind without the wake and the turbulence:
 # the pair shows what the airwake's disturbances cost. `lqti+mpc-burble-ff` flies the MPC feeding the steady
-# burble forward (controller.mpc_burble_feed_forward), on and off side by side with `lqti+mpc`. The
+# burble forward (controller.mpc_burble_feed_forward), on and off side by side with `lqti+mpc`; `lqti-burble-ff`
+# the LQTI (`acls-burble-ff` the baseline) flying about the trim that holds the path in the burble (their
+# setting burble_feed_forward). The
 # `-still-air` arms fly the same cases without the air section, the airwake's whole cost beside them.
 #   python -m acls_tools.campaign run campaigns/airwake.yaml --out runs/campaign-airwake
 name: airwake
 description: "The carrier in its airwake: wind over deck 25/30/35 kt x SS4/SS5, head seas, LQTI, LQTI+MPC (in steady wind alone, and feeding the burble forward) and the ACLS baseline on the predicted deck"
 base: ss5_carrier_airwake     # the carrier in a spectral sea and its airwake, predicted deck, 3.5 deg slope
 seed: 20261222
-cases: 170                    # per cell: 6 cells x 170 = 1020 cases (510 in SS5), x 8 controllers = 8160 landings
+cases: 170                    # per cell: 6 cells x 170 = 1020 cases (510 in SS5), x 10 controllers = 10200 landings
 set:
   wave_off.window_enabled: true          # field practice: wave off outside the vertical window
   controller.deck: predicted             # the deck predicted from its measurement, not the oracle
@@ -30,7 +32,9 @@ controllers:
   lqti+mpc-steady-wind: {controller.kind: lqti+mpc, air.free_air: false, air.burble: false, air.periodic: false,
                          air.random_wake: false, air.dryden: "off"}   # the same mean wind, no wake, no turbulence
   lqti+mpc-burble-ff: {controller.kind: lqti+mpc, controller.mpc_burble_feed_forward: true}
+  lqti-burble-ff: {controller.kind: lqti, params.lqti.burble_feed_forward: true}   # the LQTI's own option
   acls: {controller.kind: acls}          # the field's baseline
+  acls-burble-ff: {controller.kind: acls, params.acls.burble_feed_forward: true}   # an option it has here only
   # still air (no air section: what every landing flew before the airwake), each controller on the same cases
   lqti-still-air: {controller.kind: lqti, air: null}
   lqti+mpc-still-air: {controller.kind: lqti+mpc, air: null}

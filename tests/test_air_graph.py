@@ -22,6 +22,20 @@ pytestmark = pytest.mark.ros
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("kind", ["lqti", "acls"])
+def test_a_kind_feeding_the_burble_forward_lands_through_the_graph_exactly_as_the_runner(tmp_path, kind):
+    """The LQTI's and the baseline's node make their burble knowledge from the scenario they are sent and their
+    own parameter, as the runner's cores do from the scenario and params."""
+    scenario = resolve_scenario("ss5_carrier_airwake").with_controller(kind)
+    fed = {kind: {"burble_feed_forward": True}}
+    with DomainLease() as domain_id:
+        run = run_landing("ss5_carrier_airwake", kind, single_process=True, runs_dir=tmp_path, timeout=120,
+                          domain_id=domain_id, kind_params=fed)
+    assert run.result == fly(scenario, params=fed).result.to_dict()
+    assert run.result != fly(scenario).result.to_dict()
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("feed_forward", [False, True], ids=["shipped", "burble fed forward"])
 def test_the_shipped_ss5_carrier_airwake_lands_through_the_graph_exactly_as_the_runner(tmp_path, feed_forward):
     """ss5_carrier_airwake: 30 kt over deck, every 3.7.4 component on; and with the MPC feeding the burble forward

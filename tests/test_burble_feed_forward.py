@@ -1,5 +1,7 @@
 """The MPC's burble feed-forward (controller.mpc_burble_feed_forward): what it predicts is what the plant flies
-through the burble, it takes the burble's error off the landing, and it is refused where there is no burble."""
+through the burble, it takes the burble's error off the landing, and it is refused where there is no burble.
+The LQTI's and the ACLS baseline's (their setting burble_feed_forward): the trim they fly about holds speed
+and path in a steady gust, it takes most of the burble's error off, and without a burble it changes nothing."""
 from __future__ import annotations
 
 import copy
@@ -87,3 +89,32 @@ def test_a_feed_forward_without_a_burble_is_refused_with_the_field_named(air):
         scenario_from_dict(data)
     assert "controller.mpc_burble_feed_forward" in str(refused.value)
     assert "allowed: mpc_burble_feed_forward only with air.burble on" in str(refused.value)
+
+
+@pytest.mark.parametrize("gust", [(2.0, 0.0), (0.0, 0.02), (-1.5, -0.01)], ids=["headwind deficit", "downwash",
+                                                                             "both"])
+def test_the_lqtis_gust_trim_flies_the_trims_speed_and_path_through_a_steady_gust(gust):
+    """The shifted trim (delta alpha = delta theta, the inputs) is an equilibrium of the plant in that gust, at
+    the trim's speed and flight path angle."""
+    model = UavModel()
+    d_alpha, *inputs = model.gust_trim @ np.array(gust)
+    state = np.array([0.0, d_alpha, d_alpha, 0.0])
+    rate = model.derivative(state, model.trim.inputs + np.array(inputs)) + model.gust_input @ np.array(gust)
+    np.testing.assert_allclose(rate, 0.0, atol=1e-12)
+    assert d_alpha != 0.0 and np.any(np.array(inputs) != 0.0)
+
+
+@pytest.mark.parametrize(("kind", "error_off", "share"), [("lqti", 2.0, 0.3), ("acls", 0.3, 0.5)])
+def test_the_lqti_and_acls_fed_the_burble_forward_take_most_of_its_error_off_the_touchdown(kind, error_off, share):
+    scenario = scenario_from_dict({**BURBLE, "controller": {**CARRIER.get("controller", {}), "kind": kind}})
+    off, on = fly(scenario), fly(scenario, params={kind: {"burble_feed_forward": True}})
+    assert off.outcome == on.outcome == "touchdown"
+    assert abs(off.result.vertical_error) > error_off                   # what the burble costs without it
+    assert abs(on.result.vertical_error) < share * abs(off.result.vertical_error)
+
+
+@pytest.mark.parametrize("kind", ["lqti", "acls"])
+def test_the_lqti_and_acls_feed_forward_without_a_burble_changes_nothing(kind):
+    scenario = scenario_from_dict({**CARRIER, "controller": {**CARRIER.get("controller", {}), "kind": kind}})
+    assert (fly(scenario, params={kind: {"burble_feed_forward": True}}).result.to_dict()
+            == fly(scenario).result.to_dict())

@@ -28,3 +28,4 @@ acls_node:
     dmc_roll_off: 0.3                       # s, tau_f of the DMC filter's double roll-off
     freeze_enabled: false                   # freeze the altitude-rate command near the deck
     freeze_time_to_go: 1.5                  # s, the command is frozen from this time to go
+    burble_feed_forward: false              # fly about the trim that holds the path in the steady burble

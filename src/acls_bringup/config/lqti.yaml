@@ -14,3 +14,4 @@ lqti_node:
     r_throttle: 10.0
     r_elevator: 1000.0
     anti_windup_time: 1.0    # s, back-calculation time constant of the integrators
+    burble_feed_forward: false    # the steady burble at the UAV's range fed forward (with air.burble)

@@ -28,6 +28,7 @@ stale-data rules are the supervisor's, as for the other controllers.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -79,6 +80,10 @@ ACLS_SETTINGS = (
     Setting("dmc_roll_off", float, 0.3, 0.01, 5.0, unit="s", doc="tau_f of the DMC filter's double roll-off"),
     Setting("freeze_enabled", bool, False, doc="freeze the altitude-rate command near the deck"),
     Setting("freeze_time_to_go", float, 1.5, 0.0, 10.0, unit="s", doc="the command is frozen from this time to go"),
+    # an option the field's systems do not have, for the comparison in the airwake
+    Setting("burble_feed_forward", bool, False,
+            doc="fly the aircraft side about the trim that holds speed and path in the steady burble at the UAV's "
+                "range (MIL-F-8785C 3.7.4.2, from the measured wind over deck; nothing without air.burble on)"),
 )
 
 
@@ -113,6 +118,7 @@ class AclsConfig:
     dmc_roll_off: float = DEFAULT
     freeze_enabled: bool = DEFAULT
     freeze_time_to_go: float = DEFAULT
+    burble_feed_forward: bool = DEFAULT
 
     @property
     def pitch_command_limit(self) -> float:
@@ -187,8 +193,10 @@ class AclsController:
         return self._rate_command
 
     def command(self, time: float, uav: UavState, guidance: Guidance, deck_heave: float,
-                deck_heave_rate: float) -> np.ndarray:
-        """Absolute [throttle, elevator] inside the input limits for this step; advances the state by dt."""
+                deck_heave_rate: float, gust: np.ndarray | None = None) -> np.ndarray:
+        """Absolute [throttle, elevator] inside the input limits for this step; advances the state by dt. With a
+        known steady `gust` [u_g, alpha_g] (the burble at the UAV), the aircraft side flies about the trim that
+        holds speed and path in it (`UavModel.gust_trim`: pitch and angle of attack, throttle and elevator)."""
         k = round(time / self.dt)      # the hold's grid and the link's delay on sim time, whatever calls were missed
         if k % self.hold_steps == 0 and not self._frozen:
             self._sent = self._ship_side(uav, guidance, deck_heave, deck_heave_rate)
@@ -197,7 +205,7 @@ class AclsController:
             self._rate_command = self._link.popleft()[1]
         if self._rate_command is None:                  # before the first command arrives: hold the first one
             self._rate_command = self._link[0][1]
-        return self._aircraft_side(uav, self._rate_command)
+        return self._aircraft_side(uav, self._rate_command, gust)
 
     def _ship_side(self, uav: UavState, guidance: Guidance, deck_heave: float, deck_heave_rate: float) -> float:
         """The altitude-rate command from this sample (m/s)."""
@@ -235,10 +243,15 @@ class AclsController:
         change = c.vertical_acceleration_limit * self.period
         return min(max(nominal + held, previous - change), previous + change)
 
-    def _aircraft_side(self, uav: UavState, rate_command: float) -> np.ndarray:
+    def _aircraft_side(self, uav: UavState, rate_command: float, gust: np.ndarray | None) -> np.ndarray:
         c, model, dt = self.config, self.model, self.dt
         trim, limits = model.trim, model.limits
         perturbation = uav.perturbation
+        if gust is not None:        # the loops about the gust's trim: its alpha (= its theta), throttle, elevator
+            shift = model.gust_trim @ gust
+            perturbation = perturbation - np.array((0.0, shift[0], shift[0], 0.0))
+            trim = dataclasses.replace(trim, throttle=trim.throttle + float(shift[1]),
+                                       elevator=trim.elevator + float(shift[2]))
         speed = absolute_speed(model, perturbation)
         path_command = math.asin(min(max(rate_command / speed, -1.0), 1.0))
         path_error = path_command - flight_path_angle(model, perturbation)

@@ -35,3 +35,7 @@ class BurbleKnowledge:
         gust[:, 0] = math.cos(self.direction) * wod * spec.BURBLE_U.over(x)
         gust[:, 1] = wod * spec.BURBLE_W.over(x) / trim_speed
         return gust
+
+    def at(self, horizontal_range: float, trim_speed: float) -> np.ndarray:
+        """(2,) the gust input [u_g, alpha_g] at one range (`gust`'s, for a controller that reads it each step)."""
+        return self.gust(np.array((horizontal_range,)), trim_speed)[0]

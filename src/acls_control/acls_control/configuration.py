@@ -21,11 +21,19 @@ def measured_mean_wind(scenario: Scenario) -> float:
 
 
 def burble_knowledge(scenario: Scenario) -> BurbleKnowledge | None:
-    """The burble the MPC feeds forward (controller.mpc_burble_feed_forward): from the measured wind over deck and
-    its direction, and the touchdown point's place on the ship; None when it is off."""
+    """The burble the MPC feeds forward (controller.mpc_burble_feed_forward); None when it is off."""
     if not scenario.controller.mpc_burble_feed_forward:
         return None
-    assert scenario.air is not None, "the scenario's rules refuse a burble feed-forward without the air"
+    known = known_burble(scenario)
+    assert known is not None, "the scenario's rules refuse a burble feed-forward without the air's burble"
+    return known
+
+
+def known_burble(scenario: Scenario) -> BurbleKnowledge | None:
+    """The steady burble a controller can know: from the measured wind over deck and its direction, and the
+    touchdown point's place on the ship; None without an air section whose burble is on."""
+    if scenario.air is None or not scenario.air.burble:
+        return None
     air = scenario.air.settings(scenario.carrier.ship_speed, scenario.sea)
     return BurbleKnowledge(air.wind_over_deck, air.direction, air.lever_arm)
 

@@ -22,7 +22,8 @@ from acls_sim.scenario import Scenario
 from acls_sim.uav import UavModel, UavState
 
 from .acls_baseline import AclsController, acls_config
-from .configuration import mpc_config, ramp_config
+from .burble_knowledge import BurbleKnowledge
+from .configuration import known_burble, mpc_config, ramp_config
 from .deck_forecast import DeckForecast
 from .deck_knowledge import DeckEstimate, mpc_input_from_estimate
 from .guidance import Guidance
@@ -93,6 +94,10 @@ LQTI_SETTINGS = (
     Setting("r_elevator", float, _R[1], 1e-6, 1e6, doc="LQR input weight, per rad^2"),
     Setting("anti_windup_time", float, LqtiConfig().anti_windup_time, 0.01, 100.0, unit="s",
             doc="back-calculation time constant"),
+    Setting("burble_feed_forward", bool, False,
+            doc="fly the law about the trim that holds speed and path in the steady burble at the UAV's range "
+                "(MIL-F-8785C 3.7.4.2, from the measured wind over deck; nothing without air.burble on); never "
+                "the gusts"),
 )
 
 
@@ -102,17 +107,22 @@ def lqti_config_from(params: Mapping[str, Any]) -> LqtiConfig:
 
 
 class LqtiCore:
-    """The LQ tracker with integral on the glide-slope deviation."""
+    """The LQ tracker with integral on the glide-slope deviation; with `burble`, its steady gust at the UAV's
+    range fed forward (`LqtiController.command`'s gust)."""
 
-    def __init__(self, controller: LqtiController):
+    def __init__(self, controller: LqtiController, burble: BurbleKnowledge | None = None):
         self.controller = controller
+        self.burble = burble
 
     def answer(self, view: ControlView) -> Answer:
-        return Answer(self.controller.command(view.uav.perturbation, view.guidance.deviation))
+        gust = (None if self.burble is None else
+                self.burble.at(view.guidance.horizontal_range, self.controller.model.trim.speed))
+        return Answer(self.controller.command(view.uav.perturbation, view.guidance.deviation, gust))
 
 
 def lqti_core(scenario: Scenario, model: UavModel, params: Mapping[str, Any]) -> LqtiCore:
-    return LqtiCore(LqtiController(model, lqti_config_from(params), scenario.simulation.time_step))
+    burble = known_burble(scenario) if params["burble_feed_forward"] else None
+    return LqtiCore(LqtiController(model, lqti_config_from(params), scenario.simulation.time_step), burble)
 
 
 # ------------------------------------------------------------------ mpc
@@ -162,8 +172,8 @@ class AclsCore:
     true deck's on an oracle deck, the deck predictor's estimate of it now (never its forecast) on a predicted
     one. Its status says what it flies (approach, deck motion compensation, frozen)."""
 
-    def __init__(self, controller: AclsController, scenario: Scenario):
-        self.controller, self.carrier = controller, scenario.carrier_model()
+    def __init__(self, controller: AclsController, scenario: Scenario, burble: BurbleKnowledge | None = None):
+        self.controller, self.carrier, self.burble = controller, scenario.carrier_model(), burble
 
     def answer(self, view: ControlView) -> Answer:
         if view.estimate is not None:
@@ -173,9 +183,12 @@ class AclsCore:
         else:
             assert view.deck is not None, "a view without a deck estimate carries the true deck (oracle mode)"
             heave, rate = view.deck.heave, self.carrier.heave_rate(view.deck)
-        command = self.controller.command(view.time, view.uav, view.guidance, heave, rate)
+        gust = (None if self.burble is None else
+                self.burble.at(view.guidance.horizontal_range, self.controller.model.trim.speed))
+        command = self.controller.command(view.time, view.uav, view.guidance, heave, rate, gust)
         return Answer(command, self.controller.status)
 
 
 def acls_core(scenario: Scenario, model: UavModel, params: Mapping[str, Any]) -> AclsCore:
-    return AclsCore(AclsController(model, acls_config(params), scenario.simulation.time_step), scenario)
+    burble = known_burble(scenario) if params["burble_feed_forward"] else None
+    return AclsCore(AclsController(model, acls_config(params), scenario.simulation.time_step), scenario, burble)

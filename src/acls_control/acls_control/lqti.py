@@ -120,12 +120,20 @@ class LqtiController:
         self._back_calculation = np.linalg.inv(self.gains.G_z) / config.anti_windup_time
         self.integral = np.zeros(2)          # of [V_e, d]
 
-    def command(self, perturbation: np.ndarray, deviation: float) -> np.ndarray:
-        """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt."""
+    def command(self, perturbation: np.ndarray, deviation: float, gust: np.ndarray | None = None) -> np.ndarray:
+        """Absolute [throttle, elevator] inside the limits for this step; advances the integrators by dt.
+
+        With a known steady `gust` [u_g m/s, alpha_g rad] (the burble at the UAV), the law is taken about the
+        trim that flies the same speed and path in it (`UavModel.gust_trim`): u = u_g - K [x_p - x_g, d, z]."""
+        inputs, state = self.model.trim.inputs, perturbation
+        if gust is not None:
+            shift = self.model.gust_trim @ gust            # [delta alpha = delta theta, delta throttle, delta elevator]
+            inputs = inputs + shift[1:]
+            state = perturbation - np.array((0.0, shift[0], shift[0], 0.0))
         # eq. 26, u = u_trim - G_p x_p - G_z z, as one product of K with [x_p, z]
-        unsaturated = self.model.trim.inputs - self.gains.K @ np.concatenate((perturbation, (deviation,),
-                                                                             self.integral))
+        unsaturated = inputs - self.gains.K @ np.concatenate((state, (deviation,), self.integral))
         saturated = self.model.limits.clip(unsaturated)
         error = np.array((perturbation[0], deviation))          # e = [V_e, d]
         self.integral = self.integral + (error + self._back_calculation @ (unsaturated - saturated)) * self.dt
         return saturated
+

@@ -119,6 +119,18 @@ class UavModel:
         gust.setflags(write=False)
         return gust
 
+    @cached_property
+    def gust_trim(self) -> np.ndarray:
+        """(3, 2): the steady flight through a steady gust g = [u_g, alpha_g] at the trim's speed and flight path,
+        as [delta alpha (= delta theta), delta throttle, delta elevator] = gust_trim @ g: what a controller that
+        knows a gust (the burble) flies about. With delta V = 0, delta gamma = 0 and q = 0, the V, alpha and q
+        rows of 0 = A x + B (u - u_trim) + B_g g leave three unknowns."""
+        rows = [0, 1, 3]
+        unknowns = np.column_stack((self.A[rows, 1] + self.A[rows, 2], self.B[rows, 0], self.B[rows, 1]))
+        trim = np.linalg.solve(unknowns, -self.gust_input[rows])
+        trim.setflags(write=False)
+        return trim
+
     def euler_step_in_air(self, dt: float) -> np.ndarray:
         """[I + A dt, B dt, B_g dt]: `euler_step` with the gust [u_g, alpha_g] as two more inputs."""
         if dt not in self._euler_steps_in_air:

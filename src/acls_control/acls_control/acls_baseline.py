@@ -28,7 +28,6 @@ stale-data rules are the supervisor's, as for the other controllers.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -247,18 +246,18 @@ class AclsController:
         c, model, dt = self.config, self.model, self.dt
         trim, limits = model.trim, model.limits
         perturbation = uav.perturbation
+        trim_throttle, trim_elevator = trim.throttle, trim.elevator
         if gust is not None:        # the loops about the gust's trim: its alpha (= its theta), throttle, elevator
             shift = model.gust_trim @ gust
             perturbation = perturbation - np.array((0.0, shift[0], shift[0], 0.0))
-            trim = dataclasses.replace(trim, throttle=trim.throttle + float(shift[1]),
-                                       elevator=trim.elevator + float(shift[2]))
+            trim_throttle, trim_elevator = trim_throttle + float(shift[1]), trim_elevator + float(shift[2])
         speed = absolute_speed(model, perturbation)
         path_command = math.asin(min(max(rate_command / speed, -1.0), 1.0))
         path_error = path_command - flight_path_angle(model, perturbation)
         pitch_offset = (path_command - trim.flight_path_angle) + c.path_gain * path_error \
             + c.path_integral_gain * self._path_integral
         pitch_held = min(max(pitch_offset, -c.pitch_command_limit), c.pitch_command_limit)
-        elevator = trim.elevator + c.pitch_gain * (pitch_held - float(perturbation[2])) \
+        elevator = trim_elevator + c.pitch_gain * (pitch_held - float(perturbation[2])) \
             - c.pitch_rate_gain * float(perturbation[3])
         elevator_held = min(max(elevator, limits.elevator_min), limits.elevator_max)
         # the path integral stops while the pitch command or the elevator is held in the direction it pushes
@@ -266,9 +265,9 @@ class AclsController:
             elevator_held != elevator and (elevator > elevator_held) == (path_error > 0.0))
         if not pushing:
             self._path_integral += path_error * dt
-        elevator_offset = elevator_held - trim.elevator
+        elevator_offset = elevator_held - trim_elevator
         alpha_error = float(perturbation[1])
-        throttle = trim.throttle + c.apc_alpha_gain * alpha_error + c.apc_alpha_integral_gain * self._alpha_integral \
+        throttle = trim_throttle + c.apc_alpha_gain * alpha_error + c.apc_alpha_integral_gain * self._alpha_integral \
             + c.apc_cross_feed_gain * (elevator_offset - self._washout_lag)
         step = c.throttle_rate_limit * dt
         throttle_held = min(max(throttle, self._throttle - step, limits.throttle_min),
